@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.18)
+project(locotest VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(LOCOTEST_WITH_ODE "Build the ODE adapters (ode, ode-quick)" ON)
+option(LOCOTEST_WITH_BULLET "Find Bullet (double precision) for the bullet adapter" ON)
+option(LOCOTEST_WITH_MUJOCO "Find MuJoCo from the installed mujoco wheel for the mujoco adapter" ON)
+
+find_package(PkgConfig)
+include(cmake/LocotestDependencies.cmake)
+
+# --- engine-neutral core and controller: Eigen, nlohmann_json and the standard library only -------------
+file(GLOB LOCOTEST_CORE_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/cpp/locotest/core/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/cpp/locotest/controller/*.cc)
+add_library(locotest_core STATIC ${LOCOTEST_CORE_SOURCES})
+target_include_directories(locotest_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
+target_link_libraries(locotest_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)
+
+# --- engine interface, adapters and the World ------------------------------------------------------------
+set(LOCOTEST_ENGINE_SOURCES
+    cpp/locotest/engine/engine.cc
+    cpp/locotest/engines/builtin.cc
+    cpp/locotest/world.cc)
+add_library(locotest_engines STATIC ${LOCOTEST_ENGINE_SOURCES})
+target_link_libraries(locotest_engines PUBLIC locotest_core)
+if(LOCOTEST_WITH_ODE)
+  target_sources(locotest_engines PRIVATE cpp/locotest/engines/ode/ode_engine.cc)
+  target_link_libraries(locotest_engines PRIVATE PkgConfig::ODE)
+  target_compile_definitions(locotest_engines PRIVATE LOCOTEST_HAVE_ODE LOCOTEST_ODE_VERSION="${ODE_VERSION}")
+endif()
+
+# --- the Python extension ---------------------------------------------------------------------------------
+find_package(Python 3.9 COMPONENTS Interpreter Development.Module REQUIRED)
+find_package(pybind11 CONFIG REQUIRED)
+file(GLOB LOCOTEST_BINDING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bindings/*.cc)
+pybind11_add_module(_core ${LOCOTEST_BINDING_SOURCES})
+target_link_libraries(_core PRIVATE locotest_engines)
+target_compile_definitions(_core PRIVATE
+    LOCOTEST_VERSION="${PROJECT_VERSION}"
+    LOCOTEST_CXX_FLAGS="${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_RELEASE}"
+    LOCOTEST_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+if(LOCOTEST_WITH_ODE)
+  target_compile_definitions(_core PRIVATE LOCOTEST_HAVE_ODE LOCOTEST_ODE_VERSION="${ODE_VERSION}")
+endif()
+install(TARGETS _core LIBRARY DESTINATION locotest)

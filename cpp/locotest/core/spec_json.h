@@ -1,0 +1,125 @@
+// Reading our data files: typed field access whose errors name the file, the field path and what was expected.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <set>
+#include <stdexcept>
+#include <string>
+
+#include "locotest/core/math.h"
+
+namespace locotest {
+
+/// A JSON value together with where it came from (file and field path), for precise error messages.
+class SpecNode {
+ public:
+  SpecNode(const nlohmann::json& j, std::string file, std::string path)
+      : j_(&j), file_(std::move(file)), path_(std::move(path)) {}
+
+  [[noreturn]] void fail(const std::string& what) const {
+    throw std::invalid_argument(file_ + ": " + (path_.empty() ? "(top level)" : path_) + ": " + what);
+  }
+  const nlohmann::json& json() const { return *j_; }
+  const std::string& path() const { return path_; }
+  bool has(const std::string& key) const { return j_->is_object() && j_->contains(key); }
+
+  SpecNode operator[](const std::string& key) const {
+    if (!j_->is_object()) fail("expected an object, got " + type_name());
+    auto it = j_->find(key);
+    if (it == j_->end()) child_path_fail(key, "missing required field");
+    return SpecNode(*it, file_, join(key));
+  }
+  SpecNode operator[](size_t i) const { return SpecNode((*j_)[i], file_, path_ + "[" + std::to_string(i) + "]"); }
+
+  size_t array_size() const {
+    if (!j_->is_array()) fail("expected an array, got " + type_name());
+    return j_->size();
+  }
+  std::string str() const {
+    if (!j_->is_string()) fail("expected a string, got " + type_name());
+    return j_->get<std::string>();
+  }
+  bool boolean() const {
+    if (!j_->is_boolean()) fail("expected true or false, got " + type_name());
+    return j_->get<bool>();
+  }
+  double number() const {
+    if (!j_->is_number()) fail("expected a number, got " + type_name());
+    const double v = j_->get<double>();
+    if (!std::isfinite(v)) fail("expected a finite number");
+    return v;
+  }
+  double positive() const {
+    const double v = number();
+    if (!(v > 0)) fail("expected a positive number, got " + std::to_string(v));
+    return v;
+  }
+  double non_negative() const {
+    const double v = number();
+    if (!(v >= 0)) fail("expected a number >= 0, got " + std::to_string(v));
+    return v;
+  }
+  Vec3 vec3() const {
+    if (!j_->is_array() || j_->size() != 3) fail("expected an array of 3 numbers, got " + brief());
+    return Vec3((*this)[0].number(), (*this)[1].number(), (*this)[2].number());
+  }
+  Vec3 unit_vec3() const {
+    const Vec3 v = vec3();
+    if (std::abs(v.norm() - 1.0) > 1e-6) fail("expected a unit vector, got length " + std::to_string(v.norm()));
+    return v;
+  }
+  /// A quaternion written (w, x, y, z); normalised if within 1e-4 of unit length.
+  Quat quat_wxyz() const {
+    if (!j_->is_array() || j_->size() != 4) fail("expected a quaternion [w, x, y, z], got " + brief());
+    Quat q((*this)[0].number(), (*this)[1].number(), (*this)[2].number(), (*this)[3].number());
+    if (std::abs(q.norm() - 1.0) > 1e-4) fail("expected a unit quaternion, got norm " + std::to_string(q.norm()));
+    q.normalize();
+    return q;
+  }
+  /// [lo, hi] with lo <= hi.
+  std::pair<double, double> range() const {
+    if (!j_->is_array() || j_->size() != 2) fail("expected [low, high], got " + brief());
+    const double lo = (*this)[0].number(), hi = (*this)[1].number();
+    if (lo > hi) fail("expected low <= high, got [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return {lo, hi};
+  }
+  /// Fails on any key outside `allowed` (catches typos that would otherwise be silently ignored).
+  void only_keys(const std::set<std::string>& allowed) const {
+    if (!j_->is_object()) fail("expected an object, got " + type_name());
+    for (auto it = j_->begin(); it != j_->end(); ++it)
+      if (!allowed.count(it.key())) {
+        std::string list;
+        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        child_path_fail(it.key(), "unknown field; expected one of: " + list);
+      }
+  }
+
+ private:
+  std::string join(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  [[noreturn]] void child_path_fail(const std::string& key, const std::string& what) const {
+    throw std::invalid_argument(file_ + ": " + join(key) + ": " + what);
+  }
+  std::string type_name() const { return j_->type_name(); }
+  std::string brief() const {
+    std::string s = j_->dump();
+    return s.size() > 60 ? s.substr(0, 57) + "..." : s;
+  }
+
+  const nlohmann::json* j_;
+  std::string file_;
+  std::string path_;
+};
+
+/// Parses JSON text; a syntax error names the file and the byte offset.
+inline nlohmann::json parse_json_text(const std::string& text, const std::string& source) {
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw std::invalid_argument(source + ": not valid JSON: " + e.what());
+  }
+}
+
+/// Reads a whole file; a missing file is an invalid_argument naming it.
+std::string read_text_file(const std::string& path);
+
+}  // namespace locotest

@@ -1,0 +1,91 @@
+// A physics engine as the controller sees it. Only locotest, Eigen and standard types appear here.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "locotest/core/character_model.h"
+#include "locotest/core/contact.h"
+
+namespace locotest {
+
+/// Thrown when the state stops being finite or a body moves faster than the blow-up speed.
+class SimulationDiverged : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// An engine option value: a number, an integer, a flag or a word.
+using OptionValue = std::variant<double, long, bool, std::string>;
+using OptionMap = std::map<std::string, OptionValue>;
+
+struct EngineInfo {
+  std::string name;       ///< registry key, e.g. "ode-quick"
+  std::string library;    ///< e.g. "ODE 0.16.2"
+  std::string solver;     ///< e.g. "dWorldQuickStep (PGS)"
+  std::string precision;  ///< "double"
+};
+
+/// Everything a World asks of a physics engine. One instance holds one engine world; it may hold
+/// several characters, each addressed by the id add_character returned.
+class Engine {
+ public:
+  virtual ~Engine() = default;
+  virtual const EngineInfo& info() const = 0;
+  /// The options in force, defaults included.
+  virtual OptionMap options() const = 0;
+
+  /// Builds the character's bodies, shapes and joints in the identity pose, then moves it to `pose`.
+  /// @returns the character id (0, 1, ... in order of addition).
+  virtual int add_character(const CharacterModel& model, const std::vector<BodyState>& pose) = 0;
+  /// Holds the root body of a character fixed in the world (or frees it again).
+  virtual void fix_root(int character, bool fixed) = 0;
+
+  virtual void set_bodies(int character, const BodyState* in) = 0;
+  /// Writes n_bodies states in the character's body order.
+  virtual void read_bodies(int character, BodyState* out) const = 0;
+
+  /// Joint torques for the next step only, world frame: +tau on the parent, -tau on the child.
+  virtual void add_joint_torques(int character, const Vec3* tau) = 0;
+  /// A force at the body's CM and a torque, world frame, for the next step only.
+  virtual void add_body_wrench(int character, int body, const Vec3& force, const Vec3& torque) = 0;
+
+  /// Advances one fixed step of dt seconds, then makes the contacts of that step readable.
+  virtual void step(double dt) = 0;
+  /// Contacts of the last step on one character: points and the ground's force on each body.
+  virtual const std::vector<Contact>& contacts(int character) const = 0;
+};
+
+using EngineFactory = std::function<std::unique_ptr<Engine>(const OptionMap& options)>;
+
+/// Engines by name. Registration is explicit (register_builtin_engines), never by static initialisers.
+class EngineRegistry {
+ public:
+  void add(const std::string& name, EngineFactory f) { factories_[name] = std::move(f); }
+  bool has(const std::string& name) const { return factories_.count(name) > 0; }
+  std::vector<std::string> names() const;
+  /// @throws std::invalid_argument for an unknown name, listing the available ones.
+  std::unique_ptr<Engine> create(const std::string& name, const OptionMap& options) const;
+
+  static const EngineRegistry& builtin();
+
+ private:
+  std::map<std::string, EngineFactory> factories_;
+};
+
+void register_builtin_engines(EngineRegistry& r);
+/// Engines this source knows about but this build left out, with the reason.
+std::vector<std::string> engines_not_built();
+
+/// Reads an option with a default; a value of the wrong type is an invalid_argument naming it.
+double option_number(const OptionMap& o, const std::string& key, double fallback);
+long option_integer(const OptionMap& o, const std::string& key, long fallback);
+/// Fails on options outside `known`, listing the accepted ones.
+void check_option_names(const std::string& engine, const OptionMap& o, const std::vector<std::string>& known);
+
+}  // namespace locotest

@@ -1,0 +1,413 @@
+#include "locotest/engines/ode/ode_engine.h"
+
+#include <ode/ode.h>
+
+#include <algorithm>
+#include <cstdarg>
+#include <cstring>
+#include <mutex>
+
+namespace locotest {
+namespace {
+
+static_assert(sizeof(dReal) == sizeof(double), "locotest needs a double-precision ODE (Debian libode-dev)");
+
+// ODE's informational messages (e.g. an LCP that needed a retry) are not errors: keep them off stderr
+void quiet_message(int, const char*, va_list) {}
+
+void init_ode_once() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    dInitODE2(0);
+    dSetMessageHandler(&quiet_message);
+    if (!dCheckConfiguration("ODE_double_precision"))
+      throw std::runtime_error("the ODE library is not built with double precision");
+  });
+  // every thread that steps a world needs ODE's per-thread data
+  thread_local bool ready = false;
+  if (!ready) {
+    dAllocateODEDataForThread(dAllocateMaskAll);
+    ready = true;
+  }
+}
+
+// the original's ODE world (CONTROLLER.md 4): every figure below is a default an option can change
+struct OdeSettings {
+  double gravity = -9.8;
+  double erp = 0.2;
+  double cfm = 1e-10;
+  double contact_surface_layer = 0.001;
+  double contact_max_correcting_vel = 1.0;
+  double friction = -1;  ///< < 0: min(body, ground) as the original
+  double bounce_velocity = 1e-5;
+  long max_contacts_per_pair = 4;
+  long quickstep_iterations = 20;
+  double quickstep_w = 1.3;
+  long seed = 0;
+};
+
+struct GeomInfo {
+  int character = -1;  ///< -1 for static geometry
+  int body = -1;
+  double friction = 0, restitution = 0, soft_cfm = 0, soft_erp = 0;
+};
+
+struct CharacterBodies {
+  std::vector<dBodyID> bodies;
+  std::vector<std::pair<int, int>> joint_bodies;  // (parent, child) per joint
+  dJointID root_fix = nullptr;
+  std::vector<Contact> contacts;
+};
+
+struct ContactSlot {
+  int character, body;
+  Vec3 point;
+};
+
+class OdeEngine final : public Engine {
+ public:
+  OdeEngine(const OptionMap& o, bool quick) : quick_(quick) {
+    check_option_names(quick ? "ode-quick" : "ode", o,
+                       quick ? std::vector<std::string>{"gravity", "erp", "cfm", "contact_surface_layer",
+                                                        "contact_max_correcting_vel", "friction",
+                                                        "bounce_velocity", "max_contacts_per_pair", "iterations",
+                                                        "sor_w", "seed"}
+                             : std::vector<std::string>{"gravity", "erp", "cfm", "contact_surface_layer",
+                                                        "contact_max_correcting_vel", "friction",
+                                                        "bounce_velocity", "max_contacts_per_pair"});
+    s_.gravity = option_number(o, "gravity", s_.gravity);
+    s_.erp = option_number(o, "erp", s_.erp);
+    s_.cfm = option_number(o, "cfm", s_.cfm);
+    s_.contact_surface_layer = option_number(o, "contact_surface_layer", s_.contact_surface_layer);
+    s_.contact_max_correcting_vel = option_number(o, "contact_max_correcting_vel", s_.contact_max_correcting_vel);
+    s_.friction = option_number(o, "friction", s_.friction);
+    s_.bounce_velocity = option_number(o, "bounce_velocity", s_.bounce_velocity);
+    s_.max_contacts_per_pair = option_integer(o, "max_contacts_per_pair", s_.max_contacts_per_pair);
+    s_.quickstep_iterations = option_integer(o, "iterations", s_.quickstep_iterations);
+    s_.quickstep_w = option_number(o, "sor_w", s_.quickstep_w);
+    s_.seed = option_integer(o, "seed", s_.seed);
+    if (!(s_.erp > 0 && s_.erp <= 1)) throw std::invalid_argument("option 'erp' expects a value in (0, 1]");
+    if (!(s_.cfm >= 0)) throw std::invalid_argument("option 'cfm' expects a value >= 0");
+    if (s_.max_contacts_per_pair < 1 || s_.max_contacts_per_pair > 64)
+      throw std::invalid_argument("option 'max_contacts_per_pair' expects 1..64");
+    if (s_.quickstep_iterations < 1) throw std::invalid_argument("option 'iterations' expects an integer >= 1");
+
+    init_ode_once();
+    info_.name = quick ? "ode-quick" : "ode";
+    info_.library = "ODE " + ode_version();
+    info_.solver = quick ? "dWorldQuickStep (PGS)" : "dWorldStep (Dantzig LCP)";
+    info_.precision = "double";
+
+    world_ = dWorldCreate();
+    dWorldSetGravity(world_, 0, s_.gravity, 0);
+    dWorldSetERP(world_, s_.erp);
+    dWorldSetCFM(world_, s_.cfm);
+    dWorldSetContactSurfaceLayer(world_, s_.contact_surface_layer);
+    dWorldSetContactMaxCorrectingVel(world_, s_.contact_max_correcting_vel);
+    dWorldSetQuickStepNumIterations(world_, int(s_.quickstep_iterations));
+    dWorldSetQuickStepW(world_, s_.quickstep_w);
+    dWorldSetAutoDisableFlag(world_, 0);
+    space_ = dHashSpaceCreate(nullptr);
+    contact_group_ = dJointGroupCreate(0);
+    rng_seed_ = (unsigned long)s_.seed;
+  }
+
+  ~OdeEngine() override {
+    dJointGroupDestroy(contact_group_);
+    dSpaceDestroy(space_);  // destroys the geoms it holds
+    dWorldDestroy(world_);
+  }
+
+  const EngineInfo& info() const override { return info_; }
+
+  OptionMap options() const override {
+    OptionMap o{{"gravity", s_.gravity},
+                {"erp", s_.erp},
+                {"cfm", s_.cfm},
+                {"contact_surface_layer", s_.contact_surface_layer},
+                {"contact_max_correcting_vel", s_.contact_max_correcting_vel},
+                {"friction", s_.friction},
+                {"bounce_velocity", s_.bounce_velocity},
+                {"max_contacts_per_pair", s_.max_contacts_per_pair}};
+    if (quick_) {
+      o["iterations"] = s_.quickstep_iterations;
+      o["sor_w"] = s_.quickstep_w;
+      o["seed"] = s_.seed;
+    }
+    return o;
+  }
+
+  int add_character(const CharacterModel& m, const std::vector<BodyState>& pose) override {
+    if (!ground_) add_ground(m.ground);
+    const int id = int(chars_.size());
+    chars_.emplace_back();
+    CharacterBodies& cb = chars_.back();
+    size_t n_geoms = 0;
+    for (size_t i = 0; i < m.bodies.size(); ++i) {
+      const Body& b = m.bodies[i];
+      dBodyID body = dBodyCreate(world_);
+      dMass mass;
+      dMassSetParameters(&mass, b.mass, 0, 0, 0, b.inertia.x(), b.inertia.y(), b.inertia.z(), 0, 0, 0);
+      dBodySetMass(body, &mass);
+      dBodySetPosition(body, b.position.x(), b.position.y(), b.position.z());
+      cb.bodies.push_back(body);
+      for (const Shape& s : b.shapes) {
+        dGeomID g = make_geom(s);
+        dGeomSetBody(g, body);
+        place_geom(g, s);
+        auto info = std::make_unique<GeomInfo>();
+        *info = {id, int(i), b.friction, b.restitution, b.soft_cfm, b.soft_erp};
+        dGeomSetData(g, info.get());
+        geom_info_.push_back(std::move(info));
+        ++n_geoms;
+      }
+    }
+    // joints are created in the identity pose, where every zero angle is defined
+    for (const Joint& j : m.joints) {
+      dBodyID p = cb.bodies[j.parent], c = cb.bodies[j.child];
+      const Vec3 a = m.bodies[j.parent].position + j.anchor_parent;
+      cb.joint_bodies.emplace_back(j.parent, j.child);
+      switch (j.type) {
+        case JointType::kHinge: {
+          dJointID h = dJointCreateHinge(world_, nullptr);
+          dJointAttach(h, c, p);
+          dJointSetHingeAnchor(h, a.x(), a.y(), a.z());
+          dJointSetHingeAxis(h, j.axis.x(), j.axis.y(), j.axis.z());
+          dJointSetHingeParam(h, dParamHiStop, j.limit.hi);
+          dJointSetHingeParam(h, dParamLoStop, j.limit.lo);
+          break;
+        }
+        case JointType::kUniversal: {
+          dJointID u = dJointCreateUniversal(world_, nullptr);
+          // Q1: attached (child, parent) with axis 1 = a, so a stays fixed in the child and b in the parent
+          if (m.quirks.universal_axes_reversed)
+            dJointAttach(u, c, p);
+          else
+            dJointAttach(u, p, c);
+          dJointSetUniversalAnchor(u, a.x(), a.y(), a.z());
+          dJointSetUniversalAxis1(u, j.axis_a.x(), j.axis_a.y(), j.axis_a.z());
+          dJointSetUniversalAxis2(u, j.axis_b.x(), j.axis_b.y(), j.axis_b.z());
+          dJointSetUniversalParam(u, dParamHiStop, j.limit_a.hi);
+          dJointSetUniversalParam(u, dParamLoStop, j.limit_a.lo);
+          dJointSetUniversalParam(u, dParamHiStop2, j.limit_b.hi);
+          dJointSetUniversalParam(u, dParamLoStop2, j.limit_b.lo);
+          break;
+        }
+        case JointType::kBall: {
+          dJointID b = dJointCreateBall(world_, nullptr);
+          dJointAttach(b, c, p);
+          dJointSetBallAnchor(b, a.x(), a.y(), a.z());
+          // an Euler angular motor used only for its (soft) stops, as the original did
+          dJointID mo = dJointCreateAMotor(world_, nullptr);
+          dJointAttach(mo, p, c);
+          dJointSetAMotorMode(mo, dAMotorEuler);
+          dJointSetAMotorAxis(mo, 0, 1, j.swing1.x(), j.swing1.y(), j.swing1.z());
+          dJointSetAMotorAxis(mo, 2, 2, j.twist.x(), j.twist.y(), j.twist.z());
+          const BallStops st = ball_stops(j, m.quirks);
+          const int hi[3] = {dParamHiStop, dParamHiStop2, dParamHiStop3};
+          const int lo[3] = {dParamLoStop, dParamLoStop2, dParamLoStop3};
+          const int cfm[3] = {dParamStopCFM, dParamStopCFM2, dParamStopCFM3};
+          const int erp[3] = {dParamStopERP, dParamStopERP2, dParamStopERP3};
+          for (int k = 0; k < 3; ++k) {
+            dJointSetAMotorParam(mo, hi[k], st.axis[k].hi);
+            dJointSetAMotorParam(mo, lo[k], st.axis[k].lo);
+            dJointSetAMotorParam(mo, cfm[k], j.limit_cfm);
+            dJointSetAMotorParam(mo, erp[k], j.limit_erp);
+          }
+          break;
+        }
+      }
+    }
+    const size_t slots = n_geoms * size_t(s_.max_contacts_per_pair);
+    cb.contacts.reserve(slots);
+    feedback_.resize(feedback_.size() + slots);
+    slots_.resize(feedback_.size());
+    set_bodies(id, pose.data());
+    return id;
+  }
+
+  void fix_root(int ch, bool fixed) override {
+    CharacterBodies& cb = at(ch);
+    if (fixed && !cb.root_fix) {
+      cb.root_fix = dJointCreateFixed(world_, nullptr);
+      dJointAttach(cb.root_fix, cb.bodies[0], nullptr);
+      dJointSetFixed(cb.root_fix);
+    } else if (!fixed && cb.root_fix) {
+      dJointDestroy(cb.root_fix);
+      cb.root_fix = nullptr;
+    }
+  }
+
+  void set_bodies(int ch, const BodyState* in) override {
+    CharacterBodies& cb = at(ch);
+    for (size_t i = 0; i < cb.bodies.size(); ++i) {
+      const BodyState& s = in[i];
+      dBodyID b = cb.bodies[i];
+      dBodySetPosition(b, s.position.x(), s.position.y(), s.position.z());
+      const dQuaternion q = {s.orientation.w(), s.orientation.x(), s.orientation.y(), s.orientation.z()};
+      dBodySetQuaternion(b, q);
+      dBodySetLinearVel(b, s.velocity.x(), s.velocity.y(), s.velocity.z());
+      dBodySetAngularVel(b, s.angular_velocity.x(), s.angular_velocity.y(), s.angular_velocity.z());
+    }
+    if (cb.root_fix) dJointSetFixed(cb.root_fix);
+  }
+
+  void read_bodies(int ch, BodyState* out) const override {
+    const CharacterBodies& cb = at(ch);
+    for (size_t i = 0; i < cb.bodies.size(); ++i) {
+      dBodyID b = cb.bodies[i];
+      const dReal* p = dBodyGetPosition(b);
+      const dReal* q = dBodyGetQuaternion(b);
+      const dReal* v = dBodyGetLinearVel(b);
+      const dReal* w = dBodyGetAngularVel(b);
+      out[i].position = Vec3(p[0], p[1], p[2]);
+      out[i].orientation = Quat(q[0], q[1], q[2], q[3]);
+      out[i].velocity = Vec3(v[0], v[1], v[2]);
+      out[i].angular_velocity = Vec3(w[0], w[1], w[2]);
+    }
+  }
+
+  void add_joint_torques(int ch, const Vec3* tau) override {
+    CharacterBodies& cb = at(ch);
+    for (size_t j = 0; j < cb.joint_bodies.size(); ++j) {
+      const Vec3& t = tau[j];
+      dBodyAddTorque(cb.bodies[cb.joint_bodies[j].first], t.x(), t.y(), t.z());
+      dBodyAddTorque(cb.bodies[cb.joint_bodies[j].second], -t.x(), -t.y(), -t.z());
+    }
+  }
+
+  void add_body_wrench(int ch, int body, const Vec3& f, const Vec3& t) override {
+    CharacterBodies& cb = at(ch);
+    if (body < 0 || size_t(body) >= cb.bodies.size()) throw std::out_of_range("body index out of range");
+    dBodyAddForce(cb.bodies[body], f.x(), f.y(), f.z());
+    dBodyAddTorque(cb.bodies[body], t.x(), t.y(), t.z());
+  }
+
+  void step(double dt) override {
+    dJointGroupEmpty(contact_group_);
+    n_slots_ = 0;
+    dSpaceCollide(space_, this, &OdeEngine::near_callback);
+    if (quick_) {
+      // quickstep shuffles constraint rows with ODE's process-wide RNG: give each world its own stream
+      dRandSetSeed(rng_seed_);
+      dWorldQuickStep(world_, dt);
+      rng_seed_ = dRandGetSeed();
+    } else {
+      dWorldStep(world_, dt);
+    }
+    for (auto& c : chars_) c.contacts.clear();
+    for (size_t k = 0; k < n_slots_; ++k) {
+      const ContactSlot& s = slots_[k];
+      const dJointFeedback& fb = feedback_[k];
+      chars_[s.character].contacts.push_back({s.body, s.point, Vec3(fb.f1[0], fb.f1[1], fb.f1[2])});
+    }
+  }
+
+  const std::vector<Contact>& contacts(int ch) const override { return at(ch).contacts; }
+
+ private:
+  static std::string ode_version() {
+#ifdef LOCOTEST_ODE_VERSION
+    return LOCOTEST_ODE_VERSION;
+#else
+    return "unknown";
+#endif
+  }
+
+  CharacterBodies& at(int ch) {
+    if (ch < 0 || size_t(ch) >= chars_.size()) throw std::out_of_range("character id out of range");
+    return chars_[ch];
+  }
+  const CharacterBodies& at(int ch) const {
+    if (ch < 0 || size_t(ch) >= chars_.size()) throw std::out_of_range("character id out of range");
+    return chars_[ch];
+  }
+
+  void add_ground(const Ground& g) {
+    ground_ = dCreatePlane(space_, 0, 1, 0, 0);
+    auto info = std::make_unique<GeomInfo>();
+    *info = {-1, -1, g.friction, g.restitution, g.soft_cfm, g.soft_erp};
+    dGeomSetData(ground_, info.get());
+    geom_info_.push_back(std::move(info));
+  }
+
+  dGeomID make_geom(const Shape& s) {
+    switch (s.type) {
+      case ShapeType::kCapsule:
+        return dCreateCapsule(space_, s.radius, (s.p2 - s.p1).norm());
+      case ShapeType::kBox:
+        return dCreateBox(space_, s.size.x(), s.size.y(), s.size.z());
+      case ShapeType::kSphere:
+        return dCreateSphere(space_, s.radius);
+    }
+    return nullptr;
+  }
+
+  static void place_geom(dGeomID g, const Shape& s) {
+    dGeomSetOffsetPosition(g, s.center.x(), s.center.y(), s.center.z());
+    if (s.type == ShapeType::kCapsule) {
+      // ODE capsules lie along local z: turn +z onto the segment by the minimal rotation
+      const Quat q = Quat::FromTwoVectors(Vec3::UnitZ(), (s.p2 - s.p1).normalized());
+      const dQuaternion dq = {q.w(), q.x(), q.y(), q.z()};
+      dGeomSetOffsetQuaternion(g, dq);
+    }
+  }
+
+  static void near_callback(void* data, dGeomID o1, dGeomID o2) {
+    static_cast<OdeEngine*>(data)->collide(o1, o2);
+  }
+
+  void collide(dGeomID o1, dGeomID o2) {
+    const GeomInfo* a = static_cast<const GeomInfo*>(dGeomGetData(o1));
+    const GeomInfo* b = static_cast<const GeomInfo*>(dGeomGetData(o2));
+    // only character-versus-static pairs: no self-collision, no character-character contact
+    if ((a->character >= 0) == (b->character >= 0)) return;
+    if (a->character < 0) {
+      std::swap(o1, o2);
+      std::swap(a, b);
+    }
+    dContactGeom cg[64];
+    const int n = dCollide(o1, o2, int(s_.max_contacts_per_pair), cg, sizeof(dContactGeom));
+    dBodyID body = dGeomGetBody(o1);
+    for (int k = 0; k < n; ++k) {
+      if (n_slots_ >= feedback_.size()) return;  // cannot happen: sized to geoms x max contacts
+      dContact c;
+      std::memset(&c, 0, sizeof(c));
+      c.surface.mode = dContactSoftERP | dContactSoftCFM | dContactApprox1 | dContactBounce;
+      c.surface.mu = s_.friction >= 0 ? s_.friction : std::min(a->friction, b->friction);
+      c.surface.bounce = std::min(a->restitution, b->restitution);
+      c.surface.bounce_vel = s_.bounce_velocity;
+      // the softness of the first body of the pair, which in the original is the character body
+      c.surface.soft_cfm = a->soft_cfm;
+      c.surface.soft_erp = a->soft_erp;
+      c.geom = cg[k];
+      dJointID j = dJointCreateContact(world_, contact_group_, &c);
+      dJointAttach(j, body, nullptr);
+      dJointSetFeedback(j, &feedback_[n_slots_]);
+      slots_[n_slots_] = {a->character, a->body, Vec3(cg[k].pos[0], cg[k].pos[1], cg[k].pos[2])};
+      ++n_slots_;
+    }
+  }
+
+  bool quick_;
+  OdeSettings s_;
+  EngineInfo info_;
+  dWorldID world_ = nullptr;
+  dSpaceID space_ = nullptr;
+  dJointGroupID contact_group_ = nullptr;
+  dGeomID ground_ = nullptr;
+  unsigned long rng_seed_ = 0;
+  std::vector<CharacterBodies> chars_;
+  std::vector<std::unique_ptr<GeomInfo>> geom_info_;
+  std::vector<dJointFeedback> feedback_;
+  std::vector<ContactSlot> slots_;
+  size_t n_slots_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Engine> make_ode_engine(const OptionMap& options, bool quick) {
+  return std::make_unique<OdeEngine>(options, quick);
+}
+
+}  // namespace locotest

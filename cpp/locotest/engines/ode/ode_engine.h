@@ -1,0 +1,14 @@
+// ODE adapter: dWorldStep ("ode") and dWorldQuickStep ("ode-quick") with the original's world set-up.
+#pragma once
+
+#include <memory>
+
+#include "locotest/engine/engine.h"
+
+namespace locotest {
+
+/// @param quick true for dWorldQuickStep (PGS), false for dWorldStep (Dantzig LCP)
+/// @throws std::invalid_argument for an unknown or ill-typed option
+std::unique_ptr<Engine> make_ode_engine(const OptionMap& options, bool quick);
+
+}  // namespace locotest

@@ -1,0 +1,394 @@
+#include "locotest/world.h"
+
+#include <cmath>
+#include <algorithm>
+#include <cstring>
+
+#ifdef LOCOTEST_ENABLE_CONTROLLER
+#include "locotest/controller/walk_controller.h"
+#define LOCOTEST_TMP_CTRL 1
+#else
+namespace locotest { class WalkController {}; }
+#endif
+
+namespace locotest {
+
+CharacterSlot::CharacterSlot() = default;
+CharacterSlot::~CharacterSlot() = default;
+CharacterSlot::CharacterSlot(CharacterSlot&&) noexcept = default;
+CharacterSlot& CharacterSlot::operator=(CharacterSlot&&) noexcept = default;
+
+void Recording::reserve(size_t extra) {
+  // grow geometrically, so many short runs do not reallocate every time
+  size_t f = frames() + extra;
+  if (f <= time.capacity()) return;
+  f = std::max(f, 2 * time.capacity());
+  time.reserve(f);
+  com_world.reserve(f * n_bodies * 3);
+  com_root.reserve(f * n_bodies * 3);
+  orientation.reserve(f * n_bodies * 4);
+  root_position.reserve(f * 3);
+  root_orientation.reserve(f * 4);
+  heading.reserve(f);
+  stance.reserve(f);
+  phase.reserve(f);
+  cycle.reserve(f);
+  grf.reserve(f * 6);
+}
+
+World::World(const std::string& engine, double dt, const OptionMap& options) : engine_name_(engine), dt_(dt) {
+  if (!std::isfinite(dt) || !(dt > 0)) throw std::invalid_argument("dt must be a positive finite number of seconds, got " + std::to_string(dt));
+  if (dt > 0.1) throw std::invalid_argument("dt must be at most 0.1 s, got " + std::to_string(dt));
+  engine_ = EngineRegistry::builtin().create(engine, options);
+}
+
+World::~World() = default;
+
+const CharacterSlot& World::character(int c) const {
+  if (c < 0 || size_t(c) >= chars_.size())
+    throw std::out_of_range("character handle " + std::to_string(c) + " out of range (world has " +
+                            std::to_string(chars_.size()) + ")");
+  return chars_[c];
+}
+
+void World::check_usable() const {
+  if (!poisoned_.empty()) throw std::runtime_error("this World is unusable after an earlier failure: " + poisoned_);
+}
+
+int World::add_character(const CharacterModel& model, const std::optional<Vec3>& position, double heading,
+                         bool use_start_state) {
+  check_usable();
+  if (!std::isfinite(heading)) throw std::invalid_argument("heading must be finite");
+  if (position && !position->allFinite()) throw std::invalid_argument("position must be finite");
+  CharacterSlot slot;
+  slot.model = model;
+  std::vector<BodyState> pose;
+  if (use_start_state && model.start_state) {
+    ReducedState s = *model.start_state;
+    s.heading += heading;
+    pose = model.pose_from_state(s);
+    if (position) {
+      const Vec3 shift = *position - pose[model.root].position;
+      for (auto& b : pose) b.position += shift;
+    }
+  } else {
+    pose = model.identity_pose(position ? *position : model.bodies[model.root].position, heading);
+  }
+  slot.engine_id = engine_->add_character(slot.model, pose);
+  slot.state.resize(model.bodies.size());
+  engine_->read_bodies(slot.engine_id, slot.state.data());
+  slot.torques.assign(model.joints.size(), Vec3::Zero());
+  slot.extra_torques.assign(model.joints.size(), Vec3::Zero());
+  slot.foot_left = model.body_index("lFoot");
+  slot.foot_right = model.body_index("rFoot");
+  slot.pushes.reserve(8);
+  chars_.push_back(std::move(slot));
+  return int(chars_.size()) - 1;
+}
+
+void World::set_controller(int c, const ControllerSpec& spec) {
+  check_usable();
+  character(c);
+  CharacterSlot& s = chars_[c];
+#ifdef LOCOTEST_TMP_CTRL
+  s.controller = std::make_unique<WalkController>(s.model, spec);
+  s.controller->reset(s.state.data());
+#else
+  (void)s; (void)spec;
+  throw std::runtime_error("controller not built");
+#endif
+}
+
+WalkController* World::controller(int c) {
+  character(c);
+  return chars_[c].controller.get();
+}
+
+void World::fix_root(int c, bool fixed) {
+  character(c);
+  engine_->fix_root(chars_[c].engine_id, fixed);
+}
+
+void World::hold_pose(int c, double frequency, double damping_ratio, const std::vector<Quat>& targets) {
+  character(c);
+  CharacterSlot& s = chars_[c];
+  if (!(frequency > 0) || !std::isfinite(frequency)) throw std::invalid_argument("hold_pose: frequency must be > 0 rad/s");
+  if (!(damping_ratio >= 0) || !std::isfinite(damping_ratio))
+    throw std::invalid_argument("hold_pose: damping_ratio must be >= 0");
+  const CharacterModel& m = s.model;
+  if (!targets.empty() && targets.size() != m.joints.size())
+    throw std::invalid_argument("hold_pose expects one target rotation per joint (" + std::to_string(m.joints.size()) +
+                                "), got " + std::to_string(targets.size()));
+  s.hold_kp.assign(m.joints.size(), Vec3::Zero());
+  s.hold_kd.assign(m.joints.size(), Vec3::Zero());
+  for (size_t j = 0; j < m.joints.size(); ++j) {
+    const Vec3 at = m.bodies[m.joints[j].parent].position + m.joints[j].anchor_parent;
+    Mat3 inertia = Mat3::Zero();
+    for (size_t b = 0; b < m.bodies.size(); ++b) {
+      // is body b in the subtree hanging from joint j?
+      int k = int(b);
+      while (k >= 0 && k != m.joints[j].child) k = m.bodies[k].parent_joint < 0 ? -1 : m.joints[m.bodies[k].parent_joint].parent;
+      if (k < 0) continue;
+      const Vec3 r = m.bodies[b].position - at;
+      inertia += Mat3(m.bodies[b].inertia.asDiagonal()) +
+                 m.bodies[b].mass * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
+    }
+    s.hold_kp[j] = inertia.diagonal() * frequency * frequency;
+    s.hold_kd[j] = 2.0 * damping_ratio * frequency * inertia.diagonal();
+    // explicit damping is stable only while kd dt / I < 2 for the lightest body it acts on
+    const Vec3 own = m.bodies[m.joints[j].child].inertia.cwiseMin(m.bodies[m.joints[j].parent].inertia);
+    s.hold_kd[j] = s.hold_kd[j].cwiseMin(0.25 * own / dt_);
+  }
+  s.hold_target = targets.empty() ? std::vector<Quat>(m.joints.size(), Quat::Identity()) : targets;
+  s.hold = true;
+}
+
+void World::release_pose(int c) { chars_.at(size_t(c)).hold = false; }
+
+void World::set_joint_torques(int c, const std::vector<Vec3>& tau) {
+  CharacterSlot& s = chars_.at(size_t(c));
+  if (tau.empty()) {
+    s.has_extra_torques = false;
+    std::fill(s.extra_torques.begin(), s.extra_torques.end(), Vec3::Zero());
+    return;
+  }
+  if (tau.size() != s.model.joints.size())
+    throw std::invalid_argument("expected one torque per joint (" + std::to_string(s.model.joints.size()) + "), got " +
+                                std::to_string(tau.size()));
+  for (const auto& t : tau)
+    if (!t.allFinite()) throw std::invalid_argument("joint torques must be finite");
+  s.extra_torques = tau;
+  s.has_extra_torques = true;
+}
+
+void World::set_state(int c, const std::vector<BodyState>& bodies) {
+  check_usable();
+  CharacterSlot& s = chars_.at(size_t(c));
+  if (bodies.size() != s.model.bodies.size()) throw std::invalid_argument("expected one state per body");
+  engine_->set_bodies(s.engine_id, bodies.data());
+  engine_->read_bodies(s.engine_id, s.state.data());
+}
+
+void World::push(int c, int body, const Vec3& force, const Vec3& torque, double duration) {
+  CharacterSlot& s = chars_.at(size_t(c));
+  if (body < 0 || size_t(body) >= s.model.bodies.size()) throw std::out_of_range("push: body index out of range");
+  if (!force.allFinite() || !torque.allFinite()) throw std::invalid_argument("push: force must be finite");
+  if (!std::isfinite(duration) || duration <= 0) throw std::invalid_argument("push: duration must be > 0 seconds");
+  Push p;
+  p.body = body;
+  p.force = force;
+  p.torque = torque;
+  p.steps_left = std::max(1L, std::lround(duration / dt_));
+  s.pushes.push_back(p);
+}
+
+namespace {
+
+// the PD of a joint towards a target rotation, per child-frame axis, in the joint convention (+tau on the parent)
+Vec3 hold_torque(const BodyState& p, const BodyState& c, const Quat& target, const Vec3& kp, const Vec3& kd) {
+  const Quat qr = p.orientation.conjugate() * c.orientation;
+  Quat qe = qr.conjugate() * target;
+  if (qe.w() < 0) qe.coeffs() *= -1;
+  const Vec3 v(qe.x(), qe.y(), qe.z());
+  const double s = v.norm();
+  const Vec3 e = s < 1e-12 ? Vec3::Zero() : Vec3(2.0 * std::asin(std::min(s, 1.0)) * v / s);
+  const Vec3 w_rel = rotate_inv(c.orientation, c.angular_velocity - p.angular_velocity);
+  const Vec3 on_child = kp.cwiseProduct(e) - kd.cwiseProduct(w_rel);
+  return -rotate(c.orientation, on_child);
+}
+
+}  // namespace
+
+void World::one_step() {
+  for (CharacterSlot& s : chars_) {
+    const std::vector<Contact>& prev = engine_->contacts(s.engine_id);
+#ifdef LOCOTEST_TMP_CTRL
+    if (s.controller) {
+      s.controller->compute(s.state.data(), prev.data(), int(prev.size()), s.torques.data());
+    } else {
+      std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
+    }
+#else
+    (void)prev;
+    std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
+#endif
+    if (s.hold)
+      for (size_t j = 0; j < s.model.joints.size(); ++j) {
+        const Joint& jt = s.model.joints[j];
+        s.torques[j] += hold_torque(s.state[jt.parent], s.state[jt.child], s.hold_target[j], s.hold_kp[j], s.hold_kd[j]);
+      }
+    if (s.has_extra_torques)
+      for (size_t j = 0; j < s.torques.size(); ++j) s.torques[j] += s.extra_torques[j];
+    engine_->add_joint_torques(s.engine_id, s.torques.data());
+    for (size_t k = 0; k < s.pushes.size();) {
+      Push& p = s.pushes[k];
+      engine_->add_body_wrench(s.engine_id, p.body, p.force, p.torque);
+      if (--p.steps_left <= 0) {
+        s.pushes[k] = s.pushes.back();
+        s.pushes.pop_back();
+      } else {
+        ++k;
+      }
+    }
+  }
+  engine_->step(dt_);
+  ++steps_;
+  time_ = double(steps_) * dt_;
+  for (size_t ci = 0; ci < chars_.size(); ++ci) {
+    CharacterSlot& s = chars_[ci];
+    engine_->read_bodies(s.engine_id, s.state.data());
+    for (size_t b = 0; b < s.state.size(); ++b) {
+      const BodyState& st = s.state[b];
+      const bool finite = st.position.allFinite() && st.orientation.coeffs().allFinite() && st.velocity.allFinite() &&
+                          st.angular_velocity.allFinite();
+      if (!finite || st.velocity.norm() > max_speed) {
+        poisoned_ = "simulation diverged at t = " + std::to_string(time_) + " s (step " + std::to_string(steps_) +
+                    "): body '" + s.model.bodies[b].name + "' of character " + std::to_string(ci) +
+                    (finite ? " moves at " + std::to_string(st.velocity.norm()) + " m/s (limit " +
+                                  std::to_string(max_speed) + ")"
+                            : " has a non-finite state");
+        throw SimulationDiverged(poisoned_);
+      }
+    }
+    const std::vector<Contact>& now = engine_->contacts(s.engine_id);
+#ifdef LOCOTEST_TMP_CTRL
+    if (s.controller) s.controller->post_step(s.state.data(), now.data(), int(now.size()), dt_);
+#endif
+    if (s.fall_time < 0) {
+      bool fell = s.state[s.model.root].position.y() < fall_height;
+      for (const Contact& ct : now)
+        if (!s.model.bodies[ct.body].is_foot) fell = true;
+      if (fell) s.fall_time = time_;
+    }
+  }
+  for (size_t r = 0; r < recordings_.size(); ++r)
+    if (recording_active_[r] && time_ >= recordings_[r].next_time - 1e-9 * dt_) sample(recordings_[r]);
+}
+
+void World::step(long n, const std::function<void()>& interrupt, long every) {
+  check_usable();
+  if (n < 0) throw std::invalid_argument("step count must be >= 0, got " + std::to_string(n));
+  reserve_recordings(n);
+  for (long i = 0; i < n; ++i) {
+    one_step();
+    if (interrupt && every > 0 && (i + 1) % every == 0) interrupt();
+  }
+}
+
+long World::run(double seconds, bool stop_on_fall, const std::function<void()>& interrupt, long every) {
+  check_usable();
+  if (!std::isfinite(seconds) || seconds < 0) throw std::invalid_argument("run: seconds must be >= 0");
+  const long n = std::lround(seconds / dt_);
+  reserve_recordings(n);
+  for (long i = 0; i < n; ++i) {
+    one_step();
+    if (stop_on_fall) {
+      bool any = false;
+      for (const auto& s : chars_) any = any || s.fall_time >= 0;
+      if (any) return i + 1;
+    }
+    if (interrupt && every > 0 && (i + 1) % every == 0) interrupt();
+  }
+  return n;
+}
+
+void World::reserve_recordings(long steps) {
+  for (size_t r = 0; r < recordings_.size(); ++r)
+    if (recording_active_[r]) recordings_[r].reserve(size_t(double(steps) * dt_ * recordings_[r].hz) + 2);
+}
+
+int World::record(int c, double hz) {
+  const CharacterSlot& s = character(c);
+  if (!std::isfinite(hz) || hz <= 0) throw std::invalid_argument("record: hz must be > 0");
+  Recording r;
+  r.character = c;
+  r.hz = hz;
+  r.n_bodies = s.model.bodies.size();
+  r.next_time = time_;
+  recordings_.push_back(std::move(r));
+  recording_active_.push_back(true);
+  recordings_.back().reserve(64);
+  sample(recordings_.back());
+  return int(recordings_.size()) - 1;
+}
+
+Recording& World::recording(int r) {
+  if (r < 0 || size_t(r) >= recordings_.size()) throw std::out_of_range("recording handle out of range");
+  return recordings_[r];
+}
+
+void World::stop_recording(int r) {
+  recording(r);
+  recording_active_[r] = false;
+}
+
+void World::sample(Recording& r) {
+  const CharacterSlot& s = chars_[r.character];
+  const BodyState& root = s.state[s.model.root];
+  const Quat H = heading_of(root.orientation);
+  r.time.push_back(time_);
+  for (const BodyState& b : s.state) {
+    const Vec3 rel = rotate_inv(H, b.position - root.position);
+    for (int k = 0; k < 3; ++k) {
+      r.com_world.push_back(b.position[k]);
+      r.com_root.push_back(rel[k]);
+    }
+    r.orientation.push_back(b.orientation.w());
+    r.orientation.push_back(b.orientation.x());
+    r.orientation.push_back(b.orientation.y());
+    r.orientation.push_back(b.orientation.z());
+  }
+  for (int k = 0; k < 3; ++k) r.root_position.push_back(root.position[k]);
+  r.root_orientation.push_back(root.orientation.w());
+  r.root_orientation.push_back(root.orientation.x());
+  r.root_orientation.push_back(root.orientation.y());
+  r.root_orientation.push_back(root.orientation.z());
+  r.heading.push_back(heading_angle(root.orientation));
+#ifdef LOCOTEST_TMP_CTRL
+  if (s.controller) {
+    r.stance.push_back(s.controller->stance());
+    r.phase.push_back(s.controller->phase());
+    r.cycle.push_back(s.controller->cycle());
+  } else {
+    r.stance.push_back(-1);
+    r.phase.push_back(0.0);
+    r.cycle.push_back(0);
+  }
+#else
+  r.stance.push_back(-1); r.phase.push_back(0.0); r.cycle.push_back(0);
+#endif
+  Vec3 f[2] = {Vec3::Zero(), Vec3::Zero()};
+  for (const Contact& ct : engine_->contacts(s.engine_id)) {
+    // walk up to the foot this body belongs to (toes count with their foot)
+    int b = ct.body;
+    while (b >= 0 && b != s.foot_left && b != s.foot_right) {
+      const int pj = s.model.bodies[b].parent_joint;
+      b = pj < 0 ? -1 : s.model.joints[pj].parent;
+    }
+    if (b >= 0) f[b == s.foot_left ? 0 : 1] += ct.force;
+  }
+  for (int side = 0; side < 2; ++side)
+    for (int k = 0; k < 3; ++k) r.grf.push_back(f[side][k]);
+  r.next_time += 1.0 / r.hz;
+}
+
+uint64_t World::state_hash() const {
+  uint64_t h = 1469598103934665603ULL;
+  auto mix = [&h](const double* d, size_t n) {
+    const unsigned char* p = reinterpret_cast<const unsigned char*>(d);
+    for (size_t i = 0; i < n * sizeof(double); ++i) {
+      h ^= p[i];
+      h *= 1099511628211ULL;
+    }
+  };
+  for (const auto& s : chars_)
+    for (const auto& b : s.state) {
+      const double v[13] = {b.position.x(),    b.position.y(),    b.position.z(),    b.orientation.w(), b.orientation.x(),
+                            b.orientation.y(), b.orientation.z(), b.velocity.x(),    b.velocity.y(),    b.velocity.z(),
+                            b.angular_velocity.x(), b.angular_velocity.y(), b.angular_velocity.z()};
+      mix(v, 13);
+    }
+  return h;
+}
+
+}  // namespace locotest

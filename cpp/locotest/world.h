@@ -1,0 +1,142 @@
+// A World owns one engine, its characters, their controllers and recorders, and the stepping loop.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "locotest/core/character_model.h"
+#include "locotest/engine/engine.h"
+
+namespace locotest {
+
+class WalkController;
+struct ControllerSpec;
+
+/// One recording of a character, sampled at a fixed rate. Frames are appended into buffers reserved
+/// ahead of each run, so the stepping loop does not allocate.
+struct Recording {
+  int character = 0;
+  double hz = 30;
+  size_t n_bodies = 0;
+  double next_time = 0;
+  std::vector<double> time;           // (frames,)
+  std::vector<double> com_world;      // (frames, bodies, 3)
+  std::vector<double> com_root;       // (frames, bodies, 3), pelvis position and heading frame
+  std::vector<double> orientation;    // (frames, bodies, 4) wxyz
+  std::vector<double> root_position;  // (frames, 3)
+  std::vector<double> root_orientation;  // (frames, 4) wxyz
+  std::vector<double> heading;        // (frames,)
+  std::vector<int> stance;            // (frames,) 0 left, 1 right, -1 no controller
+  std::vector<double> phase;          // (frames,)
+  std::vector<int> cycle;             // (frames,)
+  std::vector<double> grf;            // (frames, 2, 3): ground force on left foot+toes, right foot+toes
+  size_t frames() const { return time.size(); }
+  void reserve(size_t extra);
+};
+
+struct Push {
+  int body = 0;
+  Vec3 force = Vec3::Zero();
+  Vec3 torque = Vec3::Zero();
+  long steps_left = 0;
+};
+
+struct CharacterSlot {
+  CharacterModel model;
+  int engine_id = 0;
+  std::vector<BodyState> state;  // mirror of the engine's bodies after the last step
+  std::vector<Vec3> torques;     // joint torques applied in the last step
+  std::vector<Vec3> extra_torques;  // constant user joint torques, added every step
+  bool has_extra_torques = false;
+  std::unique_ptr<WalkController> controller;
+  // a plain PD hold of every joint towards target rotations (tests, ragdoll experiments)
+  bool hold = false;
+  std::vector<Vec3> hold_kp, hold_kd;  // per joint, per child-frame axis
+  std::vector<Quat> hold_target;
+  std::vector<Push> pushes;
+  double fall_time = -1;
+  int foot_left = -1, foot_right = -1;
+  CharacterSlot();
+  ~CharacterSlot();
+  CharacterSlot(CharacterSlot&&) noexcept;
+  CharacterSlot& operator=(CharacterSlot&&) noexcept;
+};
+
+class World {
+ public:
+  /// @throws std::invalid_argument for an unknown engine, a bad dt or a bad option
+  World(const std::string& engine, double dt, const OptionMap& options = {});
+  ~World();
+
+  const std::string& engine_name() const { return engine_name_; }
+  const EngineInfo& engine_info() const { return engine_->info(); }
+  OptionMap options() const { return engine_->options(); }
+  double dt() const { return dt_; }
+  double time() const { return time_; }
+  long steps_taken() const { return steps_; }
+
+  /// Adds a character. With `position` the pose is moved so that the root CM is there.
+  /// `use_start_state` picks the character file's start state when it has one, else the identity pose.
+  int add_character(const CharacterModel& model, const std::optional<Vec3>& position, double heading,
+                    bool use_start_state);
+  void set_controller(int c, const ControllerSpec& spec);
+  WalkController* controller(int c);
+  size_t n_characters() const { return chars_.size(); }
+  const CharacterSlot& character(int c) const;
+
+  void fix_root(int c, bool fixed);
+  /// Holds every joint towards a target rotation (identity if `targets` is empty) with a PD whose
+  /// gains follow the inertia the joint carries: kp = I w^2, kd = 2 zeta I w per child-frame axis, where I is
+  /// the diagonal of the subtree's inertia tensor about the joint in the identity pose, w the natural frequency (rad/s), zeta the damping ratio;
+  /// kd is capped at 0.25 I_body / dt (I_body: the smaller own inertia of parent and child) to stay stable.
+  void hold_pose(int c, double frequency, double damping_ratio, const std::vector<Quat>& targets);
+  void release_pose(int c);
+  void set_joint_torques(int c, const std::vector<Vec3>& tau);  // constant, world frame; empty clears
+  void set_state(int c, const std::vector<BodyState>& bodies);
+  void push(int c, int body, const Vec3& force, const Vec3& torque, double duration);
+
+  /// Advances n steps. `interrupt` is called every `every` steps (Ctrl-C, progress); it may throw.
+  /// @throws SimulationDiverged when a state becomes non-finite or a body exceeds max_speed.
+  void step(long n, const std::function<void()>& interrupt = {}, long every = 2000);
+  /// Runs for a duration; with stop_on_fall, stops at the step where any character has fallen.
+  /// @returns the number of steps taken
+  long run(double seconds, bool stop_on_fall, const std::function<void()>& interrupt = {}, long every = 2000);
+
+  /// Contacts of the last step on character c (the ones its controller sees at the next step).
+  const std::vector<Contact>& contacts(int c) const { return engine_->contacts(character(c).engine_id); }
+
+  bool fallen(int c) const { return character(c).fall_time >= 0; }
+  double fall_time(int c) const { return character(c).fall_time; }
+
+  int record(int c, double hz);
+  Recording& recording(int r);
+  void stop_recording(int r);
+
+  /// FNV-1a over the raw bytes of every body state, in character and body order.
+  uint64_t state_hash() const;
+  /// Throws if a previous failure left the world unusable.
+  void check_usable() const;
+
+  double max_speed = 100.0;     ///< a body faster than this (m/s) is a blow-up
+  double fall_height = 0.35;    ///< a root CM below this height (m) is a fall
+
+ private:
+  void one_step();
+  void sample(Recording& r);
+  void reserve_recordings(long steps);
+
+  std::string engine_name_;
+  double dt_;
+  std::unique_ptr<Engine> engine_;
+  std::vector<CharacterSlot> chars_;
+  std::vector<Recording> recordings_;
+  std::vector<bool> recording_active_;
+  double time_ = 0;
+  long steps_ = 0;
+  std::string poisoned_;
+};
+
+}  // namespace locotest

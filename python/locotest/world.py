@@ -1,0 +1,303 @@
+"""The Python face of a simulation: ``World``, its characters, controllers and recordings."""
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from . import _core
+from .data import character_path, controller_path
+
+
+class Recording:
+    """A character's motion sampled at a fixed rate while the world steps.
+
+    Every array is a fresh numpy copy of the frames recorded so far:
+    ``time`` (frames,) s; ``com_world`` and ``com_root`` (frames, bodies, 3) m, every link's centre of mass
+    in the world and in the character root frame (pelvis position, heading rotation); ``orientations``
+    (frames, bodies, 4) wxyz; ``root_position`` (frames, 3); ``root_orientation`` (frames, 4);
+    ``heading`` (frames,) rad; ``stance`` (frames,) 0 left / 1 right / -1 no controller; ``phase``
+    (frames,); ``cycle`` (frames,) completed steps; ``grf`` (frames, 2, 3) N, ground force on the left
+    and right foot (toes included).
+    """
+
+    _FIELDS = ("time", "com_world", "com_root", "orientations", "root_position", "root_orientation",
+               "heading", "stance", "phase", "cycle", "grf")
+
+    def __init__(self, world: "World", core_id: int, character: int, hz: float):
+        self._world = world
+        self._id = core_id
+        self.character = character
+        self.hz = hz
+        self.body_names = world.body_names(character)
+        self.height = world.character_height(character)
+        self._cache: dict[str, np.ndarray] | None = None
+        self._cache_key = None
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        key = (self._world._core_id, self._world.steps_taken)
+        if self._cache is None or self._cache_key != key:
+            if self._world._core_id != self._core_world_id:
+                raise RuntimeError("this recording belongs to a world that has been reset")
+            self._cache = self._world._core.recording_arrays(self._id)
+            self._cache_key = key
+        return self._cache
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        if name in Recording._FIELDS:
+            return self._arrays()[name]
+        raise AttributeError(name)
+
+    def stop(self) -> None:
+        """Stops sampling; the frames so far stay readable."""
+        self._world._core.stop_recording(self._id)
+
+    def __len__(self) -> int:
+        return len(self._arrays()["time"])
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return dict(self._arrays())
+
+
+class Controller:
+    """The walking controller of one character: style parameters (read/write) and FSM state (read-only)."""
+
+    def __init__(self, world: "World", character: int):
+        self._world = world
+        self._character = character
+
+    def _c(self):
+        return self._world._core.controller(self._character)
+
+    def __getattr__(self, name: str):
+        return getattr(self._c(), name)
+
+    def __setattr__(self, name: str, value):
+        if name.startswith("_"):
+            object.__setattr__(self, name, value)
+        else:
+            setattr(self._c(), name, value)
+
+    def __repr__(self) -> str:
+        c = self._c()
+        return (f"Controller(speed={c.speed}, cycle_duration={c.cycle_duration}, step_width={c.step_width}, "
+                f"heading={c.heading}, stance={c.stance!r}, phase={c.phase:.3f}, cycle={c.cycle})")
+
+
+@dataclass
+class RunResult:
+    """What a run did: simulated seconds, steps, and which characters fell (and when)."""
+
+    seconds: float
+    steps: int
+    fell: dict[int, float] = field(default_factory=dict)
+
+    @property
+    def any_fell(self) -> bool:
+        return bool(self.fell)
+
+
+def _check_int(value, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{what} must be an integer, got {type(value).__name__}")
+    return int(value)
+
+
+class World:
+    """One physics engine with its characters.
+
+    Args:
+        engine: an engine name from ``locotest.engines()``, e.g. ``"ode"`` or ``"ode-quick"``.
+        dt: the fixed time step in seconds (the original's is 0.0005).
+        **options: the engine's own settings (``World(...).options`` lists them with their defaults).
+
+    Raises:
+        ValueError: an unknown engine (the message lists the available ones), a bad dt, an unknown option.
+    """
+
+    def __init__(self, engine: str = "ode", dt: float = 0.0005, **options: Any):
+        if not isinstance(engine, str):
+            raise TypeError(f"engine must be a string, got {type(engine).__name__}")
+        if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
+            raise TypeError(f"dt must be a number of seconds, got {type(dt).__name__}")
+        self._engine = engine
+        self._dt = float(dt)
+        self._options = dict(options)
+        self._spawns: list[dict[str, Any]] = []
+        self._core_id = 0
+        self._new_core()
+
+    def _new_core(self) -> None:
+        self._core = _core.World(self._engine, self._dt, self._options)
+        self._core_id += 1
+
+    # -- properties ----------------------------------------------------------------------------------
+    @property
+    def engine(self) -> str:
+        return self._core.engine
+
+    @property
+    def dt(self) -> float:
+        return self._core.dt
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the start (or the last reset)."""
+        return self._core.time
+
+    @property
+    def steps_taken(self) -> int:
+        return self._core.steps_taken
+
+    @property
+    def options(self) -> dict[str, Any]:
+        """Every engine option in force, defaults included."""
+        return dict(self._core.options)
+
+    @property
+    def engine_info(self) -> dict[str, str]:
+        return dict(self._core.engine_info)
+
+    @property
+    def n_characters(self) -> int:
+        return self._core.n_characters
+
+    # -- building --------------------------------------------------------------------------------------
+    def add_character(self, name: str = "instant", position: Sequence[float] | None = None, heading: float = 0.0,
+                      controller: str | None = None, start: str = "default") -> int:
+        """Adds a character and returns its handle.
+
+        Args:
+            name: a shipped character (``"instant"``, ``"bipv3"``) or a path to a character file.
+            position: where the root's centre of mass goes (m, world); default: the reference pose's own
+                place, standing on the ground (bipv3: its recorded walking state; instant: its construction pose).
+            heading: rotation about +y (rad); 0 faces +z.
+            controller: a walking style (``"normal"``, ...) or a path to a controller file; None for a ragdoll.
+            start: ``"default"`` (the character file's start state if it has one) or ``"identity"`` (the
+                identity pose, every orientation identity, at rest).
+
+        Raises:
+            ValueError: unknown character or style, a malformed file (the message names file and field).
+        """
+        if start not in ("default", "identity"):
+            raise ValueError(f"start must be 'default' or 'identity', got {start!r}")
+        spawn = dict(name=name, position=None if position is None else [float(v) for v in position],
+                     heading=float(heading), controller=controller, start=start)
+        if spawn["position"] is not None and len(spawn["position"]) != 3:
+            raise ValueError(f"position must have 3 components, got {len(spawn['position'])}")
+        handle = self._spawn(spawn)
+        self._spawns.append(spawn)
+        return handle
+
+    def _spawn(self, s: dict[str, Any]) -> int:
+        path = character_path(s["name"])
+        ctl_path = controller_path(s["controller"]) if s["controller"] is not None else None
+        h = self._core.add_character(path, s["position"], s["heading"], s["start"] == "default")
+        if ctl_path is not None:
+            self._core.set_controller(h, ctl_path)
+        return h
+
+    def reset(self) -> None:
+        """Back to time 0: a fresh engine world with the same characters, controllers and start poses.
+
+        Recordings taken before the reset stay readable only through their own arrays copies."""
+        self._new_core()
+        for s in self._spawns:
+            self._spawn(s)
+
+    def controller(self, character: int) -> Controller:
+        """The walking controller of a character (ValueError if it has none)."""
+        if self._core.controller(_check_int(character, "character")) is None:
+            raise ValueError(f"character {character} has no controller")
+        return Controller(self, character)
+
+    # -- stepping ----------------------------------------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        """Advances n steps of dt in C++ (the GIL is released; Ctrl-C is honoured every 2000 steps).
+
+        Raises:
+            ValueError: n < 0.
+            SimulationDivergedError: a state became non-finite or a body exceeded ``max_speed``.
+        """
+        self._core.step(_check_int(n, "n"))
+
+    def run(self, seconds: float, stop_on_fall: bool = False, progress: bool = False) -> RunResult:
+        """Runs for ``seconds`` of simulated time; says which characters fell.
+
+        Args:
+            seconds: simulated duration.
+            stop_on_fall: stop at the step where any character falls.
+            progress: show a tqdm bar (one tick per simulated second).
+        """
+        if isinstance(seconds, bool) or not isinstance(seconds, numbers.Real) or not math.isfinite(seconds) \
+                or seconds < 0:
+            raise ValueError(f"seconds must be a finite number >= 0, got {seconds!r}")
+        t0 = self.time
+        steps = 0
+        if progress:
+            from tqdm.auto import tqdm
+            whole = int(seconds)
+            with tqdm(total=whole + (1 if seconds > whole else 0), unit="s", desc=f"{self.engine} run") as bar:
+                remaining = float(seconds)
+                while remaining > 1e-12:
+                    chunk = min(1.0, remaining)
+                    steps += self._core.run(chunk, stop_on_fall)
+                    remaining -= chunk
+                    bar.update(1)
+                    if stop_on_fall and any(self.fallen(c) for c in range(self.n_characters)):
+                        break
+        else:
+            steps = self._core.run(float(seconds), stop_on_fall)
+        fell = {c: self.fall_time(c) for c in range(self.n_characters) if self.fallen(c)}
+        return RunResult(seconds=self.time - t0, steps=steps, fell=fell)
+
+    # -- perturbations and recording ------------------------------------------------------------------
+    def push(self, character: int, body: str | int = "torso", force: Sequence[float] = (0, 0, 0),
+             duration: float = 0.2, torque: Sequence[float] = (0, 0, 0)) -> None:
+        """A constant force (N, world frame) at a body's centre of mass, from now for ``duration`` seconds."""
+        self._core.push(character, self._body_index(character, body), [float(v) for v in force],
+                        [float(v) for v in torque], float(duration))
+
+    def record(self, character: int, hz: float = 30.0) -> Recording:
+        """Starts recording a character at ``hz`` frames per second (the first frame is now)."""
+        rid = self._core.record(_check_int(character, "character"), float(hz))
+        rec = Recording(self, rid, character, float(hz))
+        rec._core_world_id = self._core_id
+        return rec
+
+    def fallen(self, character: int) -> bool:
+        """Whether the character has fallen: its root CM went below ``fall_height`` (0.35 m) or a body
+        other than the feet and toes touched the ground (the criterion of the original's measurements)."""
+        return self._core.fallen(character)
+
+    def fall_time(self, character: int) -> float | None:
+        """Simulated time of the fall, or None if the character has not fallen."""
+        t = self._core.fall_time(character)
+        return None if t < 0 else t
+
+    # -- state access ----------------------------------------------------------------------------------
+    def _body_index(self, character: int, body: str | int) -> int:
+        names = self.body_names(character)
+        if isinstance(body, str):
+            if body not in names:
+                raise ValueError(f"unknown body '{body}'; this character has: {', '.join(names)}")
+            return names.index(body)
+        return _check_int(body, "body")
+
+    def __getattr__(self, name: str):
+        # state accessors and settings of the core (body_positions, joint_angles, max_speed, ...)
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return getattr(self._core, name)
+
+    def __setattr__(self, name: str, value):
+        if name in ("max_speed", "fall_height"):
+            setattr(self._core, name, value)
+        else:
+            object.__setattr__(self, name, value)
+
+    def __repr__(self) -> str:
+        return f"World(engine={self.engine!r}, dt={self.dt}, characters={self.n_characters}, time={self.time:.4f})"

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Installs what locotest needs on a fresh Debian machine: the system packages (apt-get, only when one
+# is missing), a virtual environment in .venv and the package itself. Safe to run again.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+DEBS="g++ pkg-config libode-dev libbullet-dev libeigen3-dev nlohmann-json3-dev"
+missing=""
+for p in $DEBS; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"
+done
+if [ -n "$missing" ]; then
+  echo "locotest: installing Debian packages:$missing"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq $missing
+fi
+
+PY=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  echo "locotest: creating .venv"
+  "$PY" -m venv .venv
+fi
+.venv/bin/python -m pip install -q --upgrade pip
+# build requirements live in the venv so the build directory can be reused between installs
+.venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.12" "mujoco==3.3.7" cmake ninja
+.venv/bin/python -m pip install -q --no-build-isolation ".[${LOCOTEST_EXTRAS:-test}]"
