@@ -1,0 +1,1032 @@
+#include "locotest/controller/walk_controller.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "locotest/controller/control_math.h"
+
+namespace locotest {
+namespace {
+
+// built-in constants of the original core and behaviour layer (CONTROLLER.md 5-12)
+constexpr double kBehaviourDt = 0.0005;  // Q13: the behaviour layer is always told this dt
+constexpr double kLookAhead = 0.001;     // Q13: IK and swing-estimate look-ahead, a time and a phase step
+// 5: finite-state machine
+constexpr double kMinTransitionPhase = 0.5;
+constexpr double kMinSwingFootForce = 20.0;
+constexpr double kWeightRatioEps = 1e-10;
+// 8.1-8.3: inverted-pendulum step and its adjustments
+constexpr double kSpeedStepDivisor = 20.0;
+constexpr double kLegLength = 1.0, kStepClampFraction = 0.4;
+constexpr double kMinStepWidth = 0.01;
+constexpr Knot kWidthOffsetCurve[2] = {{0.05, 0.0}, {0.075, 0.5}};
+// 8.4-8.5: blending from the start position and leg-crossing avoidance
+constexpr double kSwingStartRefreshPhase = 0.01;
+constexpr double kCrossingMaxPhase = 0.8, kCrossingMaxPanic = 0.5, kCrossingDistance = 0.02;
+constexpr double kViaMedialOffset = 0.05, kSafetyRayLength = 100.0, kViaD2Floor = 1e-4, kViaD2Add = 0.001;
+// 8.6: swing height curve and IK
+constexpr double kAnkleBaseHeight = 0.04, kSwingMidAboveBase = 0.11, kSwingEndHeight = 0.05;
+constexpr double kIkOmegaClamp = 5.0;
+// 9.3-9.4: virtual force and the stance-ankle filter
+constexpr double kVfSagittalVelocityGain = 30.0, kVfCoronalPositionGain = 20.0, kVfCoronalVelocityGain = 9.0;
+constexpr double kVfClampX = 100.0, kVfClampZ = 60.0;
+constexpr double kVfPelvisLowerbackFactor = 0.5, kVfLowerbackTorsoFactor = 0.3;
+constexpr double kAnklePhaseMin = 0.2, kAnklePhaseMax = 0.8, kAnkleOpposingOmega = 0.2, kAnkleMaxOmega = 1.0;
+constexpr double kAnkleZClamp = 20.0;
+// 11: rate limit
+constexpr double kRateLimit = 2000.0;
+// 12.4-12.5: panic
+constexpr double kPanicSagittalInner = 0.3, kPanicSagittalOuter = 0.4;
+constexpr double kPanicCoronalInner = 0.2, kPanicCoronalOuter = 0.3;
+constexpr double kPanicHeight = 0.05;
+// 12.2: upper-body pose multipliers (sagittal, coronal, twist) for root, pelvis_lowerback, lowerback_torso,
+// torso_head, written into components 2 (x), 1 (z) and 0 (y)
+constexpr double kPoseMultipliers[4][3] = {{1.0, 1.0, 0.0}, {1.5, 1.5, 1.5}, {2.5, 2.5, 1.0}, {3.0, 1.0, 3.0}};
+constexpr const char* kPoseJoints[4] = {"root", "pelvis_lowerback", "lowerback_torso", "torso_head"};
+// 12.6: turning
+constexpr double kTurnRate = 2.0;  // rad/s, times the behaviour dt
+constexpr double kTwistRateFactor = 4.0, kTwistClamp = 0.5, kHeadTwistFactor = 3.0;
+constexpr double kImmediateTurn = 1.0, kTurnDone = 0.2, kHeadingDeadband = 0.01;
+constexpr double kTurnSpeedMin = -0.5, kTurnSpeedMax = 0.6;
+constexpr double kBigTurn = 2.5, kBigTurnSpeedMin = -0.2, kBigTurnSpeedMax = 0.3;
+constexpr double kBadSide = 1.5, kBadSideTurn = 1.4, kBadSideVelocityFactor = 2.0;
+constexpr double kTooFastFactor = 1.5, kTooFastMinSpeed = 0.5, kDurationShrink = 0.99;
+constexpr double kTurnLeanSagittal = 0.01, kTurnLeanCoronalDivisor = 10.0;
+constexpr double kFootAnglePhaseOffset = 0.2, kVelocityBlendOffset = 0.3;
+
+const Vec3 kKneeAxisInThigh(-1.0, 0.0, 0.0);
+const Vec3 kDefaultLegPlaneNormal(-1.0, 0.0, 0.0);
+
+Quat yaw_quat(double a) { return axis_angle(a, Vec3::UnitY()); }
+
+double wrap_angle(double a) {
+  a = std::remainder(a, 2.0 * M_PI);
+  if (a <= -M_PI) a += 2.0 * M_PI;
+  return a;
+}
+
+Vec3 clamp_each(const Vec3& v, double lim) {
+  return Vec3(clampd(v.x(), -lim, lim), clampd(v.y(), -lim, lim), clampd(v.z(), -lim, lim));
+}
+
+// shortest distance between segments p1-q1 and p2-q2
+double segment_distance(const Vec3& p1, const Vec3& q1, const Vec3& p2, const Vec3& q2) {
+  constexpr double eps = 1e-12;
+  const Vec3 d1 = q1 - p1, d2 = q2 - p2, r = p1 - p2;
+  const double a = d1.dot(d1), e = d2.dot(d2), f = d2.dot(r);
+  double s = 0.0, t = 0.0;
+  if (a <= eps && e <= eps) return r.norm();
+  if (a <= eps) {
+    t = clampd(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e <= eps) {
+      s = clampd(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2), denom = a * e - b * b;
+      s = denom != 0.0 ? clampd((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0.0) {
+        t = 0.0;
+        s = clampd(-c / a, 0.0, 1.0);
+      } else if (t > 1.0) {
+        t = 1.0;
+        s = clampd((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return ((p1 + d1 * s) - (p2 + d2 * t)).norm();
+}
+
+Vec3 flat(const Vec3& v) { return Vec3(v.x(), 0.0, v.z()); }
+
+void check_finite(double v, const char* what) {
+  if (!std::isfinite(v))
+    throw std::invalid_argument(std::string(what) + ": expected a finite number, got " + std::to_string(v));
+}
+
+}  // namespace
+
+WalkController::WalkController(const CharacterModel& model, const ControllerSpec& spec) {
+  const std::string where = "controller '" + spec.name + "' (" + spec.source + ") on character '" + model.name + "'";
+  auto fail = [&](const std::string& what) { throw std::invalid_argument(where + ": " + what); };
+
+  n_bodies_ = int(model.bodies.size());
+  n_joints_ = int(model.joints.size());
+  root_ = model.root;
+  style_name_ = spec.name;
+  if (root_ < 0 || root_ >= n_bodies_) fail("root body index " + std::to_string(root_) + " out of range");
+
+  // topology: every body but the root is the child of exactly one joint
+  mass_.resize(n_bodies_);
+  for (int b = 0; b < n_bodies_; ++b) {
+    mass_[b] = model.bodies[b].mass;
+    total_mass_ += mass_[b];
+  }
+  body_parent_joint_.assign(n_bodies_, -1);
+  parent_.resize(n_joints_);
+  child_.resize(n_joints_);
+  anchor_parent_.resize(n_joints_);
+  anchor_child_.resize(n_joints_);
+  for (int j = 0; j < n_joints_; ++j) {
+    const Joint& jt = model.joints[j];
+    if (jt.parent < 0 || jt.parent >= n_bodies_ || jt.child < 0 || jt.child >= n_bodies_)
+      fail("joint '" + jt.name + "' has a body index out of range");
+    if (jt.child == root_ || body_parent_joint_[jt.child] >= 0)
+      fail("body '" + model.bodies[jt.child].name + "' is the child of more than one joint (or the root)");
+    parent_[j] = jt.parent;
+    child_[j] = jt.child;
+    anchor_parent_[j] = jt.anchor_parent;
+    anchor_child_[j] = jt.anchor_child;
+    body_parent_joint_[jt.child] = j;
+  }
+  for (int b = 0; b < n_bodies_; ++b)
+    if (b != root_ && body_parent_joint_[b] < 0)
+      fail("body '" + model.bodies[b].name + "' is not attached by any joint");
+  // bubbling and gravity compensation walk towards the root through lower joint indices
+  for (int j = 0; j < n_joints_; ++j) {
+    const int up = body_parent_joint_[parent_[j]];
+    if (up >= j)
+      fail("joint '" + model.joints[j].name + "' comes before its parent joint; joints must be ordered parent first");
+  }
+
+  auto joint = [&](const std::string& name) {
+    const int j = model.joint_index(name);
+    if (j < 0) fail("the controller needs a joint named '" + name + "'");
+    return j;
+  };
+  const char* side_prefix[2] = {"l", "r"};
+  for (int s = 0; s < 2; ++s) {
+    const std::string p = side_prefix[s];
+    hip_[s] = joint(p + "Hip");
+    knee_[s] = joint(p + "Knee");
+    ankle_[s] = joint(p + "Ankle");
+    thigh_[s] = child_[hip_[s]];
+    shin_[s] = child_[knee_[s]];
+    foot_[s] = child_[ankle_[s]];
+    if (parent_[hip_[s]] != root_) fail("joint '" + p + "Hip' must attach the leg to the root body");
+    if (parent_[knee_[s]] != thigh_[s]) fail("joint '" + p + "Knee' must hang from the child of '" + p + "Hip'");
+    if (parent_[ankle_[s]] != shin_[s]) fail("joint '" + p + "Ankle' must hang from the child of '" + p + "Knee'");
+  }
+  pelvis_lowerback_ = joint("pelvis_lowerback");
+  lowerback_torso_ = joint("lowerback_torso");
+  lower_back_ = child_[pelvis_lowerback_];
+  torso_ = child_[lowerback_torso_];
+  if (parent_[pelvis_lowerback_] != root_) fail("joint 'pelvis_lowerback' must hang from the root body");
+  if (parent_[lowerback_torso_] != lower_back_)
+    fail("joint 'lowerback_torso' must hang from the child of 'pelvis_lowerback'");
+  for (int j = 0; j < n_joints_; ++j)
+    if (parent_[j] == root_) pelvis_joints_.push_back(j);
+  for (int s = 0; s < 2; ++s)
+    chain_mass_[s] = mass_[shin_[s]] + mass_[thigh_[s]] + mass_[root_] + mass_[lower_back_] + mass_[torso_];
+
+  // a foot is the ankle's child or any body below it (the toes), 3.7
+  foot_side_.assign(n_bodies_, -1);
+  for (int b = 0; b < n_bodies_; ++b)
+    for (int walk = b; walk != root_; walk = parent_[body_parent_joint_[walk]]) {
+      if (walk == foot_[0]) foot_side_[b] = 0;
+      if (walk == foot_[1]) foot_side_[b] = 1;
+      if (foot_side_[b] >= 0) break;
+    }
+
+  // gains: exactly the character's joints
+  root_gains_ = spec.root_gains;
+  gains_.resize(n_joints_);
+  for (int j = 0; j < n_joints_; ++j) {
+    auto it = spec.joint_gains.find(model.joints[j].name);
+    if (it == spec.joint_gains.end()) fail("no gains for joint '" + model.joints[j].name + "'");
+    gains_[j] = it->second;
+  }
+  for (const auto& kv : spec.joint_gains)
+    if (model.joint_index(kv.first) < 0) fail("gains name joint '" + kv.first + "', which the character does not have");
+
+  // trajectories, resolved for both stances
+  for (const JointTrajectory& t : spec.trajectories) {
+    Trajectory tr;
+    for (int s = 0; s < 2; ++s) {
+      if (t.joint == "root") {
+        tr.joint[s] = -1;
+      } else {
+        const std::string name = resolve_joint_name(t.joint, s);
+        tr.joint[s] = model.joint_index(name);
+        if (tr.joint[s] < 0)
+          fail("trajectory '" + t.joint + "' names joint '" + name + "', which the character does not have");
+      }
+    }
+    tr.frame = t.frame;
+    tr.strength = t.strength;
+    for (const TrajectoryComponent& c : t.components)
+      tr.components.push_back(Component{c.axis, c.reverse_on, c.base, c.d_scale, c.v_scale, c.feedback.has_value(),
+                                        c.feedback.value_or(LinearFeedback())});
+    tr.offset.assign(tr.components.size(), 0.0);
+    const int k = int(trajectories_.size());
+    if (t.joint == "root") root_traj_ = k;
+    if (t.joint == "STANCE_Knee") stance_knee_traj_ = k;
+    for (int i = 0; i < 4; ++i)
+      if (t.joint == kPoseJoints[i]) pose_traj_[i] = k;
+    trajectories_.push_back(std::move(tr));
+  }
+  delta_sagittal_ = spec.swing_delta_sagittal;
+  delta_coronal_ = spec.swing_delta_coronal;
+  delta_height_ = spec.swing_delta_height;
+  stance_hip_damping_ = spec.stance_hip_damping;
+  stance_hip_max_velocity_ = spec.stance_hip_max_velocity;
+  defaults_ = spec.defaults;
+  file_state_duration_ = spec.state_duration;
+
+  q_target_.assign(n_joints_, Quat::Identity());
+  omega_d_.assign(n_joints_, Vec3::Zero());
+  character_frame_.assign(n_joints_, 0);
+  tau_.assign(n_joints_, Vec3::Zero());
+  gravity_.assign(n_joints_, Vec3::Zero());
+  s_ = initial_state();
+}
+
+WalkControllerState WalkController::initial_state() const {
+  WalkControllerState s;
+  s.strength.assign(n_joints_, 1.0);
+  s.applied.assign(n_joints_, Vec3::Zero());
+  s.state_duration = file_state_duration_;
+  s.requests.speed = defaults_.speed;
+  s.requests.sideways_speed = defaults_.sideways_speed;
+  s.requests.cycle_duration = defaults_.cycle_duration;
+  s.requests.step_width = defaults_.step_width;
+  s.requests.heading = defaults_.heading;
+  s.requests.step_height = defaults_.step_height;
+  return s;
+}
+
+// ---------------------------------------------------------------------------------------------
+// start-up and setters
+
+void WalkController::reset(const BodyState* bodies) {
+  s_ = initial_state();
+  for (Trajectory& t : trajectories_) std::fill(t.offset.begin(), t.offset.end(), 0.0);
+
+  refresh(bodies);
+  request_heading(s_.requests.heading);
+  transition_plan(bodies);
+}
+
+void WalkController::set_speed(double v) {
+  check_finite(v, "speed");
+  s_.requests.speed = v;
+}
+void WalkController::set_sideways_speed(double v) {
+  check_finite(v, "sideways_speed");
+  s_.requests.sideways_speed = v;
+}
+void WalkController::set_heading(double psi) {
+  check_finite(psi, "heading");
+  s_.requests.heading = psi;
+  request_heading(psi);
+}
+void WalkController::set_step_width(double w) {
+  check_finite(w, "step_width");
+  if (w < 0) throw std::invalid_argument("step_width: expected a width >= 0 m, got " + std::to_string(w));
+  s_.requests.step_width = w;
+}
+void WalkController::set_cycle_duration(double t) {
+  check_finite(t, "cycle_duration");
+  if (!(t > 0)) throw std::invalid_argument("cycle_duration: expected a duration > 0 s, got " + std::to_string(t));
+  s_.requests.cycle_duration = t;
+}
+void WalkController::set_step_height(double h) {
+  check_finite(h, "step_height");
+  s_.requests.step_height = h;
+}
+void WalkController::set_upper_body_pose(double lean_sagittal, double lean_coronal, double twist) {
+  check_finite(lean_sagittal, "lean_sagittal");
+  check_finite(lean_coronal, "lean_coronal");
+  check_finite(twist, "twist");
+  s_.requests.lean_sagittal = lean_sagittal;
+  s_.requests.lean_coronal = lean_coronal;
+  s_.requests.twist = twist;
+}
+void WalkController::set_knee_bend(double angle) {
+  check_finite(angle, "knee_bend");
+  s_.requests.knee_bend = angle;
+}
+void WalkController::set_duck_foot(double angle) {
+  check_finite(angle, "duck_foot");
+  s_.requests.duck_foot = angle;
+}
+
+double WalkController::heading_now() const { return heading_angle(s_.heading_frame); }
+
+void WalkController::set_state(const WalkControllerState& s) {
+  if (int(s.strength.size()) != n_joints_ || int(s.applied.size()) != n_joints_)
+    throw std::invalid_argument("WalkController::set_state: expected " + std::to_string(n_joints_) +
+                                " joints in strength and applied, got " + std::to_string(s.strength.size()) + " and " +
+                                std::to_string(s.applied.size()));
+  if (s.stance != 0 && s.stance != 1)
+    throw std::invalid_argument("WalkController::set_state: stance must be 0 or 1, got " + std::to_string(s.stance));
+  if (!(s.state_duration > 0))
+    throw std::invalid_argument("WalkController::set_state: state_duration must be > 0");
+  s_ = s;
+}
+
+void WalkController::set_trace(WalkControllerTrace* trace) {
+  trace_ = trace;
+  if (trace_) trace_->resize(n_joints_);
+}
+
+// ---------------------------------------------------------------------------------------------
+// geometry helpers
+
+Vec3 WalkController::joint_position_from_parent(const BodyState* bodies, int j) const {
+  const BodyState& p = bodies[parent_[j]];
+  return p.position + rotate(p.orientation, anchor_parent_[j]);
+}
+
+Vec3 WalkController::joint_position_from_child(const BodyState* bodies, int j) const {
+  const BodyState& c = bodies[child_[j]];
+  return c.position + rotate(c.orientation, anchor_child_[j]);
+}
+
+// 1.4: character frame, whole-body COM, d and v
+void WalkController::refresh(const BodyState* bodies) {
+  s_.heading_frame = heading_of(bodies[root_].orientation);
+  Vec3 com = Vec3::Zero(), vel = Vec3::Zero();
+  for (int b = 0; b < n_bodies_; ++b) {
+    com += bodies[b].position * mass_[b];
+    vel += bodies[b].velocity * mass_[b];
+  }
+  s_.com = com / total_mass_;
+  s_.com_velocity = vel / total_mass_;
+  s_.d = rotate_inv(s_.heading_frame, s_.com - bodies[foot_[s_.stance]].position);
+  s_.v = rotate_inv(s_.heading_frame, s_.com_velocity);
+}
+
+// 4.5, 5: per-foot forces (toes included), heel/toe flags in the foot frame, stance weight ratio
+void WalkController::read_contacts(const BodyState* bodies, const Contact* contacts, int n) {
+  foot_force_[0] = foot_force_[1] = Vec3::Zero();
+  heel_[0] = heel_[1] = toe_[0] = toe_[1] = false;
+  for (int i = 0; i < n; ++i) {
+    const Contact& c = contacts[i];
+    if (c.body < 0 || c.body >= n_bodies_) continue;
+    const int side = foot_side_[c.body];
+    if (side < 0) continue;
+    foot_force_[side] += c.force;
+    const BodyState& foot = bodies[foot_[side]];
+    const double z = rotate_inv(foot.orientation, c.point - foot.position).z();
+    if (z < 0) heel_[side] = true;
+    if (z > 0) toe_[side] = true;
+  }
+  has_contacts_ = n > 0;
+  const int st = s_.stance;
+  const double fs = foot_force_[st].y(), fw = foot_force_[1 - st].y();
+  weight_ratio_ = std::abs(fs + fw) < kWeightRatioEps ? -1.0 : fs / (fs + fw);
+  if (trace_) {
+    WalkControllerTrace& t = *trace_;
+    t.n_contacts = n;
+    t.stance_foot_force = foot_force_[st];
+    t.swing_foot_force = foot_force_[1 - st];
+    t.stance_heel = heel_[st];
+    t.stance_toe = toe_[st];
+    t.swing_heel = heel_[1 - st];
+    t.swing_toe = toe_[1 - st];
+    t.weight_ratio = weight_ratio_;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// behaviour layer (12)
+
+void WalkController::set_pose_offsets(double lean_sagittal, double lean_coronal, double twist) {
+  const double sigma = s_.stance == 0 ? -1.0 : 1.0;
+  for (int i = 0; i < 4; ++i) {
+    if (pose_traj_[i] < 0) continue;
+    std::vector<double>& off = trajectories_[pose_traj_[i]].offset;
+    const double values[3] = {kPoseMultipliers[i][2] * twist * sigma, kPoseMultipliers[i][1] * lean_coronal * sigma,
+                              kPoseMultipliers[i][0] * lean_sagittal};
+    for (int c = 0; c < 3 && c < int(off.size()); ++c) off[c] = values[c];
+  }
+}
+
+// 12.4
+double WalkController::panic_level() const {
+  if (s_.turning) return 0.0;
+  const double vs = s_.desired_sagittal_speed, vc = s_.desired_coronal_speed;
+  return 0.5 * (fuzzy_range(s_.v.z(), vs - kPanicSagittalOuter, vs - kPanicSagittalInner, vs + kPanicSagittalInner,
+                            vs + kPanicSagittalOuter) +
+                fuzzy_range(s_.v.x(), vc - kPanicCoronalOuter, vc - kPanicCoronalInner, vc + kPanicCoronalInner,
+                            vc + kPanicCoronalOuter));
+}
+
+// 8.3: coronal step width; side effect: the coronal COM offset the virtual force tracks
+double WalkController::coronal_step(double step_x) {
+  const double width = s_.requests.step_width;
+  if (width < kMinStepWidth) return step_x;
+  const bool left = s_.stance == 0;
+  const double w = left ? -width / 2 : width / 2;
+  const double dx = s_.d.x(), vx = s_.v.x();
+  double p = left ? fuzzy_range(dx, 1.15 * w, 0.5 * w, 0.25 * w, -0.25 * w) + fuzzy_range(vx, 2 * w, w, -w, -1.5 * w)
+                  : fuzzy_range(dx, -0.25 * w, 0.25 * w, 0.5 * w, 1.15 * w) + fuzzy_range(vx, -1.5 * w, -w, w, 2 * w);
+  p = clampd(p, 0.0, 1.0);
+  const double offset = w * linear_interp(kWidthOffsetCurve, 2, std::abs(w));
+  s_.coronal_com_offset = (1 - p) * w;
+  return p * (step_x + offset) + (1 - p) * w;
+}
+
+// 8.5: does the straight swing path cross the stance foot's outward ray?
+bool WalkController::leg_crossing(const BodyState* bodies, const Vec3& step) const {
+  const int st = s_.stance;
+  const BodyState& stance_foot = bodies[foot_[st]];
+  const Vec3 final_pos = rotate(s_.heading_frame, step) + s_.com;
+  const Vec3 out = rotate(stance_foot.orientation, Vec3(st == 0 ? 1.0 : -1.0, 0.0, 0.0));
+  return segment_distance(flat(bodies[foot_[1 - st]].position), flat(final_pos), flat(stance_foot.position),
+                          flat(stance_foot.position + kSafetyRayLength * out)) < kCrossingDistance;
+}
+
+// 8.1-8.5: where the swing foot should be at `phase` (character frame, relative to `com`)
+Vec3 WalkController::swing_estimate(const BodyState* bodies, const Vec3& com, double phase, SwingEstimateTrace* tr) {
+  const int st = s_.stance;
+  const Vec3& v = s_.v;
+  const double h = std::abs(s_.com.y() - bodies[foot_[st]].position.y());
+  Vec3 step = ip_step(v, h);
+  if (tr) tr->ip_step_raw = step;
+  step.z() -= s_.desired_sagittal_speed / kSpeedStepDivisor;
+  if (tr) tr->after_speed_adjust = step;
+  step.x() = coronal_step(step.x());
+  if (tr) tr->after_coronal_width_adjust = step;
+  const double lim = kStepClampFraction * kLegLength;
+  step.x() = clampd(step.x(), -lim, lim);
+  step.z() = clampd(step.z(), -lim, lim);
+
+  const Vec3 initial = rotate_inv(s_.heading_frame, s_.swing_start - com);
+  const double t = clampd((1 - phase) * (1 - phase), 0.0, 1.0);
+  const double panic = panic_level();
+  const bool test = phase < kCrossingMaxPhase && panic < kCrossingMaxPanic;
+  const bool crossing = test && leg_crossing(bodies, step);
+  Vec3 result, via = Vec3::Zero();
+  if (crossing) {
+    // via point 5 cm medial of the stance foot; its phase from the distances to both ends (Q7 for C)
+    const BodyState& stance_foot = bodies[foot_[st]];
+    const Vec3 out = unit_or_zero(flat(rotate(stance_foot.orientation, Vec3(st == 0 ? 1.0 : -1.0, 0.0, 0.0))));
+    via = rotate_inv(s_.heading_frame, stance_foot.position - kViaMedialOffset * out - s_.com);
+    via.y() = 0.0;
+    Vec3 current = rotate_inv(s_.heading_frame, initial);
+    current.y() = 0.0;
+    const double d1 = (step - via).norm();
+    double d2 = (via - current).norm();
+    if (d2 < kViaD2Floor) d2 = d1 + kViaD2Add;
+    const double c = d1 / d2;
+    const double via_phase = (1 + phase * c) / (1 + c);
+    const double ts[3] = {0.0, via_phase, 1.0};
+    const Vec3 vs[3] = {initial, via, step};
+    result = catmull_rom3(ts, vs, 3, 1 - t);
+  } else {
+    result = step * (1 - t) + initial * t;
+  }
+  result.y() = 0.0;
+  if (tr) {
+    tr->com_used = com;
+    tr->phase_used = phase;
+    tr->ip_height = h;
+    tr->after_clamp = step;
+    tr->initial_offset = initial;
+    tr->blend_t = t;
+    tr->panic_level = panic;
+    tr->crossing_test_done = test;
+    tr->crossing_predicted = crossing;
+    tr->via_point = via;
+    tr->result = result;
+  }
+  return result;
+}
+
+// 12.2: the per-step plan, from the state the previous post-step refreshed
+void WalkController::behaviour_step(const BodyState* bodies) {
+  const int st = s_.stance, sw = 1 - st;
+  const double phase = s_.phase;
+  if (trace_) trace_->swing_start_before = s_.swing_start;
+  const bool refresh_start = phase <= kSwingStartRefreshPhase;
+  if (refresh_start) s_.swing_start = joint_position_from_child(bodies, ankle_[sw]);
+
+  const Vec3 now = swing_estimate(bodies, s_.com, phase, trace_ ? &trace_->estimate[0] : nullptr);
+  const Vec3 ahead = swing_estimate(bodies, s_.com + kLookAhead * s_.com_velocity, phase + kLookAhead,
+                                    trace_ ? &trace_->estimate[1] : nullptr);
+  s_.swing_sagittal = {Knot{phase, now.z()}, Knot{phase + kLookAhead, ahead.z()}};
+  s_.swing_coronal = {Knot{phase, now.x()}, Knot{phase + kLookAhead, ahead.x()}};
+
+  const WalkRequests& rq = s_.requests;
+  set_pose_offsets(rq.lean_sagittal, rq.lean_coronal, rq.twist);
+  if (stance_knee_traj_ >= 0 && !trajectories_[stance_knee_traj_].offset.empty())
+    trajectories_[stance_knee_traj_].offset[0] = rq.knee_bend;
+  s_.leg_plane_angle = st == 0 ? -rq.duck_foot : rq.duck_foot;
+  s_.desired_heading = s_.settled_heading;
+  s_.desired_sagittal_speed = rq.speed;
+  s_.desired_coronal_speed = rq.sideways_speed;
+  // 12.5 (flat ground: no unplanned-for height)
+  panic_height_ = kPanicHeight * (4 * phase - 4 * phase * phase) * panic_level();
+  if (s_.turning) turn_step();
+
+  if (trace_) {
+    WalkControllerTrace& t = *trace_;
+    t.swing_start = s_.swing_start;
+    t.swing_start_refreshed = refresh_start;
+    for (int i = 0; i < 2; ++i) {
+      t.swing_sagittal[i] = s_.swing_sagittal[i];
+      t.swing_coronal[i] = s_.swing_coronal[i];
+    }
+    for (int i = 0; i < 3; ++i) t.swing_height[i] = s_.swing_height[i];
+    t.coronal_com_offset = s_.coronal_com_offset;
+    t.panic_height = panic_height_;
+    t.unplanned_height = 0.0;
+    t.leg_plane_normal = rotate(yaw_quat(s_.leg_plane_angle), kDefaultLegPlaneNormal);
+    t.desired_heading = s_.desired_heading;
+    t.desired_sagittal_speed = s_.desired_sagittal_speed;
+    t.desired_coronal_speed = s_.desired_coronal_speed;
+    t.requested_step_width = rq.step_width;
+    t.requested_step_duration = rq.cycle_duration;
+    t.stance_hip_damping = stance_hip_damping_;
+    t.stance_hip_max_velocity = stance_hip_max_velocity_;
+    t.total_mass = total_mass_;
+  }
+}
+
+// 12.3: at every stance change (and once at start-up)
+void WalkController::transition_plan(const BodyState* bodies) {
+  const int sw = 1 - s_.stance;
+  s_.state_duration = s_.requests.cycle_duration;
+  s_.swing_start = bodies[foot_[sw]].position;
+  const double mid = kAnkleBaseHeight + kSwingMidAboveBase + s_.requests.step_height;
+  s_.swing_height = {Knot{0.0, kAnkleBaseHeight}, Knot{0.5, mid}, Knot{1.0, kSwingEndHeight}};
+  s_.swing_sagittal = {Knot{0.0, 0.0}, Knot{1.0, 0.0}};
+  s_.swing_coronal = {Knot{0.0, 0.0}, Knot{1.0, 0.0}};
+  if (s_.heading_pending) start_turn(s_.pending_heading);
+}
+
+// 12.6: a heading request
+void WalkController::request_heading(double psi) {
+  s_.turning = false;
+  s_.heading_pending = true;
+  s_.pending_heading = psi;
+  s_.turn_nominal_duration = s_.requests.cycle_duration;
+  const double delta = heading_angle(yaw_quat(psi) * s_.heading_frame.conjugate());
+  if (std::abs(delta) < kImmediateTurn) start_turn(psi);
+}
+
+void WalkController::start_turn(double psi) {
+  const Quat& h = s_.heading_frame;
+  if (!s_.turning) {
+    s_.body_twist = 0.0;
+    s_.turn_running = heading_angle(h);
+  }
+  s_.heading_pending = false;
+  s_.turning = true;
+  s_.turn_angle = heading_angle(yaw_quat(psi) * h.conjugate());
+  const double final_heading = wrap_angle(psi);
+  s_.turn_final = final_heading;
+  s_.turn_initial = heading_angle(h);
+  s_.turn_v0 = s_.com_velocity;
+  double vf = clampd(s_.requests.speed, kTurnSpeedMin, kTurnSpeedMax);
+  if (std::abs(s_.turn_angle) > kBigTurn) vf = clampd(vf, kBigTurnSpeedMin, kBigTurnSpeedMax);
+  s_.turn_vf = rotate(yaw_quat(final_heading), Vec3(0.0, 0.0, vf));
+  const bool left = s_.stance == 0;
+  if (((left && s_.turn_angle < -kBadSide) || (!left && s_.turn_angle > kBadSide)) && vf >= 0) {
+    // turning across the stance leg: go part of the way now, the rest at the next stance change
+    start_turn(s_.turn_initial + (left ? -kBadSideTurn : kBadSideTurn));
+    s_.turn_vf *= kBadSideVelocityFactor;
+    s_.heading_pending = true;
+    s_.pending_heading = final_heading;
+  }
+}
+
+void WalkController::turn_step() {
+  const Quat& h = s_.heading_frame;
+  const WalkRequests& rq = s_.requests;
+  const double speed = s_.v.norm();
+  // moving much faster than at the start and than the target velocity: shorten the steps
+  if (speed > kTooFastFactor * s_.turn_v0.norm() && speed > kTooFastFactor * s_.turn_vf.norm() &&
+      speed > kTooFastMinSpeed)
+    s_.state_duration *= kDurationShrink;
+  else
+    s_.state_duration = s_.turn_nominal_duration;
+  const double rate = kTurnRate * kBehaviourDt;
+  const Quat final_q = yaw_quat(s_.turn_final);
+  const double e_cur = heading_angle(h * final_q.conjugate());
+  const Quat twist_q = yaw_quat(kHeadTwistFactor * s_.body_twist);
+  const double e_twist = heading_angle(h * final_q.conjugate() * twist_q.conjugate());
+  const double e_des = heading_angle(final_q * yaw_quat(s_.turn_running).conjugate());
+  if (std::abs(e_des) > kHeadingDeadband) s_.turn_running += clampd(e_des, -rate, rate);
+  s_.body_twist += clampd(e_twist, -kTwistRateFactor * rate, kTwistRateFactor * rate);
+  s_.body_twist = clampd(s_.body_twist, -kTwistClamp, kTwistClamp);
+
+  const double duck0 = s_.stance == 0 ? -rq.duck_foot : rq.duck_foot;
+  const double t = clampd(s_.phase - kFootAnglePhaseOffset, 0.0, 1.0);
+  const double kappa = clampd(2 * (s_.turn_vf.norm() + 0.5), 0.0, 2.5);
+  s_.leg_plane_angle = (1 - t) * duck0 + t * (-s_.body_twist * kappa);
+  set_pose_offsets(rq.lean_sagittal + kTurnLeanSagittal, rq.lean_coronal - s_.body_twist / kTurnLeanCoronalDivisor,
+                   s_.body_twist);
+
+  if (std::abs(e_cur) < kTurnDone) {
+    s_.body_twist = 0.0;
+    s_.turn_running = s_.turn_final;
+    s_.settled_heading = s_.turn_final;
+    set_pose_offsets(rq.lean_sagittal, rq.lean_coronal, rq.twist);
+    s_.leg_plane_angle = rq.duck_foot;  // Q12: not mirrored for the stance
+    s_.desired_sagittal_speed = rq.speed;
+    s_.desired_coronal_speed = rq.sideways_speed;
+    s_.state_duration = s_.turn_nominal_duration;
+    s_.turning = false;
+  } else {
+    const double blend = s_.turn_angle != 0.0
+                             ? clampd(std::abs(e_cur / s_.turn_angle) - kVelocityBlendOffset, 0.0, 1.0)
+                             : 1.0;
+    const Vec3 vel = rotate_inv(h, blend * s_.turn_v0 + (1 - blend) * s_.turn_vf);
+    s_.desired_sagittal_speed = vel.z();
+    s_.desired_coronal_speed = vel.x();
+  }
+  s_.desired_heading = s_.turn_running;
+}
+
+// ---------------------------------------------------------------------------------------------
+// low-level controller
+
+// 6: targets of every joint and of the root at the current phase
+void WalkController::evaluate_targets() {
+  const int st = s_.stance;
+  const double phase = std::min(s_.phase, 1.0);
+  const Vec3& d = s_.d;
+  const Vec3& v = s_.v;
+  for (int j = 0; j < n_joints_; ++j) {
+    q_target_[j] = Quat::Identity();
+    omega_d_[j] = Vec3::Zero();
+    character_frame_[j] = 0;
+  }
+  root_target_ = Quat::Identity();
+  root_strength_ = 1.0;
+  bool swing_hip_has_trajectory = false;
+  for (const Trajectory& tr : trajectories_) {
+    Quat q = Quat::Identity();
+    for (size_t c = 0; c < tr.components.size(); ++c) {
+      const Component& comp = tr.components[c];
+      double scale = 1.0;
+      if (!comp.d_scale.empty()) scale *= linear_interp(comp.d_scale, d.z());
+      if (!comp.v_scale.empty()) scale *= linear_interp(comp.v_scale, v.z());
+      double theta = tr.offset[c];
+      if (!comp.base.empty()) theta += catmull_rom(comp.base, phase) * scale;
+      if ((st == 0 && comp.reverse_on == ReverseOn::kLeft) || (st == 1 && comp.reverse_on == ReverseOn::kRight))
+        theta = -theta;
+      if (comp.has_feedback) {
+        const LinearFeedback& f = comp.feedback;
+        theta += f.cd * clampd(d.dot(f.projection_axis), f.d_min, f.d_max) +
+                 f.cv * clampd(v.dot(f.projection_axis), f.v_min, f.v_max);
+      }
+      q = axis_angle(theta, comp.axis) * q;
+    }
+    const double strength = tr.strength.empty() ? 1.0 : catmull_rom(tr.strength, phase);
+    const int j = tr.joint[st];
+    if (j < 0) {
+      root_target_ = q;
+      root_strength_ = strength;
+    } else {
+      q_target_[j] = q;
+      character_frame_[j] = tr.frame == TargetFrame::kCharacter;
+      s_.strength[j] = strength;
+      if (j == hip_[1 - st]) swing_hip_has_trajectory = true;
+    }
+  }
+  if (trace_) {
+    WalkControllerTrace& t = *trace_;
+    t.heading_frame = s_.heading_frame;
+    t.heading_angle = heading_angle(s_.heading_frame);
+    t.com = s_.com;
+    t.com_velocity = s_.com_velocity;
+    t.d = d;
+    t.v = v;
+    t.phase_used = phase;
+    t.root_target = root_target_;
+    t.root_strength = root_strength_;
+    for (int j = 0; j < n_joints_; ++j) {
+      t.target_before_ik[j] = q_target_[j];
+      t.character_frame_before_ik[j] = character_frame_[j];
+      t.strength[j] = s_.strength[j];
+    }
+    // the original marks the swing hip as character-frame before its IK resets it (6.4)
+    if (swing_hip_has_trajectory) t.character_frame_before_ik[hip_[1 - st]] = 1;
+  }
+}
+
+// 8.6: swing-ankle target at phase t for a COM position
+Vec3 WalkController::swing_target(double t, const Vec3& com) const {
+  const double x = catmull_rom(s_.swing_coronal.data(), 2, t);
+  const double z = catmull_rom(s_.swing_sagittal.data(), 2, t);
+  Vec3 p = com + rotate(s_.heading_frame, Vec3(x, 0.0, z));
+  p.y() = catmull_rom(s_.swing_height.data(), 3, t) + panic_height_;
+  // Q6: the style deltas are world-axis offsets; the coronal one mirrors with the stance
+  const double sigma = s_.stance == 0 ? 1.0 : -1.0;
+  p += Vec3(sigma * catmull_rom(delta_coronal_, t), catmull_rom(delta_height_, t), catmull_rom(delta_sagittal_, t));
+  return p;
+}
+
+void WalkController::swing_leg_ik(const BodyState* bodies) {
+  const int sw = 1 - s_.stance;
+  const int hip = hip_[sw], knee = knee_[sw], ankle = ankle_[sw];
+  const double phase = std::min(s_.phase, 1.0);
+  const Vec3 now = swing_target(phase, s_.com);
+  const Vec3 future = swing_target(std::min(phase + kLookAhead, 1.0), s_.com + kLookAhead * s_.com_velocity);
+
+  const BodyState& pelvis = bodies[root_];
+  const Vec3& hip_anchor = anchor_parent_[hip];
+  const Vec3 p = rotate_inv(pelvis.orientation, now - pelvis.position);
+  const Vec3 u_hip = pelvis.velocity + pelvis.angular_velocity.cross(rotate(pelvis.orientation, hip_anchor));
+  const Vec3 p_future = rotate_inv(pelvis.orientation, future - kLookAhead * u_hip - pelvis.position);
+  const Vec3 normal = rotate(yaw_quat(s_.leg_plane_angle), kDefaultLegPlaneNormal);
+  const Vec3 thigh = anchor_parent_[knee] - anchor_child_[hip];
+  const Vec3 shin = anchor_parent_[ankle] - anchor_child_[knee];
+
+  Quat q_hip, q_knee, q_hip_next, q_knee_next;
+  two_link_ik(hip_anchor, p, normal, thigh, shin, kKneeAxisInThigh, &q_hip, &q_knee);
+  two_link_ik(hip_anchor, p_future, normal, thigh, shin, kKneeAxisInThigh, &q_hip_next, &q_knee_next);
+  const Vec3 omega_hip = clamp_each(2.0 * (q_hip_next * q_hip.conjugate()).vec() / kLookAhead -
+                                        rotate_inv(pelvis.orientation, pelvis.angular_velocity),
+                                    kIkOmegaClamp);
+  const Vec3 omega_knee = clamp_each(2.0 * (q_knee_next * q_knee.conjugate()).vec() / kLookAhead, kIkOmegaClamp);
+
+  q_target_[hip] = q_hip;
+  q_target_[knee] = q_knee;
+  omega_d_[hip] = omega_hip;
+  omega_d_[knee] = omega_knee;
+  character_frame_[hip] = character_frame_[knee] = 0;
+
+  if (trace_) {
+    WalkControllerTrace& t = *trace_;
+    t.swing_hip = hip;
+    t.swing_knee = knee;
+    t.target_now_world = now;
+    t.target_future_world = future;
+    const double sigma = s_.stance == 0 ? 1.0 : -1.0;
+    t.style_delta = Vec3(sigma * catmull_rom(delta_coronal_, phase), catmull_rom(delta_height_, phase),
+                         catmull_rom(delta_sagittal_, phase));
+    t.height_curve_value = catmull_rom(s_.swing_height.data(), 3, phase);
+    t.target_in_pelvis = p;
+    t.future_target_in_pelvis = p_future;
+    t.hip_point_velocity = u_hip;
+    t.hip_anchor = hip_anchor;
+    t.thigh_vector = thigh;
+    t.shin_vector = shin;
+    t.plane_normal = normal;
+    t.q_hip = q_hip;
+    t.q_knee = q_knee;
+    t.omega_hip = omega_hip;
+    t.omega_knee = omega_knee;
+  }
+}
+
+// 9.4: what of the virtual-force torque the stance ankle may take
+Vec3 WalkController::ankle_filter(const BodyState* bodies, const Vec3& tau) const {
+  const int st = s_.stance;
+  const BodyState& foot = bodies[foot_[st]];
+  Vec3 t = rotate_inv(foot.orientation, tau);
+  const Vec3 w = rotate_inv(foot.orientation, foot.angular_velocity);
+  if (!toe_[st] || s_.phase < kAnklePhaseMin || s_.phase > kAnklePhaseMax) t.x() = 0.0;
+  if ((w.z() < -kAnkleOpposingOmega && t.z() > 0) || (w.z() > kAnkleOpposingOmega && t.z() < 0)) t.z() = 0.0;
+  if (std::abs(w.z()) > kAnkleMaxOmega) t.z() = 0.0;
+  if (std::abs(w.x()) > kAnkleMaxOmega) t.x() = 0.0;
+  t.z() = clampd(t.z(), -kAnkleZClamp, kAnkleZClamp);
+  return rotate(foot.orientation, t);
+}
+
+// 9.3: desired COM force realised through the stance leg and lower back (Jacobian transpose)
+void WalkController::virtual_force(const BodyState* bodies) {
+  const int st = s_.stance;
+  const Vec3& d = s_.d;
+  const Vec3& v = s_.v;
+  const double ax = kVfCoronalPositionGain * (-d.x() + s_.coronal_com_offset) +
+                    kVfCoronalVelocityGain * (s_.desired_coronal_speed - v.x());
+  const double az = kVfSagittalVelocityGain * (s_.desired_sagittal_speed - v.z());
+  Vec3 f_char(total_mass_ * ax, 0.0, total_mass_ * az);
+  f_char.x() = clampd(f_char.x(), -kVfClampX, kVfClampX);
+  f_char.z() = clampd(f_char.z(), -kVfClampZ, kVfClampZ);
+  const Vec3 f = rotate(s_.heading_frame, f_char);
+
+  const int shin = shin_[st], thigh = thigh_[st];
+  const Vec3 a = joint_position_from_child(bodies, ankle_[st]);
+  const Vec3 k = joint_position_from_child(bodies, knee_[st]);
+  const Vec3 p = joint_position_from_child(bodies, hip_[st]);
+  const Vec3 l = joint_position_from_child(bodies, pelvis_lowerback_);
+  const Vec3 t = joint_position_from_child(bodies, lowerback_torso_);
+  const double mb = chain_mass_[st];
+  auto moment = [&](int b, const Vec3& origin) -> Vec3 { return mass_[b] * (bodies[b].position - origin); };
+  const Vec3 f1 =
+      (moment(shin, a) + moment(thigh, a) + moment(root_, a) + moment(lower_back_, a) + moment(torso_, a)) / mb;
+  const Vec3 f2 = (moment(thigh, k) + moment(root_, k) + moment(lower_back_, k) + moment(torso_, k)) / mb;
+  const Vec3 f3 = (moment(root_, p) + moment(lower_back_, p) + moment(torso_, p)) / mb;
+  const Vec3 f4 = (moment(lower_back_, l) + moment(torso_, l)) / mb;
+  const Vec3 f5 = moment(torso_, t) / mb;
+
+  const Vec3 ankle_raw = f1.cross(f);
+  const Vec3 ankle = ankle_filter(bodies, ankle_raw);
+  const Vec3 knee = f2.cross(f);
+  const Vec3 hip = f3.cross(f);
+  const Vec3 back = -kVfPelvisLowerbackFactor * f4.cross(f);
+  const Vec3 chest = -kVfLowerbackTorsoFactor * f5.cross(f);
+  tau_[ankle_[st]] += ankle;
+  tau_[knee_[st]] += knee;
+  tau_[hip_[st]] += hip;
+  tau_[pelvis_lowerback_] += back;
+  tau_[lowerback_torso_] += chest;
+  root_feedforward_ = -hip;
+
+  if (trace_) {
+    WalkControllerTrace& tr = *trace_;
+    tr.virtual_force_world = f;
+    tr.virtual_force_character = f_char;
+    tr.chain_mass = mb;
+    tr.stance_ankle_position = a;
+    tr.f1 = f1;
+    tr.ankle_torque_unfiltered = ankle_raw;
+    tr.ankle_torque_filtered = ankle;
+    tr.virtual_force_added[ankle_[st]] += ankle;
+    tr.virtual_force_added[knee_[st]] += knee;
+    tr.virtual_force_added[hip_[st]] += hip;
+    tr.virtual_force_added[pelvis_lowerback_] += back;
+    tr.virtual_force_added[lowerback_torso_] += chest;
+  }
+}
+
+// 10: root torque redistributed onto the hips, stance-hip damping, hip clamps
+void WalkController::root_control(const BodyState* bodies) {
+  const int st = s_.stance;
+  const int stance_hip = hip_[st], swing_hip = hip_[1 - st];
+  const BodyState& pelvis = bodies[root_];
+  const Quat target = yaw_quat(s_.desired_heading) * root_target_;
+  const Vec3 root_pd = pd_torque(pelvis.orientation, target, pelvis.angular_velocity, Vec3::Zero(), root_gains_, 1.0);
+  const Vec3 root = root_pd + root_feedforward_;
+  double strength = clampd(root_strength_, 0.0, 1.0);
+  if (weight_ratio_ < 0) strength = 0.0;
+  Vec3 attached = Vec3::Zero();
+  for (int j : pelvis_joints_) attached += tau_[j];
+  const Vec3 makeup = -attached - root;
+  const double r = weight_ratio_;
+  tau_[stance_hip] += r * strength * makeup;
+  tau_[swing_hip] += (1 - r) * strength * makeup;
+  const Vec3 stance_before_damping = tau_[stance_hip];
+
+  // Q9: the damping grows with the square of the relative velocity
+  Vec3 w = pelvis.angular_velocity - bodies[thigh_[st]].angular_velocity;
+  const double lambda = w.norm();
+  if (lambda > stance_hip_max_velocity_) w *= stance_hip_max_velocity_ / lambda;
+  const Vec3 damping = -stance_hip_damping_ * lambda * w;
+  tau_[stance_hip] += damping;
+
+  Vec3 in_thigh[2];
+  const int hips[2] = {stance_hip, swing_hip};
+  for (int i = 0; i < 2; ++i) {
+    const int j = hips[i];
+    const Quat& q = bodies[child_[j]].orientation;
+    Vec3 tc = rotate_inv(q, tau_[j]);
+    in_thigh[i] = tc;
+    for (int a = 0; a < 3; ++a) {
+      const double lim = gains_[j].scale[a] * gains_[j].torque_limit;
+      tc[a] = clampd(tc[a], -lim, lim);
+    }
+    tau_[j] = rotate(q, tc);
+  }
+
+  if (trace_) {
+    WalkControllerTrace& t = *trace_;
+    t.stance_hip = stance_hip;
+    t.swing_hip_joint = swing_hip;
+    t.root_strength_used = strength;
+    t.root_target_world = target;
+    t.root_pd_torque = root_pd;
+    t.root_torque = root;
+    t.makeup_torque = makeup;
+    t.stance_hip_before_damping = stance_before_damping;
+    t.swing_hip_before_clamp = rotate(bodies[child_[swing_hip]].orientation, in_thigh[1]);
+    t.stance_hip_damping_term = damping;
+    t.stance_hip_before_clamp = rotate(bodies[child_[stance_hip]].orientation, in_thigh[0]);
+    t.stance_hip_before_clamp_thigh = in_thigh[0];
+    t.swing_hip_before_clamp_thigh = in_thigh[1];
+    t.stance_hip_after_clamp = tau_[stance_hip];
+    t.swing_hip_after_clamp = tau_[swing_hip];
+  }
+}
+
+void WalkController::compute(const BodyState* bodies, const Contact* contacts, int n_contacts, Vec3* torques_out) {
+  const int st = s_.stance;
+  behaviour_step(bodies);
+  refresh(bodies);
+  read_contacts(bodies, contacts, n_contacts);
+  evaluate_targets();
+  swing_leg_ik(bodies);
+
+  // 7: PD torque of every joint, world frame
+  const Quat& h = s_.heading_frame;
+  for (int j = 0; j < n_joints_; ++j) {
+    const BodyState& p = bodies[parent_[j]];
+    const BodyState& c = bodies[child_[j]];
+    const Quat q_r = p.orientation.conjugate() * c.orientation;
+    Quat q_d;
+    Vec3 omega_r, omega_d;
+    if (character_frame_[j]) {
+      q_d = p.orientation.conjugate() * h * q_target_[j];
+      omega_r = rotate_inv(p.orientation, c.angular_velocity);
+      omega_d = Vec3::Zero();
+    } else {
+      q_d = q_target_[j];
+      omega_r = rotate_inv(p.orientation, c.angular_velocity - p.angular_velocity);
+      omega_d = omega_d_[j];
+    }
+    Quat q_err;
+    tau_[j] = rotate(p.orientation, pd_torque(q_r, q_d, omega_r, omega_d, gains_[j], s_.strength[j], &q_err));
+    if (trace_) {
+      PdTrace& t = trace_->pd[j];
+      t.character_frame = character_frame_[j];
+      t.q_r = q_r;
+      t.q_d = q_d;
+      t.omega_r = omega_r;
+      t.omega_d = omega_d;
+      t.q_err = q_err;
+      t.kp = gains_[j].kp;
+      t.kd = gains_[j].kd;
+      t.torque_limit = gains_[j].torque_limit;
+      t.scale = gains_[j].scale;
+      t.strength = s_.strength[j];
+      trace_->pd_torque[j] = tau_[j];
+    }
+  }
+
+  // 9.1: bubbling, except through the stance hip and stance knee
+  const int stance_hip = hip_[st], stance_knee = knee_[st], stance_ankle = ankle_[st];
+  for (int j = n_joints_ - 1; j >= 0; --j) {
+    if (j == stance_hip || j == stance_knee) continue;
+    if (parent_[j] == root_) continue;
+    tau_[body_parent_joint_[parent_[j]]] += tau_[j];
+  }
+  if (trace_) trace_->after_bubbling = tau_;
+
+  // 9.2: gravity compensation of every body below a non-stance-leg joint (Q10: the stance toes count)
+  for (int j = 0; j < n_joints_; ++j) gravity_[j] = Vec3::Zero();
+  for (int j = 0; j < n_joints_; ++j) {
+    if (j == stance_hip || j == stance_knee || j == stance_ankle) continue;
+    const int b = child_[j];
+    const Vec3 force(0.0, mass_[b] * kGravity, 0.0);
+    const Vec3& at = bodies[b].position;
+    for (int k = j;;) {
+      gravity_[k] -= (at - joint_position_from_parent(bodies, k)).cross(force);
+      if (parent_[k] == root_) break;
+      k = body_parent_joint_[parent_[k]];
+    }
+  }
+  for (int j = 0; j < n_joints_; ++j) tau_[j] += gravity_[j];
+  if (trace_) {
+    trace_->gravity_terms = gravity_;
+    trace_->after_gravity = tau_;
+    for (int j = 0; j < n_joints_; ++j) trace_->virtual_force_added[j] = Vec3::Zero();
+    trace_->virtual_force_applied = has_contacts_;
+  }
+
+  // 9.3 (Q14: any contact of the previous step switches it on)
+  root_feedforward_ = Vec3::Zero();
+  if (has_contacts_) virtual_force(bodies);
+  if (trace_) {
+    trace_->after_virtual_force = tau_;
+    trace_->root_feedforward = root_feedforward_;
+  }
+
+  root_control(bodies);
+  if (trace_) {
+    trace_->final_torque = tau_;
+    trace_->previous_applied = s_.applied;
+    trace_->has_previous_applied = s_.has_applied;
+  }
+
+  // 11: rate limit against the torques applied last step
+  for (int j = 0; j < n_joints_; ++j) {
+    Vec3 out = tau_[j];
+    if (s_.has_applied) out = s_.applied[j] + clamp_each(tau_[j] - s_.applied[j], kRateLimit);
+    s_.applied[j] = out;
+    torques_out[j] = out;
+  }
+  s_.has_applied = true;
+  if (trace_) trace_->applied = s_.applied;
+}
+
+void WalkController::post_step(const BodyState* bodies, const Contact* contacts, int n_contacts, double dt) {
+  if (!(dt > 0) || !std::isfinite(dt))
+    throw std::invalid_argument("WalkController::post_step: expected dt > 0 s, got " + std::to_string(dt));
+  s_.phase += dt / s_.state_duration;
+  const int sw = 1 - s_.stance;
+  double swing_force = 0.0;
+  for (int i = 0; i < n_contacts; ++i) {
+    const int b = contacts[i].body;
+    if (b >= 0 && b < n_bodies_ && foot_side_[b] == sw) swing_force += contacts[i].force.y();
+  }
+  const bool transition =
+      (s_.phase > kMinTransitionPhase && std::abs(swing_force) > kMinSwingFootForce) || s_.phase >= 1.0;
+  if (transition) {
+    s_.stance = sw;
+    s_.phase = 0.0;
+    ++s_.cycle;
+  }
+  refresh(bodies);
+  if (transition) transition_plan(bodies);
+}
+
+}  // namespace locotest

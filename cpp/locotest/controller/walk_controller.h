@@ -1,0 +1,226 @@
+// The generalized biped walking controller of Coros, Beaudoin & van de Panne (2010), as cartwheel-3d
+// runs it: a one-state-per-step FSM, style trajectories, swing-leg IK with inverted-pendulum foot
+// placement, PD tracking, gravity compensation, a virtual COM force and root control through the
+// stance hip, under a behaviour layer that turns speed / step / heading requests into settings.
+// Engine-neutral: it reads body states and contacts, and writes joint torques. Section numbers in
+// comments are those of the specification of the original (CONTROLLER.md); docs/controller_format.md
+// describes what users see.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "locotest/controller/controller_spec.h"
+#include "locotest/controller/controller_trace.h"
+#include "locotest/core/character_model.h"
+#include "locotest/core/contact.h"
+#include "locotest/core/math.h"
+
+namespace locotest {
+
+/// What the behaviour layer is asked for (CONTROLLER.md 12.1). Set through WalkController's setters.
+struct WalkRequests {
+  double speed = 0.0;           ///< desired sagittal COM speed, m/s
+  double sideways_speed = 0.0;  ///< desired coronal COM speed, m/s (+ = the character's left)
+  double cycle_duration = 0.6;  ///< duration of one step, s; applied at the next stance change
+  double step_width = 0.1;      ///< coronal step width, m; below 0.01 the width adjustment is off
+  double heading = 0.0;         ///< requested heading, rad about +y (a turn request, 12.6)
+  double step_height = 0.0;     ///< added to the swing height curve's middle knot, m
+  double lean_sagittal = 0.0, lean_coronal = 0.0, twist = 0.0;  ///< upper-body pose, rad
+  double knee_bend = 0.0;       ///< stance-knee offset, rad
+  double duck_foot = 0.0;       ///< swing-leg plane rotation (duck-footedness), rad
+};
+
+/// Every quantity a WalkController carries from one step to the next. state() / set_state() save and
+/// restore it exactly (and let tests put the controller into a recorded instant).
+struct WalkControllerState {
+  // finite-state machine (5)
+  int stance = 0;  ///< 0 left, 1 right
+  double phase = 0.0;
+  int cycle = 0;   ///< completed steps (stance changes)
+  double state_duration = 0.6;
+
+  // refreshed after every physics step (1.4): heading frame H, whole-body COM, d and v (character frame)
+  Quat heading_frame = Quat::Identity();
+  Vec3 com = Vec3::Zero(), com_velocity = Vec3::Zero(), d = Vec3::Zero(), v = Vec3::Zero();
+
+  // swing foot (8.4, 8.6)
+  Vec3 swing_start = Vec3::Zero();
+  std::array<Knot, 2> swing_sagittal{}, swing_coronal{};
+  std::array<Knot, 3> swing_height{};
+  double coronal_com_offset = 0.0;
+
+  // what the behaviour layer last wrote into the low-level controller (12.2)
+  double desired_heading = 0.0;
+  double desired_sagittal_speed = 0.0, desired_coronal_speed = 0.0;
+  double leg_plane_angle = 0.0;
+
+  // behaviour layer: requests and turning (12.1, 12.6)
+  WalkRequests requests;
+  double settled_heading = 0.0;  ///< final heading of the last completed turn
+  bool turning = false, heading_pending = false;
+  double pending_heading = 0.0;
+  double turn_final = 0.0, turn_running = 0.0, turn_initial = 0.0, turn_angle = 0.0, body_twist = 0.0;
+  Vec3 turn_v0 = Vec3::Zero(), turn_vf = Vec3::Zero();
+  double turn_nominal_duration = 0.6;
+
+  // per joint: strength last evaluated (a joint without a trajectory keeps it, 6.4), and the rate limit's memory (11)
+  std::vector<double> strength;
+  std::vector<Vec3> applied;
+  bool has_applied = false;
+};
+
+class WalkController {
+ public:
+  /// Binds a style to a character. The character must have the biped's joint names (lHip, rHip, lKnee,
+  /// rKnee, lAnkle, rAnkle, pelvis_lowerback, lowerback_torso) in a parent-before-child joint order.
+  /// @throws std::invalid_argument when a joint of the style is missing in the character, a joint of the
+  ///         character has no gains in the style, or a joint or body the controller needs is missing
+  WalkController(const CharacterModel& model, const ControllerSpec& spec);
+
+  /// Start-up (CONTROLLER.md 14 steps 5-6): left stance, phase 0, the style's default requests, one
+  /// transition plan. @param bodies n_bodies() states in the character's body order
+  void reset(const BodyState* bodies);
+
+  /// One control computation, before the physics step: behaviour plan, targets, IK, PD, bubbling,
+  /// gravity compensation, virtual force, root control, rate limit. Does not allocate.
+  /// @param bodies n_bodies() body states
+  /// @param contacts the contacts of the PREVIOUS physics step (empty before the first)
+  /// @param torques_out n_joints() world torques; the engine applies +tau to the parent, -tau to the child
+  void compute(const BodyState* bodies, const Contact* contacts, int n_contacts, Vec3* torques_out);
+
+  /// After the physics step: phase += dt / T, transition test with the new contacts, refresh of H, d, v,
+  /// and the behaviour's transition plan on a stance change. Does not allocate.
+  /// @throws std::invalid_argument if dt is not positive and finite
+  void post_step(const BodyState* bodies, const Contact* contacts, int n_contacts, double dt);
+
+  // behaviour-layer requests; each setter throws std::invalid_argument on a non-finite value
+  void set_speed(double v);
+  double speed() const { return s_.requests.speed; }
+  void set_sideways_speed(double v);
+  double sideways_speed() const { return s_.requests.sideways_speed; }
+  /// Requests a heading (rad about +y). Small turns (< 1 rad) start now, larger ones at the next stance change.
+  void set_heading(double psi);
+  double heading() const { return s_.requests.heading; }
+  void set_step_width(double w);  ///< @throws std::invalid_argument if w < 0
+  double step_width() const { return s_.requests.step_width; }
+  void set_cycle_duration(double t);  ///< @throws std::invalid_argument if t <= 0
+  double cycle_duration() const { return s_.requests.cycle_duration; }
+  void set_step_height(double h);
+  double step_height() const { return s_.requests.step_height; }
+  void set_upper_body_pose(double lean_sagittal, double lean_coronal, double twist);
+  void set_knee_bend(double angle);
+  void set_duck_foot(double angle);
+  const WalkRequests& requests() const { return s_.requests; }
+
+  double phase() const { return s_.phase; }
+  int stance() const { return s_.stance; }  ///< 0 left, 1 right
+  int cycle() const { return s_.cycle; }    ///< completed steps
+  double state_duration() const { return s_.state_duration; }
+  double heading_now() const;               ///< heading angle of the character frame H, rad
+  double desired_heading() const { return s_.desired_heading; }
+  bool turning() const { return s_.turning; }
+  const Vec3& com() const { return s_.com; }
+  const Vec3& d() const { return s_.d; }
+  const Vec3& v() const { return s_.v; }
+
+  int n_bodies() const { return n_bodies_; }
+  int n_joints() const { return n_joints_; }
+  const std::string& style_name() const { return style_name_; }
+  double total_mass() const { return total_mass_; }
+
+  WalkControllerState state() const { return s_; }
+  /// @throws std::invalid_argument if the per-joint vectors do not have n_joints() entries
+  void set_state(const WalkControllerState& s);
+
+  /// Attaches a trace that compute() fills (nullptr detaches). Not owned; resized here.
+  void set_trace(WalkControllerTrace* trace);
+
+ private:
+  struct Component {
+    Vec3 axis;
+    ReverseOn reverse_on;
+    std::vector<Knot> base, d_scale, v_scale;
+    bool has_feedback;
+    LinearFeedback feedback;
+  };
+  struct Trajectory {
+    int joint[2];  // per stance: joint index, or -1 for the root
+    TargetFrame frame;
+    std::vector<Knot> strength;
+    std::vector<Component> components;
+    std::vector<double> offset;  // per component, written by the behaviour layer
+  };
+
+  WalkControllerState initial_state() const;  // left stance, phase 0, the style's default requests
+
+  // behaviour layer (12)
+  void behaviour_step(const BodyState* bodies);
+  void transition_plan(const BodyState* bodies);
+  Vec3 swing_estimate(const BodyState* bodies, const Vec3& com, double phase, SwingEstimateTrace* tr);
+  double coronal_step(double step_x);
+  double panic_level() const;
+  bool leg_crossing(const BodyState* bodies, const Vec3& step) const;
+  void set_pose_offsets(double lean_sagittal, double lean_coronal, double twist);
+  void request_heading(double psi);
+  void start_turn(double psi);
+  void turn_step();
+
+  // low-level controller (5-11)
+  void refresh(const BodyState* bodies);
+  void read_contacts(const BodyState* bodies, const Contact* contacts, int n);
+  void evaluate_targets();
+  void swing_leg_ik(const BodyState* bodies);
+  Vec3 swing_target(double t, const Vec3& com) const;
+  void virtual_force(const BodyState* bodies);
+  Vec3 ankle_filter(const BodyState* bodies, const Vec3& tau) const;
+  void root_control(const BodyState* bodies);
+  Vec3 joint_position_from_parent(const BodyState* bodies, int j) const;
+  Vec3 joint_position_from_child(const BodyState* bodies, int j) const;
+
+  // character data, resolved once
+  int n_bodies_ = 0, n_joints_ = 0, root_ = 0;
+  std::string style_name_;
+  std::vector<double> mass_;
+  double total_mass_ = 0.0;
+  std::vector<int> parent_, child_, body_parent_joint_;
+  std::vector<Vec3> anchor_parent_, anchor_child_;
+  std::vector<int> foot_side_;  // per body: 0 left foot or its toes, 1 right, -1 other
+  int hip_[2], knee_[2], ankle_[2], thigh_[2], shin_[2], foot_[2];
+  int pelvis_lowerback_ = -1, lowerback_torso_ = -1, lower_back_ = -1, torso_ = -1;
+  std::vector<int> pelvis_joints_;  // joints whose parent is the root
+  double chain_mass_[2] = {0.0, 0.0};  // stance shin, thigh, pelvis, lower back, torso (9.3)
+
+  // style data, resolved once
+  PdGains root_gains_;
+  std::vector<PdGains> gains_;
+  std::vector<Trajectory> trajectories_;
+  int root_traj_ = -1, stance_knee_traj_ = -1;
+  int pose_traj_[4] = {-1, -1, -1, -1};  // root, pelvis_lowerback, lowerback_torso, torso_head
+  std::vector<Knot> delta_sagittal_, delta_coronal_, delta_height_;
+  double stance_hip_damping_ = 0.0, stance_hip_max_velocity_ = 0.0;
+  StyleDefaults defaults_;
+  double file_state_duration_ = 0.6;
+
+  // state carried between steps
+  WalkControllerState s_;
+
+  // per-step scratch, preallocated
+  std::vector<Quat> q_target_;
+  std::vector<Vec3> omega_d_;
+  std::vector<char> character_frame_;
+  std::vector<Vec3> tau_, gravity_;
+  Quat root_target_ = Quat::Identity();
+  double root_strength_ = 1.0;
+  double panic_height_ = 0.0;
+  Vec3 foot_force_[2];
+  bool heel_[2] = {false, false}, toe_[2] = {false, false};
+  double weight_ratio_ = -1.0;
+  Vec3 root_feedforward_ = Vec3::Zero();
+  bool has_contacts_ = false;
+
+  WalkControllerTrace* trace_ = nullptr;
+};
+
+}  // namespace locotest

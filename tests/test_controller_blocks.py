@@ -1,0 +1,113 @@
+"""The controller's building blocks against the reference values of the specification (CONTROLLER.md 18),
+which the original's own routines reproduce to the printed digits."""
+import math
+
+import pytest
+
+from locotest import _core
+
+ABS = 1e-9  # the reference values carry 9 decimals
+
+WALKING_SWING_ANKLE_X = [(0.0, 0.3), (0.3, 0.3), (0.4, 0.0), (1.0, -0.3)]
+WALKING_SWING_ANKLE_V_SCALE = [(-0.5, 2.0), (-0.1, 1.0), (0.0, 0.0), (0.1, 1.0), (0.5, 2.5), (1.0, 6.0), (1.1, 7.0),
+                               (1.5, 3.0)]
+
+
+@pytest.mark.parametrize("phase,value", [(0.1, 0.311111111), (0.35, 0.168750000), (0.7, -0.168750000)])
+def test_catmull_rom_walking_swing_ankle(phase, value):
+    assert _core._catmull_rom(WALKING_SWING_ANKLE_X, phase) == pytest.approx(value, abs=ABS)
+
+
+@pytest.mark.parametrize("v_z,value", [(0.0, 0.0), (0.3, 1.75), (1.05, 6.5)])
+def test_linear_v_scale(v_z, value):
+    assert _core._linear_interp(WALKING_SWING_ANKLE_V_SCALE, v_z) == pytest.approx(value, abs=ABS)
+
+
+def test_component_angle_is_base_times_scale():
+    angle = _core._catmull_rom(WALKING_SWING_ANKLE_X, 0.1) * _core._linear_interp(WALKING_SWING_ANKLE_V_SCALE, 0.3)
+    assert angle == pytest.approx(0.544444444, abs=ABS)
+
+
+@pytest.mark.parametrize("phase", [0.25, 0.75])
+def test_catmull_rom_happy_stance_knee(phase):
+    knots = [(0.0, 0.5675), (0.5, 0.7775), (1.0, 0.5675)]
+    assert _core._catmull_rom(knots, phase) == pytest.approx(0.685625, abs=ABS)
+
+
+@pytest.mark.parametrize("phase,value", [(0.1, 0.2), (0.3, 0.6), (0.5, 1.0)])
+def test_strength_ramp_is_clamped_spline(phase, value):
+    assert _core._catmull_rom([(0.2, 0.2), (0.4, 1.0)], phase) == pytest.approx(value, abs=ABS)
+
+
+@pytest.mark.parametrize("phase,value", [(0.25, 0.10125), (0.5, 0.15), (0.75, 0.106875), (1.0, 0.05)])
+def test_default_swing_height_curve(phase, value):
+    assert _core._catmull_rom([(0.0, 0.04), (0.5, 0.15), (1.0, 0.05)], phase) == pytest.approx(value, abs=ABS)
+
+
+def test_curve_edge_cases():
+    assert _core._catmull_rom([], 0.3) == 0.0
+    assert _core._catmull_rom([(0.4, 1.5)], 0.0) == 1.5  # one knot: a constant
+    assert _core._catmull_rom([(0.4, 1.5)], 0.9) == 1.5
+    assert _core._linear_interp([(0.0, 1.0), (1.0, 3.0)], -5.0) == 1.0  # clamped ends
+    assert _core._linear_interp([(0.0, 1.0), (1.0, 3.0)], 5.0) == 3.0
+    assert _core._linear_interp([(0.0, 1.0), (1.0, 3.0)], 0.25) == pytest.approx(1.5)
+
+
+@pytest.mark.parametrize("x,expected", [(-1.0, 1.0), (0.0, 1.0), (0.5, 0.5), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0),
+                                        (3.5, 0.5), (4.0, 1.0), (9.0, 1.0)])
+def test_fuzzy_range(x, expected):
+    assert _core._fuzzy_range(x, 0.0, 1.0, 3.0, 4.0) == pytest.approx(expected)
+
+
+def test_heading_of_tilted_orientation():
+    q = (0.919068651, 0.105828534, 0.351368035, -0.143713742)  # Q(0.7, y) Q(0.3, x) Q(-0.2, z)
+    h, angle = _core._heading(q)
+    assert h == pytest.approx((0.934065587, 0.0, 0.357101496, 0.0), abs=ABS)
+    assert angle == pytest.approx(0.730325881, abs=2e-9)  # the quaternion above is itself rounded to 9 digits
+
+
+def test_inverted_pendulum_step():
+    assert _core._ip_step((0.1, 0.0, 1.0), 0.9) == pytest.approx((0.039401532, 0.0, 0.338041681), abs=ABS)
+
+
+def test_two_link_ik():
+    q_hip, q_knee, knee = _core._two_link_ik(hip=(0.08, -0.03, -0.01), target=(0.10, -0.78, 0.15),
+                                             normal=(-1.0, 0.0, 0.0), thigh=(0.0, -0.4, 0.0),
+                                             shin=(0.01, -0.46, 0.0), knee_axis=(-1.0, 0.0, 0.0))
+    assert knee == pytest.approx((0.089121495, -0.331605206, 0.252585411), abs=ABS)
+    assert q_hip == pytest.approx((0.936484285, -0.350467162, -0.001921334, 0.012894219), abs=ABS)
+    assert q_knee == pytest.approx((0.891344848, 0.45332589, 0.0, 0.0), abs=ABS)
+    # knee angle about (-1, 0, 0) = -0.940986261
+    assert -2 * math.atan2(q_knee[1], q_knee[0]) == pytest.approx(-0.940986261, abs=ABS)
+
+
+def _q(angle, axis):
+    s = math.sin(angle / 2)
+    return (math.cos(angle / 2), s * axis[0], s * axis[1], s * axis[2])
+
+
+def test_pd_torque_about_x():
+    tau = _core._pd_torque(_q(0.2, (1, 0, 0)), _q(0.5, (1, 0, 0)), (0.5, 0, 0), (0, 0, 0), kp=300, kd=35,
+                           torque_limit=200)
+    assert tau == pytest.approx((-72.5, 0.0, 0.0), abs=ABS)  # the child receives +72.5 about x
+
+
+def test_pd_torque_scaled_in_child_frame():
+    tau = _core._pd_torque((1, 0, 0, 0), _q(1.0, (0, 0, 1)), (0, 0, 0), (0, 0, 0), kp=50, kd=15, torque_limit=100,
+                           scale=(1, 0.2, 0.2))
+    assert tau == pytest.approx((0.0, 0.0, -10.0), abs=ABS)
+
+
+def test_pd_torque_is_clamped_and_strength_scaled():
+    # 300 N m/rad * 1 rad about x against a 200 N m limit; strength halves it before the clamp
+    full = _core._pd_torque((1, 0, 0, 0), _q(1.0, (1, 0, 0)), (0, 0, 0), (0, 0, 0), kp=300, kd=35, torque_limit=200)
+    half = _core._pd_torque((1, 0, 0, 0), _q(1.0, (1, 0, 0)), (0, 0, 0), (0, 0, 0), kp=300, kd=35, torque_limit=200,
+                            strength=0.5)
+    assert full == pytest.approx((-200.0, 0.0, 0.0))
+    assert half == pytest.approx((-150.0, 0.0, 0.0))
+
+
+def test_pd_takes_the_short_way_round():
+    # 3.5 rad about +z is 2*pi - 3.5 rad about -z: the child is pulled the short way, about -z
+    tau = _core._pd_torque((1, 0, 0, 0), _q(3.5, (0, 0, 1)), (0, 0, 0), (0, 0, 0), kp=1, kd=0.1, torque_limit=1e6)
+    assert tau[2] == pytest.approx(2 * math.pi - 3.5)
