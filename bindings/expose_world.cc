@@ -4,6 +4,8 @@
 #include <pybind11/stl.h>
 
 #include "expose.h"
+#include "locotest/controller/controller_spec.h"
+#include "locotest/controller/walk_controller.h"
 #include "locotest/core/joint_coordinates.h"
 #include "locotest/world.h"
 
@@ -122,6 +124,33 @@ void expose_world(py::module_& m) {
   }, py::arg("path"), "Loads and validates a character file; returns its names and masses. Raises ValueError naming "
                       "the file and field on a bad file.");
 
+  py::class_<WalkController>(m, "WalkController",
+                             "The walking controller of one character: style parameters and FSM state.")
+      .def_property("speed", &WalkController::speed, &WalkController::set_speed, "Desired forward speed, m/s.")
+      .def_property("sideways_speed", &WalkController::sideways_speed, &WalkController::set_sideways_speed,
+                    "Desired sideways speed, m/s (+ = the character's left).")
+      .def_property("heading", &WalkController::heading, &WalkController::set_heading,
+                    "Requested heading, rad about +y (a turn starts now if < 1 rad away, else at the next step).")
+      .def_property("step_width", &WalkController::step_width, &WalkController::set_step_width, "Step width, m.")
+      .def_property("cycle_duration", &WalkController::cycle_duration, &WalkController::set_cycle_duration,
+                    "Duration of one step (the study's cycle), s; applied at the next stance change.")
+      .def_property("step_height", &WalkController::step_height, &WalkController::set_step_height,
+                    "Extra swing-foot height at mid-step, m.")
+      .def_property_readonly("phase", &WalkController::phase, "Phase of the current step in [0, 1).")
+      .def_property_readonly("stance", [](const WalkController& c) { return c.stance() == 0 ? "left" : "right"; },
+                             "The stance foot: 'left' or 'right'.")
+      .def_property_readonly("cycle", &WalkController::cycle, "Completed steps (stance changes).")
+      .def_property_readonly("state_duration", &WalkController::state_duration,
+                             "Duration of the current step, s (what the FSM runs on).")
+      .def_property_readonly("heading_now", &WalkController::heading_now, "Current heading of the pelvis, rad.")
+      .def_property_readonly("desired_heading", &WalkController::desired_heading)
+      .def_property_readonly("turning", &WalkController::turning)
+      .def_property_readonly("style", &WalkController::style_name)
+      .def("set_upper_body_pose", &WalkController::set_upper_body_pose, py::arg("lean_sagittal"),
+           py::arg("lean_coronal"), py::arg("twist"))
+      .def("set_knee_bend", &WalkController::set_knee_bend, py::arg("angle"))
+      .def("set_duck_foot", &WalkController::set_duck_foot, py::arg("angle"));
+
   py::class_<World>(m, "World", "One physics engine with its characters (the C++ core; see locotest.World).")
       .def(py::init([](const std::string& engine, double dt, const py::dict& options) {
              return std::make_unique<World>(engine, dt, to_options(options));
@@ -153,6 +182,11 @@ void expose_world(py::module_& m) {
            },
            py::arg("path"), py::arg("position") = py::none(), py::arg("heading") = 0.0,
            py::arg("use_start_state") = true)
+      .def("set_controller",
+           [](World& w, int c, const std::string& path) { w.set_controller(c, load_controller(path)); },
+           py::arg("character"), py::arg("path"))
+      .def("controller", &World::controller, py::arg("character"), py::return_value_policy::reference_internal,
+           "The character's WalkController, or None.")
       .def("step",
            [](World& w, long n) {
              py::gil_scoped_release nogil;

@@ -9,7 +9,5 @@ PYBIND11_MODULE(_core, m) {
   m.doc() = "locotest's C++ core: characters, engines, the walking controller and the stepping loop.";
   locotest::expose_errors(m);
   locotest::expose_world(m);
-#if __has_include("expose_controller_ready.h")
   locotest::expose_controller(m);
-#endif
 }

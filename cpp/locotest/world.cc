@@ -4,12 +4,7 @@
 #include <algorithm>
 #include <cstring>
 
-#ifdef LOCOTEST_ENABLE_CONTROLLER
 #include "locotest/controller/walk_controller.h"
-#define LOCOTEST_TMP_CTRL 1
-#else
-namespace locotest { class WalkController {}; }
-#endif
 
 namespace locotest {
 
@@ -90,13 +85,8 @@ void World::set_controller(int c, const ControllerSpec& spec) {
   check_usable();
   character(c);
   CharacterSlot& s = chars_[c];
-#ifdef LOCOTEST_TMP_CTRL
   s.controller = std::make_unique<WalkController>(s.model, spec);
   s.controller->reset(s.state.data());
-#else
-  (void)s; (void)spec;
-  throw std::runtime_error("controller not built");
-#endif
 }
 
 WalkController* World::controller(int c) {
@@ -202,16 +192,11 @@ Vec3 hold_torque(const BodyState& p, const BodyState& c, const Quat& target, con
 void World::one_step() {
   for (CharacterSlot& s : chars_) {
     const std::vector<Contact>& prev = engine_->contacts(s.engine_id);
-#ifdef LOCOTEST_TMP_CTRL
     if (s.controller) {
       s.controller->compute(s.state.data(), prev.data(), int(prev.size()), s.torques.data());
     } else {
       std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
     }
-#else
-    (void)prev;
-    std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
-#endif
     if (s.hold)
       for (size_t j = 0; j < s.model.joints.size(); ++j) {
         const Joint& jt = s.model.joints[j];
@@ -251,9 +236,7 @@ void World::one_step() {
       }
     }
     const std::vector<Contact>& now = engine_->contacts(s.engine_id);
-#ifdef LOCOTEST_TMP_CTRL
     if (s.controller) s.controller->post_step(s.state.data(), now.data(), int(now.size()), dt_);
-#endif
     if (s.fall_time < 0) {
       bool fell = s.state[s.model.root].position.y() < fall_height;
       for (const Contact& ct : now)
@@ -344,7 +327,6 @@ void World::sample(Recording& r) {
   r.root_orientation.push_back(root.orientation.y());
   r.root_orientation.push_back(root.orientation.z());
   r.heading.push_back(heading_angle(root.orientation));
-#ifdef LOCOTEST_TMP_CTRL
   if (s.controller) {
     r.stance.push_back(s.controller->stance());
     r.phase.push_back(s.controller->phase());
@@ -354,9 +336,6 @@ void World::sample(Recording& r) {
     r.phase.push_back(0.0);
     r.cycle.push_back(0);
   }
-#else
-  r.stance.push_back(-1); r.phase.push_back(0.0); r.cycle.push_back(0);
-#endif
   Vec3 f[2] = {Vec3::Zero(), Vec3::Zero()};
   for (const Contact& ct : engine_->contacts(s.engine_id)) {
     // walk up to the foot this body belongs to (toes count with their foot)

@@ -5,11 +5,7 @@ from typing import Any
 
 import numpy as np
 
-
-def step_starts(rec) -> np.ndarray:
-    """Frame indices where a new step (stance phase) begins, from the recorded step counter."""
-    cyc = np.asarray(rec.cycle)
-    return np.nonzero(np.diff(cyc) > 0)[0] + 1
+from .analysis import step_start_times
 
 
 def summarize(rec, controller=None, fall_time: float | None = None) -> dict[str, Any]:
@@ -31,11 +27,12 @@ def summarize(rec, controller=None, fall_time: float | None = None) -> dict[str,
         "fall_time": fall_time,
     }
     s["mean_speed"] = s["distance_z"] / s["seconds"] if s["seconds"] > 0 else 0.0
-    starts = step_starts(rec)
+    starts = step_start_times(rec)
+    z = np.interp(starts, t, root[:, 2])
     s["steps"] = int(rec.cycle[-1]) if len(rec.cycle) else 0
-    s["step_times"] = t[starts]
-    s["step_speeds"] = np.diff(root[starts, 2]) / np.diff(t[starts]) if len(starts) > 1 else np.zeros(0)
-    s["step_durations"] = np.diff(t[starts]) if len(starts) > 1 else np.zeros(0)
+    s["step_times"] = starts
+    s["step_speeds"] = np.diff(z) / np.diff(starts) if len(starts) > 1 else np.zeros(0)
+    s["step_durations"] = np.diff(starts) if len(starts) > 1 else np.zeros(0)
     s["desired_speed"] = controller.speed if controller is not None else None
     return s
 

@@ -1,0 +1,166 @@
+"""Gait analysis on recordings: step segmentation, time alignment, the LocoTest motion distance.
+
+A *step* is one stance phase (the study's "cycle"). Recordings carry, per frame, the count of completed
+steps (``cycle``) and the phase within the current step (``phase``); ``cycle + phase`` is a continuous
+step clock that aligns two motions step by step, whatever their step durations.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def step_clock(rec) -> np.ndarray:
+    """(frames,) continuous step clock: completed steps plus the phase of the current step."""
+    return np.asarray(rec.cycle, float) + np.asarray(rec.phase, float)
+
+
+def step_starts(rec) -> np.ndarray:
+    """Frame indices where a new step begins (the first frame after each stance change)."""
+    return np.nonzero(np.diff(np.asarray(rec.cycle)) > 0)[0] + 1
+
+
+def step_start_times(rec) -> np.ndarray:
+    """(steps,) estimated start time of each completed step k = 1, 2, ..., from the phase clock.
+
+    Each start is back-extrapolated from the first frame of the step by its phase and the frame spacing, so
+    a 30 Hz recording still places stance changes to well under a frame.
+    """
+    t = np.asarray(rec.time)
+    clock = step_clock(rec)
+    starts = step_starts(rec)
+    out = []
+    for i in starts:
+        # interpolate the clock between the frame before and the first frame of the step
+        c0, c1 = clock[i - 1], clock[i]
+        k = np.floor(c1)
+        if c1 - c0 > 1e-12 and c0 <= k:
+            out.append(t[i - 1] + (k - c0) / (c1 - c0) * (t[i] - t[i - 1]))
+        else:
+            out.append(t[i])
+    return np.asarray(out)
+
+
+def resample_steps(rec, first: int, count: int, frames_per_step: int, field: str = "com_root") -> np.ndarray:
+    """Resamples a field over steps [first, first + count) to frames_per_step frames per step.
+
+    Args:
+        rec: a recording (needs ``cycle``, ``phase`` and the field).
+        first: index of the first step (0 = the first step of the walk).
+        count: number of steps.
+        frames_per_step: samples per step, at phases 0, 1/n, ..., (n-1)/n.
+        field: a per-frame array of the recording, e.g. ``"com_root"`` (frames, bodies, 3).
+
+    Returns:
+        (count * frames_per_step, ...) array, linearly interpolated on the step clock.
+
+    Raises:
+        ValueError: if the recording does not cover those steps.
+    """
+    clock = step_clock(rec)
+    if len(clock) < 2 or clock[-1] < first + count or clock[0] > first:
+        raise ValueError(f"the recording covers steps {clock[0]:.2f} to {clock[-1]:.2f}, "
+                         f"not [{first}, {first + count})")
+    # the clock must increase; drop frames where it does not (e.g. repeated samples)
+    keep = np.concatenate([[True], np.diff(clock) > 0])
+    clock = clock[keep]
+    data = np.asarray(getattr(rec, field) if not isinstance(rec, dict) else rec[field])[keep]
+    grid = first + np.arange(count * frames_per_step) / frames_per_step
+    flat = data.reshape(len(data), -1)
+    out = np.empty((len(grid), flat.shape[1]))
+    for j in range(flat.shape[1]):
+        out[:, j] = np.interp(grid, clock, flat[:, j])
+    return out.reshape((len(grid),) + data.shape[1:])
+
+
+def link_distance(a: np.ndarray, b: np.ndarray, height: float) -> float:
+    """The study's distance of two aligned motions: sum over frames k and links i of |p_k^i - q_k^i|,
+    divided by (frames x links x height).
+
+    Args:
+        a, b: (frames, links, 3) positions (m), already aligned frame by frame.
+        height: the character height (m).
+    """
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.shape != b.shape or a.ndim != 3 or a.shape[2] != 3:
+        raise ValueError(f"expected two (frames, links, 3) arrays of one shape, got {a.shape} and {b.shape}")
+    if not height > 0:
+        raise ValueError(f"height must be positive, got {height}")
+    n, l = a.shape[0], a.shape[1]
+    return float(np.sum(np.linalg.norm(a - b, axis=2)) / (n * l * height))
+
+
+@dataclass
+class DistanceOptions:
+    """How two walks are compared: ten steps from the fifth, 30 samples per second of step."""
+
+    first_step: int = 5
+    steps: int = 10
+    hz: float = 30.0
+
+
+def motion_distance(rec, reference, first_step: int = 5, steps: int = 10, hz: float = 30.0,
+                    bodies: list[int] | None = None, height: float | None = None) -> float:
+    """LocoTest's motion deviation of ``rec`` against ``reference``.
+
+    Every link's centre of mass in the character root frame (pelvis position, heading rotation), over
+    ``steps`` steps from step ``first_step``, time-aligned step by step (each step resampled at ``hz``
+    times the reference's mean step duration), normalised by the character height.
+
+    Args:
+        rec, reference: recordings of the same character (``com_root`` arrays).
+        bodies: indices of the links to compare (default all), e.g. the feet only.
+        height: the normalising height (default the recording's character height).
+    """
+    starts = step_start_times(reference)
+    durations = np.diff(starts)
+    sel = durations[max(0, first_step - 1): first_step - 1 + steps]
+    mean_dur = float(np.mean(sel)) if len(sel) else 0.6
+    frames_per_step = max(2, int(round(mean_dur * hz)))
+    a = resample_steps(rec, first_step, steps, frames_per_step)
+    b = resample_steps(reference, first_step, steps, frames_per_step)
+    if bodies is not None:
+        a, b = a[:, bodies], b[:, bodies]
+    h = height if height is not None else getattr(reference, "height", None)
+    if h is None:
+        raise ValueError("height is required when the recording does not carry one")
+    return link_distance(a, b, h)
+
+
+def mean_speed(rec, first_step: int = 5, last_step: int = 25) -> float:
+    """Mean forward speed (m/s): root displacement along +z from the start of ``first_step`` to the start
+    of ``last_step``, divided by the time between them (the measure of the original's outcomes)."""
+    times = step_start_times(rec)  # times[k-1] is the start of step k
+    if len(times) < last_step:
+        raise ValueError(f"the recording has {len(times)} completed steps, fewer than {last_step}")
+    t0, t1 = times[first_step - 1], times[last_step - 1]
+    z = np.interp([t0, t1], rec.time, rec.root_position[:, 2])
+    return float((z[1] - z[0]) / (t1 - t0))
+
+
+def mean_step_duration(rec, first_step: int = 5, last_step: int = 25) -> float:
+    """Mean duration (s) of steps first_step .. last_step - 1."""
+    times = step_start_times(rec)
+    if len(times) < last_step:
+        raise ValueError(f"the recording has {len(times)} completed steps, fewer than {last_step}")
+    return float((times[last_step - 1] - times[first_step - 1]) / (last_step - first_step))
+
+
+def steps_distance(rec, steps_a: tuple[int, int], steps_b: tuple[int, int], hz: float = 30.0,
+                   bodies: list[int] | None = None) -> float:
+    """Distance (the study's, / height) between two runs of consecutive steps of one recording, e.g. the
+    steps 10/11 just after a push against the steps 8/9 before it. Both runs must have the same length and
+    should start on the same stance (steps of the same parity)."""
+    (a0, a1), (b0, b1) = steps_a, steps_b
+    n = a1 - a0 + 1
+    if n != b1 - b0 + 1 or n < 1:
+        raise ValueError(f"step ranges {steps_a} and {steps_b} must have the same positive length")
+    times = step_start_times(rec)
+    dur = float(np.mean(np.diff(times[max(0, b0 - 1): b1 + 1]))) if len(times) > b1 else 0.6
+    fps = max(2, int(round(dur * hz)))
+    a = resample_steps(rec, a0, n, fps)
+    b = resample_steps(rec, b0, n, fps)
+    if bodies is not None:
+        a, b = a[:, bodies], b[:, bodies]
+    return link_distance(a, b, rec.height)

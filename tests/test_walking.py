@@ -1,0 +1,183 @@
+"""The controller walks the nine styles like the original does on ODE (tests/data/original_outcomes.json)."""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import locotest
+from locotest import analysis
+
+ORIGINAL = json.loads((Path(__file__).parent / "data" / "original_outcomes.json").read_text())
+STYLES = ["inplace", "normal", "happy", "sneak", "chicken", "drunken", "jump", "snake", "wire"]
+ODE_ENGINES = [e for e in ("ode", "ode-quick") if e in locotest.engines()]
+WALK_SECONDS = 20.0   # at least 33 steps of 0.6 s
+
+
+@pytest.fixture(scope="module")
+def walks():
+    cache = {}
+
+    def get(engine, character, style):
+        key = (engine, character, style)
+        if key not in cache:
+            w = locotest.World(engine=engine)
+            c = w.add_character(character, controller=style)
+            rec = w.record(c, hz=30)
+            w.run(WALK_SECONDS, stop_on_fall=True)
+            cache[key] = (w, c, rec)
+        return cache[key]
+    return get
+
+
+CASES = [(e, ch, s) for e in ODE_ENGINES for ch in ("instant", "bipv3") for s in STYLES]
+
+
+@pytest.mark.parametrize("engine,character,style", CASES)
+def test_walks_or_falls_as_the_original(walks, engine, character, style):
+    w, c, rec = walks(engine, character, style)
+    ref = ORIGINAL["styles"][character][style]
+    walks_in_original = ref["walks"] if engine == "ode" else ref["quick_walks"]
+    steps = w.controller(c).cycle
+    if walks_in_original:
+        assert not w.fallen(c), f"fell at {w.fall_time(c):.2f} s after {steps} steps; the original walks"
+        assert steps >= 30, f"only {steps} steps in {WALK_SECONDS} s"
+    else:
+        assert w.fallen(c), f"walked {steps} steps; the original falls at {ref.get('fall_time')} s"
+
+
+@pytest.mark.parametrize("engine,character,style", CASES)
+def test_speed_and_step_duration_match_the_original(walks, engine, character, style):
+    ref = ORIGINAL["styles"][character][style]
+    if not ref["walks"]:
+        pytest.skip("falls in the original: no speed to compare")
+    w, c, rec = walks(engine, character, style)
+    speed = analysis.mean_speed(rec, 5, 25)
+    duration = analysis.mean_step_duration(rec, 5, 25)
+    tol = max(0.15 * abs(ref["speed"]), 0.05)
+    assert abs(speed - ref["speed"]) <= tol, f"speed {speed:.3f} m/s, original {ref['speed']} (tolerance {tol:.3f})"
+    assert abs(duration - ref["step_duration"]) <= 0.05 * ref["step_duration"], \
+        f"step duration {duration:.4f} s, original {ref['step_duration']}"
+
+
+@pytest.mark.skipif(len(ODE_ENGINES) < 2, reason="needs ode and ode-quick")
+@pytest.mark.parametrize("character,style", [(ch, s) for ch in ("instant", "bipv3") for s in STYLES
+                                             if ORIGINAL["styles"][ch][s]["walks"]])
+def test_ode_quick_motion_is_close_to_ode(walks, character, style):
+    _, _, a = walks("ode", character, style)
+    _, _, b = walks("ode-quick", character, style)
+    d = analysis.motion_distance(b, a, first_step=5, steps=10, hz=30)
+    assert np.isfinite(d)
+    assert d < 2e-2, f"distance ode-quick vs ode {d:.2e} (the original measured up to 1e-2)"
+
+
+def run_to_step(w, c, step):
+    ctl = w.controller(c)
+    while ctl.cycle < step:
+        w.step(1)
+
+
+PUSHES = [p for p in ORIGINAL["pushes"]]
+
+
+@pytest.mark.parametrize("push", PUSHES, ids=lambda p: f"{p['character']}-{p['body']}-{p['force'][0]:+d}-step{p['onset_step']}")
+def test_push_recovery(push):
+    w = locotest.World(engine="ode")
+    c = w.add_character(push["character"], controller="normal")
+    rec = w.record(c, hz=30)
+    run_to_step(w, c, push["onset_step"])
+    w.push(c, push["body"], force=push["force"], duration=ORIGINAL["push_duration"])
+    w.run(max(0.0, 12.0 - w.time) + 6.0, stop_on_fall=True)
+    if not push["recovers"]:
+        # the original falls here; we record what happens, and it must be an outcome, not an error
+        return
+    assert not w.fallen(c), f"fell at {w.fall_time(c):.2f} s; the original recovers"
+    onset = push["onset_step"]
+    before = (onset - 1, onset) if (onset - 1) % 2 == 0 else (onset - 2, onset - 1)
+    just_after = (before[0] + 2, before[1] + 2)
+    later = (before[0] + 6, before[1] + 6)
+    d_after = analysis.steps_distance(rec, just_after, before)
+    d_later = analysis.steps_distance(rec, later, before)
+    assert d_later < d_after, f"steps {later} are {d_later:.4f} from {before}, steps {just_after} {d_after:.4f}"
+
+
+@pytest.mark.parametrize("engine", ODE_ENGINES)
+@pytest.mark.parametrize("character", ["instant", "bipv3"])
+@pytest.mark.parametrize("new_speed", [0.3, 2.0])
+def test_changing_the_desired_speed_changes_the_reached_speed(engine, character, new_speed):
+    w = locotest.World(engine=engine)
+    c = w.add_character(character, controller="normal")
+    ctl = w.controller(c)
+    rec = w.record(c, hz=30)
+    w.run(10.0)
+    k = ctl.cycle
+    before = analysis.mean_speed(rec, 5, k)
+    ctl.speed = new_speed
+    w.run(12.0)
+    after = analysis.mean_speed(rec, k + 4, ctl.cycle)
+    assert not w.fallen(c)
+    # the original's foot placement shortens the step by v/20 and its virtual force pushes towards v:
+    # a lower request walks slower, a higher one faster
+    assert (after - before) * (new_speed - 1.0) > 0, f"speed {before:.3f} -> {after:.3f} for a request of {new_speed}"
+    assert abs(after - before) > 0.1
+
+
+@pytest.mark.parametrize("engine", ODE_ENGINES)
+@pytest.mark.parametrize("character", ["instant", "bipv3"])
+def test_heading_change_of_90_degrees(engine, character):
+    w = locotest.World(engine=engine)
+    c = w.add_character(character, controller="normal")
+    ctl = w.controller(c)
+    w.run(6.0)
+    k0 = ctl.cycle
+    ctl.heading = math.pi / 2
+    run_to_step(w, c, k0 + 10)
+    assert not w.fallen(c)
+    assert abs(math.degrees(ctl.heading_now) - 90.0) <= 10.0, f"heading {math.degrees(ctl.heading_now):.1f} deg"
+
+
+def test_same_walk_same_bits():
+    def run():
+        w = locotest.World(engine="ode-quick")
+        c = w.add_character("instant", controller="happy")
+        w.run(3.0)
+        return w.state_hash()
+    assert run() == run()
+
+
+def test_controller_parameters_round_trip():
+    w = locotest.World()
+    c = w.add_character("instant", controller="sneak")
+    ctl = w.controller(c)
+    assert (ctl.speed, ctl.cycle_duration, ctl.step_width) == (1.5, 0.6, 0.14)
+    ctl.step_width = 0.2
+    ctl.sideways_speed = 0.1
+    assert ctl.step_width == 0.2 and ctl.sideways_speed == 0.1
+    assert ctl.stance == "left" and ctl.phase == 0.0 and ctl.cycle == 0
+    with pytest.raises(ValueError):
+        ctl.cycle_duration = -1.0
+    with pytest.raises(AttributeError):
+        ctl.phase = 0.5
+
+
+def test_unknown_style_lists_the_shipped_ones():
+    with pytest.raises(ValueError) as e:
+        locotest.World().add_character("instant", controller="moonwalk")
+    assert "unknown controller 'moonwalk'" in str(e.value) and "normal" in str(e.value)
+
+
+def test_recording_arrays():
+    w = locotest.World()
+    c = w.add_character("bipv3", controller="normal")
+    rec = w.record(c, hz=30)
+    w.run(2.0)
+    n = len(rec)
+    assert n == 61
+    assert rec.com_world.shape == (n, 16, 3) and rec.com_root.shape == (n, 16, 3)
+    assert rec.grf.shape == (n, 2, 3) and rec.stance.shape == (n,)
+    assert set(np.unique(rec.stance)) <= {0, 1}
+    # the root's own COM is the origin of the root frame
+    assert np.abs(rec.com_root[:, 0]).max() < 1e-12
+    # standing on the ground, the feet carry the weight on average
+    assert np.mean(rec.grf[:, :, 1].sum(axis=1)) == pytest.approx(70.4 * 9.8, rel=0.15)
