@@ -95,6 +95,12 @@ void expose_world(py::module_& m) {
 #ifdef LOCOTEST_ODE_VERSION
     d["ode"] = LOCOTEST_ODE_VERSION;
 #endif
+#ifdef LOCOTEST_BULLET_VERSION
+    d["bullet"] = LOCOTEST_BULLET_VERSION;
+#endif
+#ifdef LOCOTEST_MUJOCO_VERSION
+    d["mujoco"] = LOCOTEST_MUJOCO_VERSION;
+#endif
     d["engines"] = EngineRegistry::builtin().names();
     return d;
   }, "Versions, precisions and compile flags of this build, as a dict.");

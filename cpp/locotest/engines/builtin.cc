@@ -4,6 +4,12 @@
 #ifdef LOCOTEST_HAVE_ODE
 #include "locotest/engines/ode/ode_engine.h"
 #endif
+#ifdef LOCOTEST_HAVE_BULLET
+#include "locotest/engines/bullet/bullet_engine.h"
+#endif
+#ifdef LOCOTEST_HAVE_MUJOCO
+#include "locotest/engines/mujoco/mujoco_engine.h"
+#endif
 
 namespace locotest {
 
@@ -11,6 +17,12 @@ void register_builtin_engines(EngineRegistry& r) {
 #ifdef LOCOTEST_HAVE_ODE
   r.add("ode", [](const OptionMap& o) { return make_ode_engine(o, /*quick=*/false); });
   r.add("ode-quick", [](const OptionMap& o) { return make_ode_engine(o, /*quick=*/true); });
+#endif
+#ifdef LOCOTEST_HAVE_BULLET
+  r.add("bullet", [](const OptionMap& o) { return make_bullet_engine(o); });
+#endif
+#ifdef LOCOTEST_HAVE_MUJOCO
+  r.add("mujoco", [](const OptionMap& o) { return make_mujoco_engine(o); });
 #endif
 }
 
