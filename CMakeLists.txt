@@ -56,8 +56,19 @@ find_package(pybind11 CONFIG REQUIRED)
 file(GLOB LOCOTEST_BINDING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bindings/*.cc)
 pybind11_add_module(_core ${LOCOTEST_BINDING_SOURCES})
 target_link_libraries(_core PRIVATE locotest_engines)
+# a digest of every C++ source and data file: experiment caches are keyed by it
+file(GLOB_RECURSE _locotest_hashed CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/cpp/*.h
+     ${CMAKE_CURRENT_SOURCE_DIR}/bindings/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/python/locotest/data/*.json)
+list(SORT _locotest_hashed)
+set(_locotest_digest "")
+foreach(f ${_locotest_hashed})
+  file(SHA1 ${f} _h)
+  string(APPEND _locotest_digest ${_h})
+endforeach()
+string(SHA1 LOCOTEST_SOURCE_HASH "${_locotest_digest}")
 target_compile_definitions(_core PRIVATE
     LOCOTEST_VERSION="${PROJECT_VERSION}"
+    LOCOTEST_SOURCE_HASH="${LOCOTEST_SOURCE_HASH}"
     LOCOTEST_CXX_FLAGS="${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_RELEASE}"
     LOCOTEST_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
 if(LOCOTEST_WITH_ODE)

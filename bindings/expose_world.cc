@@ -89,6 +89,7 @@ void expose_world(py::module_& m) {
   m.def("build_info", [] {
     py::dict d;
     d["version"] = LOCOTEST_VERSION;
+    d["source_hash"] = LOCOTEST_SOURCE_HASH;
     d["build_type"] = LOCOTEST_BUILD_TYPE;
     d["cxx_flags"] = LOCOTEST_CXX_FLAGS;
     d["compiler"] = __VERSION__;
@@ -181,13 +182,14 @@ void expose_world(py::module_& m) {
       .def_property_readonly("n_characters", &World::n_characters)
       .def("add_character",
            [](World& w, const std::string& path, std::optional<std::vector<double>> position, double heading,
-              bool use_start_state) {
+              bool use_start_state, std::optional<std::vector<double>> offset) {
              std::optional<Vec3> p;
              if (position) p = vec3_arg(*position, "position");
-             return w.add_character(load_character(path), p, heading, use_start_state);
+             return w.add_character(load_character(path), p, heading, use_start_state,
+                                    offset ? vec3_arg(*offset, "offset") : Vec3::Zero());
            },
            py::arg("path"), py::arg("position") = py::none(), py::arg("heading") = 0.0,
-           py::arg("use_start_state") = true)
+           py::arg("use_start_state") = true, py::arg("offset") = py::none())
       .def("set_controller",
            [](World& w, int c, const std::string& path) { w.set_controller(c, load_controller(path)); },
            py::arg("character"), py::arg("path"))
@@ -318,6 +320,30 @@ void expose_world(py::module_& m) {
              });
            },
            py::arg("character"))
+      .def("character_shapes",
+           [](const World& w, int c) {
+             py::list out;
+             for (const auto& b : w.character(c).model.bodies) {
+               py::list shapes;
+               for (const auto& sh : b.shapes) {
+                 py::dict d;
+                 if (sh.type == ShapeType::kCapsule) {
+                   d["type"] = "capsule";
+                   d["p1"] = std::vector<double>{sh.p1.x(), sh.p1.y(), sh.p1.z()};
+                   d["p2"] = std::vector<double>{sh.p2.x(), sh.p2.y(), sh.p2.z()};
+                 } else {
+                   d["type"] = sh.type == ShapeType::kBox ? "box" : "sphere";
+                   d["center"] = std::vector<double>{sh.center.x(), sh.center.y(), sh.center.z()};
+                 }
+                 if (sh.type == ShapeType::kBox) d["size"] = std::vector<double>{sh.size.x(), sh.size.y(), sh.size.z()};
+                 else d["radius"] = sh.radius;
+                 shapes.append(d);
+               }
+               out.append(shapes);
+             }
+             return out;
+           },
+           py::arg("character"), "Per body, its collision shapes in the body frame (dicts).")
       .def("lowest_points",
            [](const World& w, int c) {
              const CharacterSlot& s = w.character(c);
@@ -381,6 +407,7 @@ void expose_world(py::module_& m) {
              d["phase"] = vec_to_array(r.phase, {f});
              d["cycle"] = vec_to_array(r.cycle, {f});
              d["grf"] = vec_to_array(r.grf, {f, 2, 3});
+             d["joint_angles"] = vec_to_array(r.joint_angles, {f, py::ssize_t(r.n_joints), 3});
              return d;
            },
            py::arg("recording"))

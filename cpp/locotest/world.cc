@@ -29,6 +29,7 @@ void Recording::reserve(size_t extra) {
   phase.reserve(f);
   cycle.reserve(f);
   grf.reserve(f * 6);
+  joint_angles.reserve(f * n_joints * 3);
 }
 
 World::World(const std::string& engine, double dt, const OptionMap& options) : engine_name_(engine), dt_(dt) {
@@ -51,7 +52,7 @@ void World::check_usable() const {
 }
 
 int World::add_character(const CharacterModel& model, const std::optional<Vec3>& position, double heading,
-                         bool use_start_state) {
+                         bool use_start_state, const Vec3& offset) {
   check_usable();
   if (!std::isfinite(heading)) throw std::invalid_argument("heading must be finite");
   if (position && !position->allFinite()) throw std::invalid_argument("position must be finite");
@@ -69,6 +70,8 @@ int World::add_character(const CharacterModel& model, const std::optional<Vec3>&
   } else {
     pose = model.identity_pose(position ? *position : model.bodies[model.root].position, heading);
   }
+  if (!offset.allFinite()) throw std::invalid_argument("offset must be finite");
+  for (auto& b : pose) b.position += offset;
   slot.engine_id = engine_->add_character(slot.model, pose);
   slot.state.resize(model.bodies.size());
   engine_->read_bodies(slot.engine_id, slot.state.data());
@@ -287,6 +290,7 @@ int World::record(int c, double hz) {
   r.character = c;
   r.hz = hz;
   r.n_bodies = s.model.bodies.size();
+  r.n_joints = s.model.joints.size();
   r.next_time = time_;
   recordings_.push_back(std::move(r));
   recording_active_.push_back(true);
@@ -348,6 +352,11 @@ void World::sample(Recording& r) {
   }
   for (int side = 0; side < 2; ++side)
     for (int k = 0; k < 3; ++k) r.grf.push_back(f[side][k]);
+  for (size_t j = 0; j < s.model.joints.size(); ++j) {
+    const Joint& jt = s.model.joints[j];
+    const Vec3 a = joint_coordinates(s.model, int(j), s.state[jt.parent].orientation, s.state[jt.child].orientation);
+    for (int k = 0; k < 3; ++k) r.joint_angles.push_back(a[k]);
+  }
   r.next_time += 1.0 / r.hz;
 }
 

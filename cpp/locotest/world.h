@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "locotest/core/character_model.h"
+#include "locotest/core/joint_coordinates.h"
 #include "locotest/engine/engine.h"
 
 namespace locotest {
@@ -33,6 +34,8 @@ struct Recording {
   std::vector<double> phase;          // (frames,)
   std::vector<int> cycle;             // (frames,)
   std::vector<double> grf;            // (frames, 2, 3): ground force on left foot+toes, right foot+toes
+  std::vector<double> joint_angles;   // (frames, joints, 3): joint coordinates (joint_coordinates.h)
+  size_t n_joints = 0;
   size_t frames() const { return time.size(); }
   void reserve(size_t extra);
 };
@@ -80,8 +83,9 @@ class World {
 
   /// Adds a character. With `position` the pose is moved so that the root CM is there.
   /// `use_start_state` picks the character file's start state when it has one, else the identity pose.
+  /// `offset` then translates the whole pose (e.g. to place many characters apart).
   int add_character(const CharacterModel& model, const std::optional<Vec3>& position, double heading,
-                    bool use_start_state);
+                    bool use_start_state, const Vec3& offset = Vec3::Zero());
   void set_controller(int c, const ControllerSpec& spec);
   WalkController* controller(int c);
   size_t n_characters() const { return chars_.size(); }

@@ -21,11 +21,11 @@ class Recording:
     (frames, bodies, 4) wxyz; ``root_position`` (frames, 3); ``root_orientation`` (frames, 4);
     ``heading`` (frames,) rad; ``stance`` (frames,) 0 left / 1 right / -1 no controller; ``phase``
     (frames,); ``cycle`` (frames,) completed steps; ``grf`` (frames, 2, 3) N, ground force on the left
-    and right foot (toes included).
+    and right foot (toes included); ``joint_angles`` (frames, joints, 3) rad, as ``World.joint_angles``.
     """
 
     _FIELDS = ("time", "com_world", "com_root", "orientations", "root_position", "root_orientation",
-               "heading", "stance", "phase", "cycle", "grf")
+               "heading", "stance", "phase", "cycle", "grf", "joint_angles")
 
     def __init__(self, world: "World", core_id: int, character: int, hz: float):
         self._world = world
@@ -33,6 +33,7 @@ class Recording:
         self.character = character
         self.hz = hz
         self.body_names = world.body_names(character)
+        self.joint_names = world.joint_names(character)
         self.height = world.character_height(character)
         self._cache: dict[str, np.ndarray] | None = None
         self._cache_key = None
@@ -167,7 +168,8 @@ class World:
 
     # -- building --------------------------------------------------------------------------------------
     def add_character(self, name: str = "instant", position: Sequence[float] | None = None, heading: float = 0.0,
-                      controller: str | None = None, start: str = "default") -> int:
+                      controller: str | None = None, start: str = "default",
+                      offset: Sequence[float] | None = None) -> int:
         """Adds a character and returns its handle.
 
         Args:
@@ -178,6 +180,7 @@ class World:
             controller: a walking style (``"normal"``, ...) or a path to a controller file; None for a ragdoll.
             start: ``"default"`` (the character file's start state if it has one) or ``"identity"`` (the
                 identity pose, every orientation identity, at rest).
+            offset: a translation (m) of the whole start pose, e.g. to place many characters apart.
 
         Raises:
             ValueError: unknown character or style, a malformed file (the message names file and field).
@@ -185,7 +188,8 @@ class World:
         if start not in ("default", "identity"):
             raise ValueError(f"start must be 'default' or 'identity', got {start!r}")
         spawn = dict(name=name, position=None if position is None else [float(v) for v in position],
-                     heading=float(heading), controller=controller, start=start)
+                     heading=float(heading), controller=controller, start=start,
+                     offset=None if offset is None else [float(v) for v in offset])
         if spawn["position"] is not None and len(spawn["position"]) != 3:
             raise ValueError(f"position must have 3 components, got {len(spawn['position'])}")
         handle = self._spawn(spawn)
@@ -195,7 +199,7 @@ class World:
     def _spawn(self, s: dict[str, Any]) -> int:
         path = character_path(s["name"])
         ctl_path = controller_path(s["controller"]) if s["controller"] is not None else None
-        h = self._core.add_character(path, s["position"], s["heading"], s["start"] == "default")
+        h = self._core.add_character(path, s["position"], s["heading"], s["start"] == "default", s["offset"])
         if ctl_path is not None:
             self._core.set_controller(h, ctl_path)
         return h

@@ -1,0 +1,596 @@
+#include "locotest/engines/bullet/bullet_engine.h"
+
+#include <btBulletDynamicsCommon.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "locotest/core/joint_coordinates.h"
+
+namespace locotest {
+namespace {
+
+static_assert(sizeof(btScalar) == sizeof(double), "locotest needs a double-precision Bullet (pkg-config bullet-float64)");
+
+// Every figure below is a default an option can change. Where it differs from Bullet's own default, the
+// comment says why; docs/engines.md (## bullet) has the same list.
+struct BulletSettings {
+  double gravity = -9.8;
+  long iterations = 50;  ///< Bullet: 10. PGS needs more sweeps to approach the exact LCP the original solved
+  double erp = 0.2;      ///< joints and hard stops, as ODE's world ERP
+  double cfm = 0.0;      ///< Bullet's global CFM (relative to each row's effective mass)
+  double contact_erp = -1;  ///< < 0: each character body's soft ERP, as the original
+  double contact_cfm = -1;  ///< < 0: each character body's soft CFM (ODE units), as the original
+  double friction = -1;     ///< < 0: min(body, ground), as the original
+  double restitution = -1;  ///< < 0: min(body, ground), as the original
+  double bounce_velocity = 1e-5;  ///< Bullet: 0.2 m/s. The original bounces above 1e-5 m/s
+  double linear_slop = 0.001;     ///< Bullet: 0. Plays ODE's contact surface layer (1 mm)
+  bool split_impulse = false;     ///< Bullet: on. Off keeps the contact a spring-damper as in ODE
+  double warmstarting_factor = 0.85;
+  bool two_friction_directions = true;  ///< Bullet: one, along the slip. Two fixed ones: ODE's pyramid
+  double ball_stop_erp = -1;  ///< < 0: the character's stop ERP (0.2)
+  double ball_stop_cfm = -1;  ///< < 0: the character's stop CFM (0.1, ODE units: 4000 N m/rad at 0.5 ms)
+  std::string gyroscopic = "explicit";  ///< Bullet: implicit_body. ODE adds the explicit term
+  long plane_contact_points = 4;  ///< Bullet: 1 new point per step. ODE gives a box all its corners at once
+};
+
+const std::vector<std::string> kOptionNames = {
+    "gravity", "iterations", "erp", "cfm", "contact_erp", "contact_cfm", "friction", "restitution",
+    "bounce_velocity", "linear_slop", "split_impulse", "warmstarting_factor", "two_friction_directions",
+    "ball_stop_erp", "ball_stop_cfm", "gyroscopic", "plane_contact_points"};
+
+bool option_flag(const OptionMap& o, const std::string& key, bool fallback) {
+  auto it = o.find(key);
+  if (it == o.end()) return fallback;
+  if (auto b = std::get_if<bool>(&it->second)) return *b;
+  throw std::invalid_argument("option '" + key + "' expects a bool");
+}
+
+std::string option_word(const OptionMap& o, const std::string& key, const std::string& fallback,
+                        const std::vector<std::string>& allowed) {
+  auto it = o.find(key);
+  if (it == o.end()) return fallback;
+  const std::string* w = std::get_if<std::string>(&it->second);
+  std::string list;
+  for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+  if (!w) throw std::invalid_argument("option '" + key + "' expects one of: " + list);
+  if (std::find(allowed.begin(), allowed.end(), *w) == allowed.end())
+    throw std::invalid_argument("option '" + key + "' got '" + *w + "'; expected one of: " + list);
+  return *w;
+}
+
+btVector3 bt(const Vec3& v) { return btVector3(v.x(), v.y(), v.z()); }
+btQuaternion bt(const Quat& q) { return btQuaternion(q.x(), q.y(), q.z(), q.w()); }
+
+// a joint frame whose columns are the given (orthonormal, right-handed) axes, placed at `origin`
+btTransform frame(const Vec3& x, const Vec3& y, const Vec3& z, const Vec3& origin) {
+  btMatrix3x3 m(x.x(), y.x(), z.x(), x.y(), y.y(), z.y(), x.z(), y.z(), z.z());
+  return btTransform(m, bt(origin));
+}
+
+// Bullet's 6-DoF Euler constraint with ODE-style soft stops. Bullet scales a joint row's CFM by the row's
+// effective mass, ODE does not: a stop CFM c given in ODE units becomes c / (dt * (J M^-1 J^T)) per row, so a
+// stop behaves as the same spring-damper (k = erp / (dt c), d = (1 - erp) / c) in both engines.
+class EulerJoint final : public btGeneric6DofConstraint {
+ public:
+  EulerJoint(btRigidBody& a, btRigidBody& b, const btTransform& fa, const btTransform& fb)
+      : btGeneric6DofConstraint(a, b, fa, fb, /*useLinearReferenceFrameA=*/true) {}
+
+  void set_ode_stop_cfm(int axis, double c) { ode_cfm_[axis] = c; }
+
+  void getInfo2(btConstraintInfo2* info) override {
+    btGeneric6DofConstraint::getInfo2(info);
+    // with the frame offset (Bullet's default) the angular limit rows come first, in axis order
+    int row = 0;
+    for (int i = 0; i < 3; ++i) {
+      if (!getRotationalLimitMotor(i)->needApplyTorques()) continue;
+      const int s = row * info->rowskip;
+      ++row;
+      if (ode_cfm_[i] <= 0) continue;
+      const btVector3 j1(info->m_J1angularAxis[s], info->m_J1angularAxis[s + 1], info->m_J1angularAxis[s + 2]);
+      const btVector3 j2(info->m_J2angularAxis[s], info->m_J2angularAxis[s + 1], info->m_J2angularAxis[s + 2]);
+      const double m_inv = j1.dot(getRigidBodyA().getInvInertiaTensorWorld() * j1) +
+                           j2.dot(getRigidBodyB().getInvInertiaTensorWorld() * j2);
+      if (m_inv > 0) info->cfm[s] = ode_cfm_[i] * info->fps / m_inv;
+    }
+  }
+
+ private:
+  double ode_cfm_[3] = {0, 0, 0};
+};
+
+struct BodyMaterial {
+  double friction = 0, restitution = 0, soft_cfm = 0, soft_erp = 0;
+};
+
+struct CharacterBodies {
+  std::vector<std::unique_ptr<btCollisionShape>> shapes;  // children before the compound that holds them
+  std::vector<std::unique_ptr<btRigidBody>> bodies;
+  std::vector<BodyMaterial> materials;
+  std::vector<std::unique_ptr<btTypedConstraint>> joints;
+  std::vector<std::pair<int, int>> joint_bodies;  // (parent, child) per joint
+  std::unique_ptr<btFixedConstraint> root_fix;
+  std::vector<Contact> contacts;
+};
+
+class BulletEngine;
+
+// the world hands its fresh contact manifolds to the adapter before the solver sees them
+class TunedWorld final : public btDiscreteDynamicsWorld {
+ public:
+  TunedWorld(btDispatcher* d, btBroadphaseInterface* b, btConstraintSolver* s, btCollisionConfiguration* c,
+             BulletEngine* owner)
+      : btDiscreteDynamicsWorld(d, b, s, c), owner_(owner) {}
+  void performDiscreteCollisionDetection() override;
+
+ private:
+  BulletEngine* owner_;
+};
+
+constexpr int kCharacterGroup = btBroadphaseProxy::CharacterFilter;
+constexpr int kGroundGroup = btBroadphaseProxy::StaticFilter;
+
+class BulletEngine final : public Engine {
+ public:
+  explicit BulletEngine(const OptionMap& o) {
+    check_option_names("bullet", o, kOptionNames);
+    s_.gravity = option_number(o, "gravity", s_.gravity);
+    s_.iterations = option_integer(o, "iterations", s_.iterations);
+    s_.erp = option_number(o, "erp", s_.erp);
+    s_.cfm = option_number(o, "cfm", s_.cfm);
+    s_.contact_erp = option_number(o, "contact_erp", s_.contact_erp);
+    s_.contact_cfm = option_number(o, "contact_cfm", s_.contact_cfm);
+    s_.friction = option_number(o, "friction", s_.friction);
+    s_.restitution = option_number(o, "restitution", s_.restitution);
+    s_.bounce_velocity = option_number(o, "bounce_velocity", s_.bounce_velocity);
+    s_.linear_slop = option_number(o, "linear_slop", s_.linear_slop);
+    s_.split_impulse = option_flag(o, "split_impulse", s_.split_impulse);
+    s_.warmstarting_factor = option_number(o, "warmstarting_factor", s_.warmstarting_factor);
+    s_.two_friction_directions = option_flag(o, "two_friction_directions", s_.two_friction_directions);
+    s_.ball_stop_erp = option_number(o, "ball_stop_erp", s_.ball_stop_erp);
+    s_.ball_stop_cfm = option_number(o, "ball_stop_cfm", s_.ball_stop_cfm);
+    s_.gyroscopic = option_word(o, "gyroscopic", s_.gyroscopic, {"explicit", "implicit_body", "implicit_world", "none"});
+    s_.plane_contact_points = option_integer(o, "plane_contact_points", s_.plane_contact_points);
+    auto finite = [](double v) { return std::isfinite(v); };
+    if (!finite(s_.gravity)) throw std::invalid_argument("option 'gravity' expects a finite number");
+    if (s_.iterations < 1 || s_.iterations > 100000)
+      throw std::invalid_argument("option 'iterations' expects an integer in 1..100000");
+    if (!(s_.erp > 0 && s_.erp <= 1)) throw std::invalid_argument("option 'erp' expects a value in (0, 1]");
+    if (!(s_.cfm >= 0 && finite(s_.cfm))) throw std::invalid_argument("option 'cfm' expects a value >= 0");
+    if (!(s_.contact_erp <= 1 && finite(s_.contact_erp)))
+      throw std::invalid_argument("option 'contact_erp' expects a value in [0, 1], or < 0 for the bodies' own");
+    if (!finite(s_.contact_cfm)) throw std::invalid_argument("option 'contact_cfm' expects a finite number");
+    if (!finite(s_.friction)) throw std::invalid_argument("option 'friction' expects a finite number");
+    if (!(s_.restitution <= 1 && finite(s_.restitution)))
+      throw std::invalid_argument("option 'restitution' expects a value <= 1, or < 0 for min(body, ground)");
+    if (!(s_.bounce_velocity >= 0 && finite(s_.bounce_velocity)))
+      throw std::invalid_argument("option 'bounce_velocity' expects a value >= 0");
+    if (!(s_.linear_slop >= 0 && s_.linear_slop < 0.1))
+      throw std::invalid_argument("option 'linear_slop' expects a value in [0, 0.1) m");
+    if (!(s_.warmstarting_factor >= 0 && s_.warmstarting_factor <= 1))
+      throw std::invalid_argument("option 'warmstarting_factor' expects a value in [0, 1]");
+    if (!(s_.ball_stop_erp <= 1 && finite(s_.ball_stop_erp)))
+      throw std::invalid_argument("option 'ball_stop_erp' expects a value in [0, 1], or < 0 for the character's");
+    if (!finite(s_.ball_stop_cfm)) throw std::invalid_argument("option 'ball_stop_cfm' expects a finite number");
+    if (s_.plane_contact_points < 1 || s_.plane_contact_points > 16)
+      throw std::invalid_argument("option 'plane_contact_points' expects an integer in 1..16");
+
+    info_.name = "bullet";
+#ifdef LOCOTEST_BULLET_VERSION
+    info_.library = std::string("Bullet ") + LOCOTEST_BULLET_VERSION;
+#else
+    info_.library = "Bullet unknown";
+#endif
+    info_.solver = "btSequentialImpulseConstraintSolver";
+    info_.precision = "double";
+
+    config_ = std::make_unique<btDefaultCollisionConfiguration>();
+    // a box meeting the plane: probe this many tilted supports per step so all its corners appear at once
+    if (s_.plane_contact_points > 1)
+      config_->setPlaneConvexMultipointIterations(int(s_.plane_contact_points), int(s_.plane_contact_points));
+    dispatcher_ = std::make_unique<btCollisionDispatcher>(config_.get());
+    broadphase_ = std::make_unique<btDbvtBroadphase>();
+    solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
+    world_ = std::make_unique<TunedWorld>(dispatcher_.get(), broadphase_.get(), solver_.get(), config_.get(), this);
+    world_->setGravity(btVector3(0, s_.gravity, 0));
+    btContactSolverInfo& si = world_->getSolverInfo();
+    si.m_numIterations = int(s_.iterations);
+    si.m_erp = s_.erp;
+    si.m_globalCfm = s_.cfm;
+    si.m_splitImpulse = s_.split_impulse ? 1 : 0;
+    si.m_linearSlop = s_.linear_slop;
+    si.m_warmstartingFactor = s_.warmstarting_factor;
+    si.m_restitutionVelocityThreshold = s_.bounce_velocity;
+    si.m_solverMode = SOLVER_SIMD;
+    if (s_.warmstarting_factor > 0) si.m_solverMode |= SOLVER_USE_WARMSTARTING;
+    if (s_.two_friction_directions)
+      si.m_solverMode |= SOLVER_USE_2_FRICTION_DIRECTIONS | SOLVER_DISABLE_VELOCITY_DEPENDENT_FRICTION_DIRECTION;
+    // the fixed anchor a held root is tied to; it never enters the world
+    anchor_shape_ = std::make_unique<btSphereShape>(0.01);
+    anchor_ = std::make_unique<btRigidBody>(0.0, nullptr, anchor_shape_.get());
+  }
+
+  ~BulletEngine() override {
+    for (auto& c : chars_) {
+      if (c.root_fix) world_->removeConstraint(c.root_fix.get());
+      for (auto& j : c.joints) world_->removeConstraint(j.get());
+      for (auto& b : c.bodies) world_->removeRigidBody(b.get());
+    }
+    if (ground_) world_->removeRigidBody(ground_.get());
+  }
+
+  const EngineInfo& info() const override { return info_; }
+
+  OptionMap options() const override {
+    return {{"gravity", s_.gravity},
+            {"iterations", s_.iterations},
+            {"erp", s_.erp},
+            {"cfm", s_.cfm},
+            {"contact_erp", s_.contact_erp},
+            {"contact_cfm", s_.contact_cfm},
+            {"friction", s_.friction},
+            {"restitution", s_.restitution},
+            {"bounce_velocity", s_.bounce_velocity},
+            {"linear_slop", s_.linear_slop},
+            {"split_impulse", s_.split_impulse},
+            {"warmstarting_factor", s_.warmstarting_factor},
+            {"two_friction_directions", s_.two_friction_directions},
+            {"ball_stop_erp", s_.ball_stop_erp},
+            {"ball_stop_cfm", s_.ball_stop_cfm},
+            {"gyroscopic", s_.gyroscopic},
+            {"plane_contact_points", s_.plane_contact_points}};
+  }
+
+  int add_character(const CharacterModel& m, const std::vector<BodyState>& pose) override {
+    if (pose.size() != m.bodies.size()) throw std::invalid_argument("pose must hold one state per body");
+    if (!ground_) add_ground(m.ground);
+    const int id = int(chars_.size());
+    chars_.emplace_back();
+    CharacterBodies& cb = chars_.back();
+    size_t n_shapes = 0;
+    for (size_t i = 0; i < m.bodies.size(); ++i) {
+      const Body& b = m.bodies[i];
+      btCollisionShape* shape = make_body_shape(b, cb);
+      n_shapes += b.shapes.size();
+      // the principal moments as given, not the shapes' own
+      btRigidBody::btRigidBodyConstructionInfo ci(b.mass, nullptr, shape, bt(b.inertia));
+      ci.m_startWorldTransform = btTransform(btQuaternion::getIdentity(), bt(b.position));
+      ci.m_friction = b.friction;
+      ci.m_restitution = b.restitution;
+      auto body = std::make_unique<btRigidBody>(ci);
+      body->setActivationState(DISABLE_DEACTIVATION);
+      body->setDamping(0, 0);
+      body->setFlags(gyroscopic_flag());
+      body->setUserIndex(id);
+      body->setUserIndex2(int(i));
+      world_->addRigidBody(body.get(), kCharacterGroup, kGroundGroup);
+      cb.bodies.push_back(std::move(body));
+      cb.materials.push_back({b.friction, b.restitution, b.soft_cfm, b.soft_erp});
+    }
+    // joints are created in the identity pose, where every zero angle is defined
+    for (size_t ji = 0; ji < m.joints.size(); ++ji) {
+      const Joint& j = m.joints[ji];
+      btRigidBody& p = *cb.bodies[j.parent];
+      btRigidBody& c = *cb.bodies[j.child];
+      cb.joint_bodies.emplace_back(j.parent, j.child);
+      cb.joints.push_back(make_joint(m, int(ji), p, c));
+      world_->addConstraint(cb.joints.back().get(), /*disableCollisionsBetweenLinkedBodies=*/true);
+    }
+    cb.contacts.reserve(n_shapes * 4 + 8);
+    set_bodies(id, pose.data());
+    return id;
+  }
+
+  void fix_root(int ch, bool fixed) override {
+    CharacterBodies& cb = at(ch);
+    if (fixed && !cb.root_fix) {
+      btRigidBody& root = *cb.bodies[0];
+      cb.root_fix = std::make_unique<btFixedConstraint>(root, *anchor_, btTransform::getIdentity(),
+                                                        root.getCenterOfMassTransform());
+      world_->addConstraint(cb.root_fix.get(), true);
+    } else if (!fixed && cb.root_fix) {
+      world_->removeConstraint(cb.root_fix.get());
+      cb.root_fix.reset();
+    }
+  }
+
+  void set_bodies(int ch, const BodyState* in) override {
+    CharacterBodies& cb = at(ch);
+    for (size_t i = 0; i < cb.bodies.size(); ++i) {
+      const BodyState& s = in[i];
+      if (!s.position.allFinite() || !s.orientation.coeffs().allFinite() || !s.velocity.allFinite() ||
+          !s.angular_velocity.allFinite() || s.orientation.norm() < 1e-12)
+        throw std::invalid_argument("body state " + std::to_string(i) + " is not finite (or has a zero quaternion)");
+      btRigidBody& b = *cb.bodies[i];
+      b.setCenterOfMassTransform(btTransform(bt(s.orientation.normalized()), bt(s.position)));
+      b.setLinearVelocity(bt(s.velocity));
+      b.setAngularVelocity(bt(s.angular_velocity));
+      b.setInterpolationLinearVelocity(bt(s.velocity));
+      b.setInterpolationAngularVelocity(bt(s.angular_velocity));
+    }
+    if (cb.root_fix) cb.root_fix->setFrames(btTransform::getIdentity(), cb.bodies[0]->getCenterOfMassTransform());
+  }
+
+  void read_bodies(int ch, BodyState* out) const override {
+    const CharacterBodies& cb = at(ch);
+    for (size_t i = 0; i < cb.bodies.size(); ++i) {
+      const btRigidBody& b = *cb.bodies[i];
+      const btTransform& t = b.getCenterOfMassTransform();
+      const btVector3& p = t.getOrigin();
+      const btQuaternion q = t.getRotation();
+      const btVector3& v = b.getLinearVelocity();
+      const btVector3& w = b.getAngularVelocity();
+      out[i].position = Vec3(p.x(), p.y(), p.z());
+      out[i].orientation = Quat(q.w(), q.x(), q.y(), q.z());
+      out[i].velocity = Vec3(v.x(), v.y(), v.z());
+      out[i].angular_velocity = Vec3(w.x(), w.y(), w.z());
+    }
+  }
+
+  void add_joint_torques(int ch, const Vec3* tau) override {
+    CharacterBodies& cb = at(ch);
+    for (size_t j = 0; j < cb.joint_bodies.size(); ++j) {
+      const btVector3 t = bt(tau[j]);
+      cb.bodies[cb.joint_bodies[j].first]->applyTorque(t);
+      cb.bodies[cb.joint_bodies[j].second]->applyTorque(-t);
+    }
+  }
+
+  void add_body_wrench(int ch, int body, const Vec3& f, const Vec3& t) override {
+    CharacterBodies& cb = at(ch);
+    if (body < 0 || size_t(body) >= cb.bodies.size()) throw std::out_of_range("body index out of range");
+    cb.bodies[body]->applyCentralForce(bt(f));
+    cb.bodies[body]->applyTorque(bt(t));
+  }
+
+  void step(double dt) override {
+    if (!(dt > 0) || !std::isfinite(dt)) throw std::invalid_argument("dt must be a positive finite number");
+    // no sub-steps, no interpolation: exactly one step of dt (forces are cleared after it)
+    world_->stepSimulation(dt, 0, dt);
+    read_contacts(dt);
+  }
+
+  const std::vector<Contact>& contacts(int ch) const override { return at(ch).contacts; }
+
+  // contact parameters of the original, set on every point of every manifold before the solver runs
+  void tune_contacts() {
+    const int n = dispatcher_->getNumManifolds();
+    for (int k = 0; k < n; ++k) {
+      btPersistentManifold* mf = dispatcher_->getManifoldByIndexInternal(k);
+      const BodyMaterial* a = material(mf->getBody0());
+      const BodyMaterial* b = material(mf->getBody1());
+      const BodyMaterial* body = a ? a : b;
+      const BodyMaterial* other = a ? b : nullptr;
+      if (!body) continue;
+      const BodyMaterial& ground = other ? *other : ground_material_;
+      const double mu = s_.friction >= 0 ? s_.friction : std::min(body->friction, ground.friction);
+      const double e = s_.restitution >= 0 ? s_.restitution : std::min(body->restitution, ground.restitution);
+      // the softness of the character body, as in the original
+      const double cfm = s_.contact_cfm >= 0 ? s_.contact_cfm : body->soft_cfm;
+      const double erp = s_.contact_erp >= 0 ? s_.contact_erp : body->soft_erp;
+      for (int i = 0; i < mf->getNumContacts(); ++i) {
+        btManifoldPoint& pt = mf->getContactPoint(i);
+        pt.m_combinedFriction = mu;
+        pt.m_combinedRestitution = e;
+        pt.m_combinedRollingFriction = 0;
+        pt.m_combinedSpinningFriction = 0;
+        pt.m_contactCFM = cfm;
+        pt.m_contactERP = erp;
+        pt.m_contactPointFlags |= BT_CONTACT_FLAG_HAS_CONTACT_CFM | BT_CONTACT_FLAG_HAS_CONTACT_ERP;
+      }
+    }
+  }
+
+ private:
+  CharacterBodies& at(int ch) {
+    if (ch < 0 || size_t(ch) >= chars_.size()) throw std::out_of_range("character id out of range");
+    return chars_[ch];
+  }
+  const CharacterBodies& at(int ch) const {
+    if (ch < 0 || size_t(ch) >= chars_.size()) throw std::out_of_range("character id out of range");
+    return chars_[ch];
+  }
+
+  // the material of a character body, or nullptr for the ground
+  const BodyMaterial* material(const btCollisionObject* o) const {
+    const int ch = o->getUserIndex();
+    if (ch < 0 || size_t(ch) >= chars_.size()) return nullptr;
+    return &chars_[ch].materials[o->getUserIndex2()];
+  }
+
+  int gyroscopic_flag() const {
+    if (s_.gyroscopic == "explicit") return BT_ENABLE_GYROSCOPIC_FORCE_EXPLICIT;
+    if (s_.gyroscopic == "implicit_body") return BT_ENABLE_GYROSCOPIC_FORCE_IMPLICIT_BODY;
+    if (s_.gyroscopic == "implicit_world") return BT_ENABLE_GYROSCOPIC_FORCE_IMPLICIT_WORLD;
+    return 0;
+  }
+
+  void add_ground(const Ground& g) {
+    ground_shape_ = std::make_unique<btStaticPlaneShape>(btVector3(0, 1, 0), 0);
+    btRigidBody::btRigidBodyConstructionInfo ci(0.0, nullptr, ground_shape_.get());
+    ci.m_friction = g.friction;
+    ci.m_restitution = g.restitution;
+    ground_ = std::make_unique<btRigidBody>(ci);
+    ground_->setUserIndex(-1);
+    ground_->setUserIndex2(-1);
+    ground_material_ = {g.friction, g.restitution, g.soft_cfm, g.soft_erp};
+    world_->addRigidBody(ground_.get(), kGroundGroup, btBroadphaseProxy::AllFilter ^ kGroundGroup);
+  }
+
+  static std::unique_ptr<btCollisionShape> make_shape(const Shape& s, btTransform* local) {
+    switch (s.type) {
+      case ShapeType::kCapsule: {
+        // Bullet capsules lie along local y: turn +y onto the segment by the minimal rotation
+        const Vec3 d = s.p2 - s.p1;
+        const Quat q = d.norm() > 0 ? Quat::FromTwoVectors(Vec3::UnitY(), d.normalized()) : Quat::Identity();
+        *local = btTransform(bt(q), bt(0.5 * (s.p1 + s.p2)));
+        return std::make_unique<btCapsuleShape>(s.radius, d.norm());
+      }
+      case ShapeType::kBox:
+        *local = btTransform(btQuaternion::getIdentity(), bt(s.center));
+        return std::make_unique<btBoxShape>(bt(0.5 * s.size));
+      case ShapeType::kSphere:
+        *local = btTransform(btQuaternion::getIdentity(), bt(s.center));
+        return std::make_unique<btSphereShape>(s.radius);
+    }
+    throw std::invalid_argument("unknown shape type");
+  }
+
+  static bool is_identity(const btTransform& t) {
+    return t.getOrigin().length2() == 0 && t.getRotation() == btQuaternion::getIdentity();
+  }
+
+  btCollisionShape* make_body_shape(const Body& b, CharacterBodies& cb) {
+    if (b.shapes.empty()) {
+      // a body without geometry still needs a shape for Bullet; give it one that never touches anything
+      auto empty = std::make_unique<btCompoundShape>();
+      cb.shapes.push_back(std::move(empty));
+      return cb.shapes.back().get();
+    }
+    btTransform local;
+    if (b.shapes.size() == 1) {
+      auto s = make_shape(b.shapes[0], &local);
+      if (is_identity(local)) {
+        cb.shapes.push_back(std::move(s));
+        return cb.shapes.back().get();
+      }
+      auto compound = std::make_unique<btCompoundShape>(true, 1);
+      compound->addChildShape(local, s.get());
+      cb.shapes.push_back(std::move(s));
+      cb.shapes.push_back(std::move(compound));
+      return cb.shapes.back().get();
+    }
+    auto compound = std::make_unique<btCompoundShape>(true, int(b.shapes.size()));
+    for (const Shape& sh : b.shapes) {
+      auto s = make_shape(sh, &local);
+      compound->addChildShape(local, s.get());
+      cb.shapes.push_back(std::move(s));
+    }
+    cb.shapes.push_back(std::move(compound));
+    return cb.shapes.back().get();
+  }
+
+  // body A of every joint constraint is the child, body B the parent: Bullet's angles then read the child's
+  // rotation relative to the parent (checked in tests/test_engine_bullet.py against joint_coordinates)
+  std::unique_ptr<btTypedConstraint> make_joint(const CharacterModel& m, int ji, btRigidBody& p, btRigidBody& c) {
+    const Joint& j = m.joints[ji];
+    const Body& bp = m.bodies[j.parent];
+    const Body& bc = m.bodies[j.child];
+    const Vec3 anchor = bp.position + j.anchor_parent;  // world, identity pose
+    const Vec3 in_parent = anchor - bp.position, in_child = anchor - bc.position;
+    switch (j.type) {
+      case JointType::kHinge: {
+        const Vec3 z = j.axis.normalized();
+        const Vec3 x = z.unitOrthogonal(), y = z.cross(x);
+        auto h = std::make_unique<btHingeConstraint>(c, p, frame(x, y, z, in_child), frame(x, y, z, in_parent),
+                                                     /*useReferenceFrameA=*/false);
+        // ODE's hard stop: world ERP, no bounce (Bullet's limit otherwise scales ERP by 0.3 and bounces)
+        h->setLimit(j.limit.lo, j.limit.hi, 0.9, 1.0, 0.0);
+        return h;
+      }
+      case JointType::kUniversal: {
+        // Euler x fixed in the parent, z fixed in the child, the middle angle locked at 0: a universal joint.
+        // Q1: the original's ankle keeps b in the parent (shin) and a in the child (foot), q = Q(beta, b) Q(alpha, a)
+        const bool reversed = m.quirks.universal_axes_reversed;
+        const Vec3 x = (reversed ? j.axis_b : j.axis_a).normalized();
+        const Vec3 z = (reversed ? j.axis_a : j.axis_b).normalized();
+        const Vec3 y = z.cross(x);
+        const Range rx = reversed ? j.limit_b : j.limit_a, rz = reversed ? j.limit_a : j.limit_b;
+        auto u = std::make_unique<EulerJoint>(c, p, frame(x, y, z, in_child), frame(x, y, z, in_parent));
+        lock_linear(*u);
+        u->setAngularLowerLimit(btVector3(rx.lo, 0, rz.lo));
+        u->setAngularUpperLimit(btVector3(rx.hi, 0, rz.hi));
+        for (int k = 0; k < 3; ++k) {
+          u->setParam(BT_CONSTRAINT_STOP_ERP, s_.erp, 3 + k);
+          u->setParam(BT_CONSTRAINT_STOP_CFM, 0.0, 3 + k);
+        }
+        return u;
+      }
+      case JointType::kBall: {
+        // Euler axes (swing1, swing2, swing1 x swing2): x fixed in the parent, z (= -twist) in the child,
+        // as the original's Euler angular motor; the stops in the convention of joint_coordinate_limits
+        const Vec3 x = j.swing1.normalized();
+        const Vec3 y = j.swing2.normalized();
+        const Vec3 z = x.cross(y);
+        const Eigen::Matrix<double, 3, 2> L = joint_coordinate_limits(m, ji);
+        auto b = std::make_unique<EulerJoint>(c, p, frame(x, y, z, in_child), frame(x, y, z, in_parent));
+        lock_linear(*b);
+        // coordinate 2 is about +twist = -z
+        b->setAngularLowerLimit(btVector3(L(0, 0), L(1, 0), -L(2, 1)));
+        b->setAngularUpperLimit(btVector3(L(0, 1), L(1, 1), -L(2, 0)));
+        const double erp = s_.ball_stop_erp >= 0 ? s_.ball_stop_erp : j.limit_erp;
+        const double cfm = s_.ball_stop_cfm >= 0 ? s_.ball_stop_cfm : j.limit_cfm;
+        for (int k = 0; k < 3; ++k) {
+          b->setParam(BT_CONSTRAINT_STOP_ERP, erp, 3 + k);
+          b->setParam(BT_CONSTRAINT_STOP_CFM, 0.0, 3 + k);
+          b->set_ode_stop_cfm(k, cfm);
+        }
+        return b;
+      }
+    }
+    throw std::invalid_argument("unknown joint type");
+  }
+
+  void lock_linear(btGeneric6DofConstraint& g) const {
+    g.setLinearLowerLimit(btVector3(0, 0, 0));
+    g.setLinearUpperLimit(btVector3(0, 0, 0));
+    for (int k = 0; k < 3; ++k) {
+      g.setParam(BT_CONSTRAINT_STOP_ERP, s_.erp, k);
+      g.setParam(BT_CONSTRAINT_STOP_CFM, 0.0, k);
+    }
+  }
+
+  void read_contacts(double dt) {
+    for (auto& c : chars_) c.contacts.clear();
+    const double inv_dt = 1.0 / dt;
+    const int n = dispatcher_->getNumManifolds();
+    for (int k = 0; k < n; ++k) {
+      const btPersistentManifold* mf = dispatcher_->getManifoldByIndexInternal(k);
+      const btCollisionObject* o0 = mf->getBody0();
+      const btCollisionObject* o1 = mf->getBody1();
+      const bool first = material(o0) != nullptr;
+      const btCollisionObject* body = first ? o0 : o1;
+      if (!material(body)) continue;
+      const double sign = first ? 1.0 : -1.0;  // Bullet's impulses act on body 0
+      CharacterBodies& cb = chars_[body->getUserIndex()];
+      for (int i = 0; i < mf->getNumContacts(); ++i) {
+        const btManifoldPoint& pt = mf->getContactPoint(i);
+        btVector3 imp = pt.m_normalWorldOnB * pt.m_appliedImpulse + pt.m_lateralFrictionDir1 * pt.m_appliedImpulseLateral1;
+        if (s_.two_friction_directions) imp += pt.m_lateralFrictionDir2 * pt.m_appliedImpulseLateral2;
+        // a manifold keeps points up to 2 cm apart: report those that touch or pushed, as ODE reports overlaps
+        if (pt.getDistance() > 0 && pt.m_appliedImpulse == 0) continue;
+        const btVector3& at = first ? pt.getPositionWorldOnA() : pt.getPositionWorldOnB();
+        const btVector3 f = imp * (sign * inv_dt);
+        cb.contacts.push_back({body->getUserIndex2(), Vec3(at.x(), at.y(), at.z()), Vec3(f.x(), f.y(), f.z())});
+      }
+    }
+  }
+
+  BulletSettings s_;
+  EngineInfo info_;
+  // declaration order is destruction order reversed: the world goes before what it uses
+  std::unique_ptr<btDefaultCollisionConfiguration> config_;
+  std::unique_ptr<btCollisionDispatcher> dispatcher_;
+  std::unique_ptr<btDbvtBroadphase> broadphase_;
+  std::unique_ptr<btSequentialImpulseConstraintSolver> solver_;
+  std::unique_ptr<btCollisionShape> anchor_shape_;
+  std::unique_ptr<btRigidBody> anchor_;
+  std::unique_ptr<btCollisionShape> ground_shape_;
+  std::vector<CharacterBodies> chars_;
+  std::unique_ptr<btRigidBody> ground_;
+  BodyMaterial ground_material_;
+  std::unique_ptr<TunedWorld> world_;
+};
+
+void TunedWorld::performDiscreteCollisionDetection() {
+  btDiscreteDynamicsWorld::performDiscreteCollisionDetection();
+  owner_->tune_contacts();
+}
+
+}  // namespace
+
+std::unique_ptr<Engine> make_bullet_engine(const OptionMap& options) {
+  return std::make_unique<BulletEngine>(options);
+}
+
+}  // namespace locotest

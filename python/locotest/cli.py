@@ -1,0 +1,168 @@
+"""The ``locotest`` command line: walk, compare, stability, push, bench, report."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _engines_arg(s: str | None):
+    import locotest
+    if not s or s == "all":
+        return locotest.engines()
+    names = [e.strip() for e in s.split(",") if e.strip()]
+    unknown = [e for e in names if e not in locotest.engines()]
+    if unknown:
+        raise SystemExit(f"locotest: unknown engine(s) {', '.join(unknown)}; available: {', '.join(locotest.engines())}")
+    return names
+
+
+def _common(p, engines=True):
+    p.add_argument("--character", default="instant", help="instant (the study's, default), bipv3, or a character file")
+    if engines:
+        p.add_argument("--engines", default="all", help="comma-separated engine names (default: every engine built)")
+    p.add_argument("--processes", type=int, default=None, help="worker processes (default: every core)")
+    p.add_argument("--no-cache", action="store_true", help="recompute instead of reading the result cache")
+    p.add_argument("--csv", default=None, help="also write the table to this CSV file")
+
+
+def _sweep(a):
+    from .experiments import Sweep
+    return Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes)
+
+
+def _show(df, a, index=False):
+    from .report import markdown_table
+    print(markdown_table(df, index=index))
+    if getattr(a, "csv", None):
+        df.to_csv(a.csv)
+
+
+def cmd_walk(a):
+    import locotest
+    from locotest import gait
+    w = locotest.World(engine=a.engine, dt=a.dt)
+    c = w.add_character(a.character, controller=None if a.style == "none" else a.style)
+    ctl = w.controller(c) if a.style != "none" else None
+    if ctl is not None:
+        for k in ("speed", "step_width", "cycle_duration", "heading"):
+            v = getattr(a, k)
+            if v is not None:
+                setattr(ctl, k, v)
+    rec = w.record(c, hz=30)
+    res = w.run(a.seconds, progress=not a.quiet)
+    s = gait.summarize(rec, ctl, fall_time=res.fell.get(c))
+    print(gait.format_summary(s, engine=a.engine, style=a.style, character=a.character))
+    if a.out:
+        out = Path(a.out)
+        out.mkdir(parents=True, exist_ok=True)
+        path = out / f"walk_{Path(a.character).stem}_{a.style}_{a.engine}.png"
+        gait.plot_walk(rec, s, path, title=f"{a.character} / {a.style} on {a.engine}")
+        print(f"plot: {path}")
+
+
+def cmd_compare(a):
+    from . import experiments as ex
+    styles = a.styles.split(",") if a.styles else ex.STUDY_STYLES
+    df = ex.deviation(a.character, _engines_arg(a.engines), styles, baseline=a.baseline, seconds=a.seconds,
+                      first_step=a.first_step, steps=a.steps, sweep=_sweep(a))
+    _show(df, a, index=True)
+
+
+def cmd_stability(a):
+    from . import experiments as ex
+    df = ex.timestep_stability(a.character, _engines_arg(a.engines), seconds=a.seconds, resolution=a.resolution * 1e-3,
+                               dt_max=a.dt_max * 1e-3, sweep=_sweep(a))
+    _show(df, a)
+
+
+def cmd_push(a):
+    from . import experiments as ex
+    df = ex.push_recovery(a.character, _engines_arg(a.engines), force=(a.sideways, 0.0, -a.back), body=a.body,
+                          cycle=a.cycle, duration=a.duration, sweep=_sweep(a))
+    _show(df, a)
+
+
+def cmd_bench(a):
+    from . import bench
+    bench.main(a)
+
+
+def cmd_report(a):
+    from .report import build_report
+    path = build_report(a.out, quick=a.quick, character=a.character, engines=_engines_arg(a.engines),
+                        processes=a.processes, cache=None if a.no_cache else "default")
+    print(f"report: {path}")
+
+
+def build_parser():
+    import locotest
+    p = argparse.ArgumentParser(prog="locotest", description="One walking controller, many physics engines: "
+                                "walk, compare engines and reproduce the LocoTest study.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    w = sub.add_parser("walk", help="walk one style on one engine, print a summary and save a plot")
+    w.add_argument("--engine", default="ode", help=f"one of {', '.join(locotest.engines())}")
+    w.add_argument("--style", default="normal", help=f"one of {', '.join(locotest.styles())}, a controller file, or none")
+    w.add_argument("--character", default="instant")
+    w.add_argument("--seconds", type=float, default=20.0)
+    w.add_argument("--dt", type=float, default=0.0005)
+    w.add_argument("--speed", type=float, default=None, help="desired forward speed (m/s); default the style's")
+    w.add_argument("--step-width", dest="step_width", type=float, default=None)
+    w.add_argument("--cycle-duration", dest="cycle_duration", type=float, default=None, help="step duration (s)")
+    w.add_argument("--heading", type=float, default=None, help="requested heading (rad)")
+    w.add_argument("--out", default="out", help="folder for the plot ('' for none)")
+    w.add_argument("--quiet", action="store_true")
+    w.set_defaults(fn=cmd_walk)
+
+    c = sub.add_parser("compare", help="Table 5: motion distance of every style on every engine to a baseline engine")
+    _common(c)
+    c.add_argument("--baseline", default="ode")
+    c.add_argument("--styles", default=None, help="comma-separated styles (default: the study's nine)")
+    c.add_argument("--seconds", type=float, default=30.0)
+    c.add_argument("--first-step", dest="first_step", type=int, default=5)
+    c.add_argument("--steps", type=int, default=10)
+    c.set_defaults(fn=cmd_compare)
+
+    s = sub.add_parser("stability", help="Table 6: the largest stable, upright and faithful time steps per engine")
+    _common(s)
+    s.add_argument("--seconds", type=float, default=20.0, help="length of each probe walk")
+    s.add_argument("--resolution", type=float, default=0.1, help="bisection resolution (ms)")
+    s.add_argument("--dt-max", dest="dt_max", type=float, default=32.0, help="search limit (ms)")
+    s.set_defaults(fn=cmd_stability)
+
+    u = sub.add_parser("push", help="Table 7: push recovery of the normal walk")
+    _common(u)
+    u.add_argument("--back", type=float, default=250.0, help="backward force (N)")
+    u.add_argument("--sideways", type=float, default=150.0, help="force to the character's left (N)")
+    u.add_argument("--body", default="torso")
+    u.add_argument("--cycle", type=int, default=10, help="cycle (counted from 1) at whose start the push begins")
+    u.add_argument("--duration", type=float, default=0.2)
+    u.set_defaults(fn=cmd_push)
+
+    b = sub.add_parser("bench", help="cost per step: engines x characters x threads, against the bare engine")
+    b.add_argument("--engines", default="all")
+    b.add_argument("--characters", default="1,10,100", help="comma-separated character counts")
+    b.add_argument("--threads", default="1,all", help="comma-separated thread counts ('all' = every core)")
+    b.add_argument("--steps", type=int, default=2000)
+    b.add_argument("--repeats", type=int, default=5)
+    b.add_argument("--character", default="bipv3")
+    b.add_argument("--json", default="benchmarks/results/latest.json")
+    b.set_defaults(fn=cmd_bench)
+
+    r = sub.add_parser("report", help="all four tables as Markdown, with figures, into a folder")
+    _common(r)
+    r.add_argument("--out", default="report")
+    r.add_argument("--quick", action="store_true", help="short runs: the whole report in a few minutes")
+    r.set_defaults(fn=cmd_report)
+    return p
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    args.fn(args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,131 @@
+"""`locotest report`: the study's four tables on every engine installed, as Markdown, with figures."""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import build_info, engines as available_engines
+from . import experiments as ex
+from . import plotting
+from .experiments.jobs import run_walk, walk_config
+
+# the LocoTest paper's published figures, for side-by-side reading (Bullet column of Table 5, etc.)
+STUDY_NOTE = ("The LocoTest study ran this controller on ODE, PhysX, Bullet and Vortex and found distances to ODE "
+              "of 1.2e-2 to 5.9e-2 for Bullet, up to 8.3e-1 for PhysX, and 1.6e-4 to 1.6e-3 for ODE-quick; "
+              "0.099 ms per 0.5 ms step for one character on ODE and no gain from threads.")
+
+ORIGINAL_NOTE = ("Original implementation: cartwheel-3d's own C++ controller on its bundled ODE 0.9, measured on a "
+                 "machine of this kind (the project's reference outcomes): instant walks all nine styles on ODE; "
+                 "normal 0.77 m/s, step 0.600 s; ODE-quick vs ODE distance 6.5e-05 to 2.7e-03; one BipV3 "
+                 "character costs 45.5 µs per step with dWorldStep, 38.0 µs with dWorldQuickStep.")
+
+
+def _fmt(v, spec=".3g"):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "–"
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return format(float(v), spec)
+    return str(v)
+
+
+def markdown_table(df: pd.DataFrame, index: bool = False, spec: str = ".3g") -> str:
+    d = df.reset_index() if index else df
+    cols = list(d.columns)
+    lines = ["| " + " | ".join(str(c) for c in cols) + " |", "|" + "---|" * len(cols)]
+    for _, row in d.iterrows():
+        lines.append("| " + " | ".join(_fmt(row[c], spec) for c in cols) + " |")
+    return "\n".join(lines)
+
+
+def build_report(out: str | Path, quick: bool = False, character: str = "instant", engines=None,
+                 processes: int | None = None, cache: str | None = "default") -> Path:
+    """Runs the four experiments and writes ``report.md`` and figures into ``out``.
+
+    ``quick`` shortens every run (8 steps compared instead of 10, shorter walks, a coarser dt search, 1 and
+    10 characters in the timing) so the whole report fits in a few minutes on two cores.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    engines = list(engines) if engines else available_engines()
+    sweep = ex.Sweep(cache_dir=cache, processes=processes)
+    t_start = time.perf_counter()
+    styles = ex.STUDY_STYLES
+    if quick:
+        dev_kw = dict(seconds=9.5, first_step=5, steps=8)
+        speed_steps = (5, 14)
+        stab_kw = dict(seconds=8.0, resolution=0.0004, dt_max=0.016)
+        push_kw = dict(seconds=10.5)
+        counts, tsteps, reps = (1, 10), 400, 3
+    else:
+        dev_kw = dict(seconds=30.0, first_step=5, steps=10)
+        speed_steps = (5, 25)
+        stab_kw = dict(seconds=20.0, resolution=0.0001, dt_max=0.032)
+        push_kw = dict(seconds=None)
+        counts, tsteps, reps = (1, 10, 100), 2000, 5
+
+    sections = [f"# locotest report{' (quick)' if quick else ''}", "",
+                f"Build: {build_info()}", "", f"Character: `{character}`; engines: {', '.join(engines)}.", "",
+                STUDY_NOTE, "", ORIGINAL_NOTE, ""]
+
+    dev = ex.deviation(character, engines, styles, baseline="ode", sweep=sweep, **dev_kw)
+    sections += ["## Motion deviation against ODE (Table 5)", "",
+                 f"Distance of every link's centre of mass in the character root frame over {dev_kw['steps']} steps "
+                 f"from step {dev_kw['first_step']}, 30 Hz, time-aligned by step, divided by the character height.", "",
+                 markdown_table(dev, index=True, spec=".2e"), ""]
+    plotting.save(plotting.deviation_heatmap(dev), out / "deviation.png")
+    sections += ["![deviation](deviation.png)", ""]
+
+    outcomes = ex.style_outcomes(character, engines, styles, seconds=dev_kw["seconds"], first_step=speed_steps[0],
+                                 last_step=speed_steps[1], sweep=sweep)
+    sections += ["## Walks per style and engine", "",
+                 f"Speed: root displacement along +z over steps {speed_steps[0]}-{speed_steps[1]} over the time; "
+                 "step duration over the same steps.", "",
+                 markdown_table(outcomes.drop(columns=["character", "distance"]), spec=".3g"), ""]
+
+    stab = ex.timestep_stability(character, engines, sweep=sweep, **stab_kw)
+    sections += ["## Stability against the time step (Table 6)", "",
+                 "bound1: largest dt without a blow-up; bound2: largest dt at which the normal walk does not fall; "
+                 "bound3: largest dt whose walk stays within 0.1 of the 0.5 ms walk. Bracketing by doubling from "
+                 f"0.5 ms, then bisection to {stab_kw['resolution'] * 1e3:.2f} ms; walks of {stab_kw['seconds']:.0f} s; "
+                 "'capped' means the search limit passed.", "", markdown_table(stab.drop(columns=["character"]), spec=".3g"), ""]
+
+    push_rows = []
+    for side in (150.0, -150.0):
+        push_rows.append(ex.push_recovery(character, engines, force=(side, 0.0, -250.0), sweep=sweep, **push_kw))
+    push = pd.concat(push_rows, ignore_index=True)
+    sections += ["## Push recovery (Table 7)", "",
+                 "250 N backwards and 150 N sideways on the torso for 0.2 s at the start of cycle 10; distance of "
+                 "cycles 10/11 (after) and 14/15 (later) to cycles 8/9, feet only and all links.", "",
+                 markdown_table(push.drop(columns=["character", "body", "cycle"]), spec=".3g"), ""]
+
+    tim = ex.timing(engines, counts=counts, steps=tsteps, repeats=reps)
+    sections += ["## Cost per step (Table 8)", "",
+                 f"Median wall time of one 0.5 ms step, {tsteps} steps x {reps} repeats, bipv3 normal walk, one thread.",
+                 "", markdown_table(tim, spec=".4g"), ""]
+
+    # figures of the normal walk on every engine
+    walks = {e: run_walk(walk_config(e, character, "normal", 8.0)) for e in engines}
+    recs = {e: r["recording"] for e, r in walks.items()}
+    names = next(iter(walks.values()))
+    plotting.save(plotting.root_paths(recs), out / "root_paths.png")
+    plotting.save(plotting.link_trajectories(recs, names["body_names"], first_step=5, steps=4), out / "links.png")
+    plotting.save(plotting.joint_curves(recs, names["joint_names"], first_step=6, strides=2), out / "joints.png")
+    plotting.save(plotting.gait_diagram(recs, seconds=4.0), out / "gait.png")
+    plotting.save(plotting.snapshots(walks, times=(4.0, 4.2, 4.4, 4.6, 4.8)), out / "snapshots.png")
+    sections += ["## Figures (normal walk)", "", "![root paths](root_paths.png)", "", "![links](links.png)", "",
+                 "![joint angles](joints.png)", "", "![gait](gait.png)", "", "![snapshots](snapshots.png)", ""]
+    elapsed = time.perf_counter() - t_start
+    sections += [f"Report computed in {elapsed:.0f} s."]
+    path = out / "report.md"
+    path.write_text("\n".join(sections) + "\n")
+    for name, df in (("deviation", dev), ("outcomes", outcomes), ("stability", stab), ("push", push), ("timing", tim)):
+        df.to_csv(out / f"{name}.csv")
+    return path

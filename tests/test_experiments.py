@@ -1,0 +1,101 @@
+"""Experiments: the sweep runner's cache, the dt search, the tables' shapes, the command line."""
+import math
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import locotest
+from locotest import experiments as ex
+from locotest.experiments import jobs as jobs_mod
+
+
+def test_sweep_caches_and_resumes(tmp_path):
+    sweep = ex.Sweep(cache_dir=tmp_path, processes=1, progress=False)
+    cfgs = [ex.walk_config("ode", "instant", s, seconds=0.5) for s in ("normal", "happy")]
+    first = sweep.run(ex.run_walk, cfgs)
+    files = sorted((tmp_path / "run_walk").glob("*.pkl"))
+    assert len(files) == 2
+    again = sweep.run(ex.run_walk, cfgs)
+    for a, b in zip(first, again):
+        assert np.array_equal(a["recording"]["com_root"], b["recording"]["com_root"])
+        assert a["wall_seconds"] == b["wall_seconds"]  # read back, not recomputed
+    files[0].unlink()
+    resumed = sweep.run(ex.run_walk, cfgs)
+    assert sum(r["wall_seconds"] != f["wall_seconds"] for r, f in zip(resumed, first)) == 1
+
+
+def test_cache_key_covers_the_whole_configuration():
+    a = ex.walk_config("ode", "instant", "normal", 1.0)
+    b = ex.walk_config("ode", "instant", "normal", 1.0, options={"erp": 0.3})
+    c = ex.walk_config("ode", "instant", "normal", 1.0, dt=0.001)
+    keys = {ex.runner.job_key("f", j) for j in (a, b, c)}
+    assert len(keys) == 3
+
+
+def test_bound_search_finds_a_threshold(monkeypatch):
+    threshold = 0.0033
+    monkeypatch.setattr(ex, "_probe", lambda cfg, ref, bound, within, compare: cfg["dt"] <= threshold)
+    monkeypatch.setattr(ex, "run_walk", lambda cfg: None)
+    job = dict(walk=ex.walk_config("ode"), bound="stable", dt0=0.0005, dt_max=0.032, resolution=0.0001,
+               reference_dt=0.0005)
+    r = ex.search_bound(job)
+    assert threshold - 0.0001 <= r["bound_dt"] <= threshold
+    # doubling brackets it: 0.5, 1, 2, 4 ms, then bisection
+    assert [p[0] for p in r["probes"][:4]] == [0.0005, 0.001, 0.002, 0.004]
+
+
+def test_walk_result_reports_a_fall_not_an_error():
+    r = ex.run_walk(ex.walk_config("ode", "bipv3", "jump", seconds=5.0))
+    assert r["fell"] and not r["diverged"]
+    assert 2.0 < r["fall_time"] < 4.0
+
+
+def test_walk_result_reports_a_blow_up():
+    # the original's instant blows up at 10 ms too
+    r = ex.run_walk(ex.walk_config("ode", "instant", "normal", seconds=3.0, dt=0.01, stop_on_fall=False))
+    assert r["diverged"] and "diverged" in r["error"]
+
+
+def test_push_table_has_feet_and_all_links():
+    t = ex.push_recovery("instant", ["ode"], sweep=ex.Sweep(cache_dir=None, processes=1, progress=False))
+    assert list(t.columns[-4:]) == ["d_after_feet", "d_later_feet", "d_after_all", "d_later_all"]
+    assert t.loc[0, "recovers"]
+    assert t.loc[0, "d_later_all"] < t.loc[0, "d_after_all"]
+
+
+@pytest.mark.parametrize("command", ["walk", "compare", "stability", "push", "bench", "report"])
+def test_cli_help(command):
+    out = subprocess.run([sys.executable, "-m", "locotest.cli", command, "--help"], capture_output=True, text=True)
+    assert out.returncode == 0
+    assert "usage: locotest " + command in out.stdout
+
+
+def test_cli_walk_prints_a_summary(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "locotest.cli", "walk", "--seconds", "3", "--quiet",
+                          "--out", str(tmp_path)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "did not fall" in out.stdout and "mean speed" in out.stdout
+    assert list(tmp_path.glob("*.png"))
+
+
+def test_cli_rejects_an_unknown_engine():
+    out = subprocess.run([sys.executable, "-m", "locotest.cli", "compare", "--engines", "havok"],
+                         capture_output=True, text=True)
+    assert out.returncode != 0 and "unknown engine" in out.stderr
+
+
+def test_quick_report_runs_in_under_ten_minutes(tmp_path):
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-m", "locotest.cli", "report", "--quick", "--no-cache", "--out",
+                          str(tmp_path)], capture_output=True, text=True)
+    elapsed = time.perf_counter() - t0
+    assert out.returncode == 0, out.stderr[-2000:]
+    text = (tmp_path / "report.md").read_text()
+    for table in ("Table 5", "Table 6", "Table 7", "Table 8"):
+        assert table in text
+    for fig in ("deviation", "root_paths", "links", "joints", "gait", "snapshots"):
+        assert (tmp_path / f"{fig}.png").stat().st_size > 5000
+    assert elapsed < 600, f"quick report took {elapsed:.0f} s"
