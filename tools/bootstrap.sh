@@ -23,5 +23,5 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 # build requirements live in the venv so the build directory can be reused between installs
-.venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.12" "mujoco==3.3.7" cmake ninja
+.venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11==3.1.0" "mujoco==3.3.7" cmake ninja
 .venv/bin/python -m pip install -q --no-build-isolation ".[${LOCOTEST_EXTRAS:-test}]"

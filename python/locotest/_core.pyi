@@ -1,0 +1,331 @@
+"""
+locotest's C++ core: characters, engines, the walking controller and the stepping loop.
+"""
+from __future__ import annotations
+import collections.abc
+import numpy
+import numpy.typing
+import typing
+__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'build_info', 'character_summary', 'engines', 'engines_not_built', 'evaluate_controller_instant']
+class SimulationDivergedError(RuntimeError):
+    pass
+class WalkController:
+    """
+    The walking controller of one character: style parameters and FSM state.
+    """
+    def set_duck_foot(self, angle: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def set_knee_bend(self, angle: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def set_upper_body_pose(self, lean_sagittal: typing.SupportsFloat | typing.SupportsIndex, lean_coronal: typing.SupportsFloat | typing.SupportsIndex, twist: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def cycle(self) -> int:
+        """
+        Completed steps (stance changes).
+        """
+    @property
+    def cycle_duration(self) -> float:
+        """
+        Duration of one step (the study's cycle), s; applied at the next stance change.
+        """
+    @cycle_duration.setter
+    def cycle_duration(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def desired_heading(self) -> float:
+        ...
+    @property
+    def heading(self) -> float:
+        """
+        Requested heading, rad about +y (a turn starts now if < 1 rad away, else at the next step).
+        """
+    @heading.setter
+    def heading(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def heading_now(self) -> float:
+        """
+        Current heading of the pelvis, rad.
+        """
+    @property
+    def phase(self) -> float:
+        """
+        Phase of the current step in [0, 1).
+        """
+    @property
+    def sideways_speed(self) -> float:
+        """
+        Desired sideways speed, m/s (+ = the character's left).
+        """
+    @sideways_speed.setter
+    def sideways_speed(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def speed(self) -> float:
+        """
+        Desired forward speed, m/s.
+        """
+    @speed.setter
+    def speed(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stance(self) -> str:
+        """
+        The stance foot: 'left' or 'right'.
+        """
+    @property
+    def state_duration(self) -> float:
+        """
+        Duration of the current step, s (what the FSM runs on).
+        """
+    @property
+    def step_height(self) -> float:
+        """
+        Extra swing-foot height at mid-step, m.
+        """
+    @step_height.setter
+    def step_height(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def step_width(self) -> float:
+        """
+        Step width, m.
+        """
+    @step_width.setter
+    def step_width(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def style(self) -> str:
+        ...
+    @property
+    def turning(self) -> bool:
+        ...
+class World:
+    """
+    One physics engine with its characters (the C++ core; see locotest.World).
+    """
+    def __init__(self, engine: str, dt: typing.SupportsFloat | typing.SupportsIndex, options: dict = {}) -> None:
+        ...
+    def add_character(self, path: str, position: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, heading: typing.SupportsFloat | typing.SupportsIndex = 0.0, use_start_state: bool = True, offset: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None) -> int:
+        ...
+    def body_angular_velocities(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    def body_inertias(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    def body_linear_velocities(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    def body_masses(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    def body_names(self, character: typing.SupportsInt | typing.SupportsIndex) -> list[str]:
+        ...
+    def body_orientations(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    def body_positions(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    def body_states(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    def character_height(self, character: typing.SupportsInt | typing.SupportsIndex) -> float:
+        ...
+    def character_name(self, character: typing.SupportsInt | typing.SupportsIndex) -> str:
+        ...
+    def character_shapes(self, character: typing.SupportsInt | typing.SupportsIndex) -> list:
+        """
+        Per body, its collision shapes in the body frame (dicts).
+        """
+    def contacts(self, character: typing.SupportsInt | typing.SupportsIndex) -> dict:
+        ...
+    def controller(self, character: typing.SupportsInt | typing.SupportsIndex) -> WalkController:
+        """
+        The character's WalkController, or None.
+        """
+    def fall_time(self, character: typing.SupportsInt | typing.SupportsIndex) -> float:
+        ...
+    def fallen(self, character: typing.SupportsInt | typing.SupportsIndex) -> bool:
+        ...
+    def fix_root(self, character: typing.SupportsInt | typing.SupportsIndex, fixed: bool = True) -> None:
+        ...
+    def hold_pose(self, character: typing.SupportsInt | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex = 30.0, damping_ratio: typing.SupportsFloat | typing.SupportsIndex = 1.0) -> None:
+        """
+        Holds every joint at the identity pose with a PD sized to the inertia it carries (kp = I w^2, kd = 2 zeta I w).
+        """
+    def joint_angles(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    def joint_limits(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    def joint_names(self, character: typing.SupportsInt | typing.SupportsIndex) -> list[str]:
+        ...
+    def joint_parents_children(self, character: typing.SupportsInt | typing.SupportsIndex) -> list[tuple[int, int]]:
+        ...
+    def joint_torques(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    def joint_types(self, character: typing.SupportsInt | typing.SupportsIndex) -> list[str]:
+        ...
+    def lowest_points(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (n_bodies,) lowest height (m) of each body's collision shapes.
+        """
+    def push(self, character: typing.SupportsInt | typing.SupportsIndex, body: typing.SupportsInt | typing.SupportsIndex, force: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], torque: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], duration: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def record(self, character: typing.SupportsInt | typing.SupportsIndex, hz: typing.SupportsFloat | typing.SupportsIndex) -> int:
+        ...
+    def recording_arrays(self, recording: typing.SupportsInt | typing.SupportsIndex) -> dict:
+        ...
+    def release_pose(self, character: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def run(self, seconds: typing.SupportsFloat | typing.SupportsIndex, stop_on_fall: bool = False) -> int:
+        ...
+    def set_controller(self, character: typing.SupportsInt | typing.SupportsIndex, path: str) -> None:
+        ...
+    def set_joint_torques(self, character: typing.SupportsInt | typing.SupportsIndex, torques: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None) -> None:
+        ...
+    def set_state(self, character: typing.SupportsInt | typing.SupportsIndex, states: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        ...
+    def state_hash(self) -> int:
+        ...
+    def step(self, n: typing.SupportsInt | typing.SupportsIndex = 1) -> None:
+        """
+        Advance n fixed steps of dt seconds (in C++, without the GIL).
+        """
+    def stop_recording(self, recording: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def dt(self) -> float:
+        ...
+    @property
+    def engine(self) -> str:
+        ...
+    @property
+    def engine_info(self) -> dict:
+        ...
+    @property
+    def fall_height(self) -> float:
+        """
+        A root CM below this height (m) counts as a fall.
+        """
+    @fall_height.setter
+    def fall_height(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_speed(self) -> float:
+        """
+        A body faster than this (m/s) counts as a blow-up.
+        """
+    @max_speed.setter
+    def max_speed(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def n_characters(self) -> int:
+        ...
+    @property
+    def options(self) -> dict:
+        ...
+    @property
+    def steps_taken(self) -> int:
+        ...
+    @property
+    def time(self) -> float:
+        ...
+class _ControllerProbe:
+    def __init__(self, character_path: str, controller_path: str) -> None:
+        ...
+    def compute(self, bodies: collections.abc.Sequence[typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(13)"]], contacts: collections.abc.Sequence[tuple[typing.SupportsInt | typing.SupportsIndex, typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"]]]) -> list[typing.Annotated[list[float], "FixedSize(3)"]]:
+        ...
+    def post_step(self, bodies: collections.abc.Sequence[typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(13)"]], contacts: collections.abc.Sequence[tuple[typing.SupportsInt | typing.SupportsIndex, typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"]]], dt: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def reset(self, bodies: collections.abc.Sequence[typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(13)"]]) -> None:
+        ...
+    @property
+    def cycle(self) -> int:
+        ...
+    @property
+    def cycle_duration(self) -> float:
+        ...
+    @cycle_duration.setter
+    def cycle_duration(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def desired_heading(self) -> float:
+        ...
+    @property
+    def heading(self) -> float:
+        ...
+    @heading.setter
+    def heading(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def heading_now(self) -> float:
+        ...
+    @property
+    def phase(self) -> float:
+        ...
+    @property
+    def speed(self) -> float:
+        ...
+    @speed.setter
+    def speed(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def stance(self) -> int:
+        ...
+    @property
+    def state_duration(self) -> float:
+        ...
+    @property
+    def step_width(self) -> float:
+        ...
+    @step_width.setter
+    def step_width(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def turning(self) -> bool:
+        ...
+def _bind_controller(character_path: str, json_text: str) -> int:
+    """
+    Builds a WalkController from a character file and controller JSON text (validation only); returns n_joints.
+    """
+def _catmull_rom(knots: collections.abc.Sequence[tuple[typing.SupportsFloat | typing.SupportsIndex, typing.SupportsFloat | typing.SupportsIndex]], t: typing.SupportsFloat | typing.SupportsIndex) -> float:
+    ...
+def _fuzzy_range(x: typing.SupportsFloat | typing.SupportsIndex, a: typing.SupportsFloat | typing.SupportsIndex, b: typing.SupportsFloat | typing.SupportsIndex, c: typing.SupportsFloat | typing.SupportsIndex, e: typing.SupportsFloat | typing.SupportsIndex) -> float:
+    ...
+def _heading(q_wxyz: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(4)"]) -> tuple[typing.Annotated[list[float], "FixedSize(4)"], float]:
+    """
+    (heading quaternion wxyz, heading angle) of an orientation.
+    """
+def _ip_step(v: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], h: typing.SupportsFloat | typing.SupportsIndex) -> typing.Annotated[list[float], "FixedSize(3)"]:
+    ...
+def _linear_interp(knots: collections.abc.Sequence[tuple[typing.SupportsFloat | typing.SupportsIndex, typing.SupportsFloat | typing.SupportsIndex]], t: typing.SupportsFloat | typing.SupportsIndex) -> float:
+    ...
+def _load_controller(path: str) -> dict:
+    ...
+def _parse_controller(json_text: str, source: str = '<text>') -> dict:
+    ...
+def _pd_torque(q_r: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(4)"], q_d: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(4)"], omega_r: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], omega_d: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], kp: typing.SupportsFloat | typing.SupportsIndex, kd: typing.SupportsFloat | typing.SupportsIndex, torque_limit: typing.SupportsFloat | typing.SupportsIndex, scale: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"] = [1.0, 1.0, 1.0], strength: typing.SupportsFloat | typing.SupportsIndex = 1.0) -> typing.Annotated[list[float], "FixedSize(3)"]:
+    """
+    Joint torque in the parent frame (joint convention).
+    """
+def _two_link_ik(hip: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], target: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], normal: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], thigh: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], shin: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], knee_axis: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"]) -> tuple[typing.Annotated[list[float], "FixedSize(4)"], typing.Annotated[list[float], "FixedSize(4)"], typing.Annotated[list[float], "FixedSize(3)"]]:
+    """
+    (q_hip wxyz, q_knee wxyz, knee position).
+    """
+def build_info() -> dict:
+    """
+    Versions, precisions and compile flags of this build, as a dict.
+    """
+def character_summary(path: str) -> dict:
+    """
+    Loads and validates a character file; returns its names and masses. Raises ValueError naming the file and field on a bad file.
+    """
+def engines() -> list[str]:
+    """
+    Engine names this build can create, e.g. ['ode', 'ode-quick'].
+    """
+def engines_not_built() -> list[str]:
+    """
+    Engines this source knows but this build left out, with why.
+    """
+def evaluate_controller_instant(character_path: str, controller_path: str, golden_json: str) -> str:
+    """
+    Replays one recorded instant of the original controller (golden JSON text) and returns every
+    intermediate quantity as JSON text in the golden file's layout (targets, ik, pd, torque_stages, ...).
+    """
