@@ -27,9 +27,11 @@ target_link_libraries(locotest_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann
 set(LOCOTEST_ENGINE_SOURCES
     cpp/locotest/engine/engine.cc
     cpp/locotest/engines/builtin.cc
-    cpp/locotest/world.cc)
+    cpp/locotest/world.cc
+    cpp/locotest/step_pool.cc)
 add_library(locotest_engines STATIC ${LOCOTEST_ENGINE_SOURCES})
-target_link_libraries(locotest_engines PUBLIC locotest_core)
+find_package(Threads REQUIRED)
+target_link_libraries(locotest_engines PUBLIC locotest_core Threads::Threads)
 if(LOCOTEST_WITH_ODE)
   target_sources(locotest_engines PRIVATE cpp/locotest/engines/ode/ode_engine.cc)
   target_link_libraries(locotest_engines PRIVATE PkgConfig::ODE)

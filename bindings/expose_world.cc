@@ -131,6 +131,14 @@ void expose_world(py::module_& m) {
   }, py::arg("path"), "Loads and validates a character file; returns its names and masses. Raises ValueError naming "
                       "the file and field on a bad file.");
 
+  m.def("step_worlds",
+        [](const std::vector<World*>& worlds, long n, int threads) {
+          py::gil_scoped_release nogil;
+          step_worlds(worlds, n, threads);
+        },
+        py::arg("worlds"), py::arg("n"), py::arg("threads") = 0,
+        "Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL.");
+
   py::class_<WalkController>(m, "WalkController",
                              "The walking controller of one character: style parameters and FSM state.")
       .def_property("speed", &WalkController::speed, &WalkController::set_speed, "Desired forward speed, m/s.")
@@ -159,10 +167,16 @@ void expose_world(py::module_& m) {
       .def("set_duck_foot", &WalkController::set_duck_foot, py::arg("angle"));
 
   py::class_<World>(m, "World", "One physics engine with its characters (the C++ core; see locotest.World).")
-      .def(py::init([](const std::string& engine, double dt, const py::dict& options) {
-             return std::make_unique<World>(engine, dt, to_options(options));
+      .def(py::init([](const std::string& engine, double dt, const py::dict& options, int threads, bool shared) {
+             WorldLayout layout;
+             layout.threads = threads;
+             layout.shared = shared;
+             return std::make_unique<World>(engine, dt, to_options(options), layout);
            }),
-           py::arg("engine"), py::arg("dt"), py::arg("options") = py::dict())
+           py::arg("engine"), py::arg("dt"), py::arg("options") = py::dict(), py::arg("threads") = 0,
+           py::arg("shared") = false)
+      .def_property_readonly("threads", &World::threads, "Threads that step independent characters.")
+      .def_property_readonly("shared", &World::shared, "Whether all characters share one engine world.")
       .def_property_readonly("engine", &World::engine_name)
       .def_property_readonly("dt", &World::dt)
       .def_property_readonly("time", &World::time)

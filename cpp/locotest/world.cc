@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <algorithm>
+#include <thread>
 #include <cstring>
 
 #include "locotest/controller/walk_controller.h"
@@ -32,10 +33,22 @@ void Recording::reserve(size_t extra) {
   joint_angles.reserve(f * n_joints * 3);
 }
 
-World::World(const std::string& engine, double dt, const OptionMap& options) : engine_name_(engine), dt_(dt) {
-  if (!std::isfinite(dt) || !(dt > 0)) throw std::invalid_argument("dt must be a positive finite number of seconds, got " + std::to_string(dt));
+World::World(const std::string& engine, double dt, const OptionMap& options, const WorldLayout& layout)
+    : engine_name_(engine), dt_(dt), engine_options_(options), layout_(layout) {
+  if (!std::isfinite(dt) || !(dt > 0))
+    throw std::invalid_argument("dt must be a positive finite number of seconds, got " + std::to_string(dt));
   if (dt > 0.1) throw std::invalid_argument("dt must be at most 0.1 s, got " + std::to_string(dt));
-  engine_ = EngineRegistry::builtin().create(engine, options);
+  if (layout.threads < 0) throw std::invalid_argument("threads must be >= 0 (0 = every core)");
+  // the first engine validates the options now, and serves the first character
+  engines_.push_back(EngineRegistry::builtin().create(engine, options));
+  int threads = layout.threads > 0 ? layout.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  if (threads > 1 && !layout.shared) pool_ = std::make_unique<StepPool>(threads);
+  step_task_ = [this](int i) {
+    CharacterSlot& s = chars_[size_t(i)];
+    control(s);
+    s.engine->step(dt_);
+    after_step(s, i);
+  };
 }
 
 World::~World() = default;
@@ -72,9 +85,16 @@ int World::add_character(const CharacterModel& model, const std::optional<Vec3>&
   }
   if (!offset.allFinite()) throw std::invalid_argument("offset must be finite");
   for (auto& b : pose) b.position += offset;
-  slot.engine_id = engine_->add_character(slot.model, pose);
+  if (layout_.shared || !first_engine_used_) {
+    slot.engine = engines_.front().get();
+  } else {
+    engines_.push_back(EngineRegistry::builtin().create(engine_name_, engine_options_));
+    slot.engine = engines_.back().get();
+  }
+  first_engine_used_ = true;
+  slot.engine_id = slot.engine->add_character(slot.model, pose);
   slot.state.resize(model.bodies.size());
-  engine_->read_bodies(slot.engine_id, slot.state.data());
+  slot.engine->read_bodies(slot.engine_id, slot.state.data());
   slot.torques.assign(model.joints.size(), Vec3::Zero());
   slot.extra_torques.assign(model.joints.size(), Vec3::Zero());
   slot.foot_left = model.body_index("lFoot");
@@ -99,7 +119,7 @@ WalkController* World::controller(int c) {
 
 void World::fix_root(int c, bool fixed) {
   character(c);
-  engine_->fix_root(chars_[c].engine_id, fixed);
+  chars_[c].engine->fix_root(chars_[c].engine_id, fixed);
 }
 
 void World::hold_pose(int c, double frequency, double damping_ratio, const std::vector<Quat>& targets) {
@@ -158,8 +178,8 @@ void World::set_state(int c, const std::vector<BodyState>& bodies) {
   check_usable();
   CharacterSlot& s = chars_.at(size_t(c));
   if (bodies.size() != s.model.bodies.size()) throw std::invalid_argument("expected one state per body");
-  engine_->set_bodies(s.engine_id, bodies.data());
-  engine_->read_bodies(s.engine_id, s.state.data());
+  s.engine->set_bodies(s.engine_id, bodies.data());
+  s.engine->read_bodies(s.engine_id, s.state.data());
 }
 
 void World::push(int c, int body, const Vec3& force, const Vec3& torque, double duration) {
@@ -192,63 +212,81 @@ Vec3 hold_torque(const BodyState& p, const BodyState& c, const Quat& target, con
 
 }  // namespace
 
-void World::one_step() {
-  for (CharacterSlot& s : chars_) {
-    const std::vector<Contact>& prev = engine_->contacts(s.engine_id);
-    if (s.controller) {
-      s.controller->compute(s.state.data(), prev.data(), int(prev.size()), s.torques.data());
-    } else {
-      std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
+void World::control(CharacterSlot& s) {
+  Engine& e = *s.engine;
+  const std::vector<Contact>& prev = e.contacts(s.engine_id);
+  if (s.controller) {
+    s.controller->compute(s.state.data(), prev.data(), int(prev.size()), s.torques.data());
+  } else {
+    std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
+  }
+  if (s.hold)
+    for (size_t j = 0; j < s.model.joints.size(); ++j) {
+      const Joint& jt = s.model.joints[j];
+      s.torques[j] += hold_torque(s.state[jt.parent], s.state[jt.child], s.hold_target[j], s.hold_kp[j], s.hold_kd[j]);
     }
-    if (s.hold)
-      for (size_t j = 0; j < s.model.joints.size(); ++j) {
-        const Joint& jt = s.model.joints[j];
-        s.torques[j] += hold_torque(s.state[jt.parent], s.state[jt.child], s.hold_target[j], s.hold_kp[j], s.hold_kd[j]);
-      }
-    if (s.has_extra_torques)
-      for (size_t j = 0; j < s.torques.size(); ++j) s.torques[j] += s.extra_torques[j];
-    engine_->add_joint_torques(s.engine_id, s.torques.data());
-    for (size_t k = 0; k < s.pushes.size();) {
-      Push& p = s.pushes[k];
-      engine_->add_body_wrench(s.engine_id, p.body, p.force, p.torque);
-      if (--p.steps_left <= 0) {
-        s.pushes[k] = s.pushes.back();
-        s.pushes.pop_back();
-      } else {
-        ++k;
-      }
+  if (s.has_extra_torques)
+    for (size_t j = 0; j < s.torques.size(); ++j) s.torques[j] += s.extra_torques[j];
+  e.add_joint_torques(s.engine_id, s.torques.data());
+  for (size_t k = 0; k < s.pushes.size();) {
+    Push& p = s.pushes[k];
+    e.add_body_wrench(s.engine_id, p.body, p.force, p.torque);
+    if (--p.steps_left <= 0) {
+      s.pushes[k] = s.pushes.back();
+      s.pushes.pop_back();
+    } else {
+      ++k;
     }
   }
-  engine_->step(dt_);
+}
+
+void World::after_step(CharacterSlot& s, int index) {
+  // time_ already holds the time at the end of this step
+  s.engine->read_bodies(s.engine_id, s.state.data());
+  for (size_t b = 0; b < s.state.size(); ++b) {
+    const BodyState& st = s.state[b];
+    const bool finite = st.position.allFinite() && st.orientation.coeffs().allFinite() && st.velocity.allFinite() &&
+                        st.angular_velocity.allFinite();
+    if (!finite || st.velocity.norm() > max_speed) {
+      s.error = "simulation diverged at t = " + std::to_string(time_) + " s (step " + std::to_string(steps_) +
+                "): body '" + s.model.bodies[b].name + "' of character " + std::to_string(index) +
+                (finite ? " moves at " + std::to_string(st.velocity.norm()) + " m/s (limit " +
+                              std::to_string(max_speed) + ")"
+                        : " has a non-finite state");
+      return;
+    }
+  }
+  const std::vector<Contact>& now = s.engine->contacts(s.engine_id);
+  if (s.controller) s.controller->post_step(s.state.data(), now.data(), int(now.size()), dt_);
+  if (s.fall_time < 0) {
+    bool fell = s.state[s.model.root].position.y() < fall_height;
+    for (const Contact& ct : now)
+      if (!s.model.bodies[ct.body].is_foot) fell = true;
+    if (fell) s.fall_time = time_;
+  }
+  for (int r : s.recordings)
+    if (recording_active_[size_t(r)] && time_ >= recordings_[size_t(r)].next_time - 1e-9 * dt_)
+      sample(recordings_[size_t(r)]);
+}
+
+void World::one_step(bool pooled) {
   ++steps_;
   time_ = double(steps_) * dt_;
-  for (size_t ci = 0; ci < chars_.size(); ++ci) {
-    CharacterSlot& s = chars_[ci];
-    engine_->read_bodies(s.engine_id, s.state.data());
-    for (size_t b = 0; b < s.state.size(); ++b) {
-      const BodyState& st = s.state[b];
-      const bool finite = st.position.allFinite() && st.orientation.coeffs().allFinite() && st.velocity.allFinite() &&
-                          st.angular_velocity.allFinite();
-      if (!finite || st.velocity.norm() > max_speed) {
-        poisoned_ = "simulation diverged at t = " + std::to_string(time_) + " s (step " + std::to_string(steps_) +
-                    "): body '" + s.model.bodies[b].name + "' of character " + std::to_string(ci) +
-                    (finite ? " moves at " + std::to_string(st.velocity.norm()) + " m/s (limit " +
-                                  std::to_string(max_speed) + ")"
-                            : " has a non-finite state");
-        throw SimulationDiverged(poisoned_);
-      }
-    }
-    const std::vector<Contact>& now = engine_->contacts(s.engine_id);
-    if (s.controller) s.controller->post_step(s.state.data(), now.data(), int(now.size()), dt_);
-    if (s.fall_time < 0) {
-      bool fell = s.state[s.model.root].position.y() < fall_height;
-      for (const Contact& ct : now)
-        if (!s.model.bodies[ct.body].is_foot) fell = true;
-      if (fell) s.fall_time = time_;
-    }
+  if (layout_.shared) {
+    for (CharacterSlot& s : chars_) control(s);
+    engines_.front()->step(dt_);
+    for (size_t i = 0; i < chars_.size(); ++i) after_step(chars_[i], int(i));
+  } else if (pool_ && pooled) {
+    pool_->run(int(chars_.size()), step_task_);
+  } else {
+    for (size_t i = 0; i < chars_.size(); ++i) step_task_(int(i));
   }
-  for (size_t r = 0; r < recordings_.size(); ++r)
-    if (recording_active_[r] && time_ >= recordings_[r].next_time - 1e-9 * dt_) sample(recordings_[r]);
+  // report the first divergence in character order, whichever thread found it
+  for (const CharacterSlot& s : chars_)
+    if (!s.error.empty()) {
+      poisoned_ = s.error;
+      throw SimulationDiverged(poisoned_);
+    }
 }
 
 void World::step(long n, const std::function<void()>& interrupt, long every) {
@@ -259,6 +297,37 @@ void World::step(long n, const std::function<void()>& interrupt, long every) {
     one_step();
     if (interrupt && every > 0 && (i + 1) % every == 0) interrupt();
   }
+}
+
+void World::step_on_this_thread(long n) {
+  check_usable();
+  if (n < 0) throw std::invalid_argument("step count must be >= 0, got " + std::to_string(n));
+  reserve_recordings(n);
+  for (long i = 0; i < n; ++i) one_step(/*pooled=*/false);
+}
+
+void step_worlds(const std::vector<World*>& worlds, long n, int threads) {
+  if (n < 0) throw std::invalid_argument("step count must be >= 0, got " + std::to_string(n));
+  for (World* w : worlds)
+    if (!w) throw std::invalid_argument("step_worlds: null world");
+  const int hw = int(std::max(1u, std::thread::hardware_concurrency()));
+  const int t = std::max(1, std::min(int(worlds.size()), threads > 0 ? threads : hw));
+  std::vector<std::exception_ptr> errors(worlds.size());
+  auto work = [&](int k) {
+    for (size_t i = size_t(k); i < worlds.size(); i += size_t(t)) {
+      try {
+        worlds[i]->step_on_this_thread(n);
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int k = 1; k < t; ++k) pool.emplace_back(work, k);
+  work(0);
+  for (auto& th : pool) th.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
 }
 
 long World::run(double seconds, bool stop_on_fall, const std::function<void()>& interrupt, long every) {
@@ -294,6 +363,7 @@ int World::record(int c, double hz) {
   r.next_time = time_;
   recordings_.push_back(std::move(r));
   recording_active_.push_back(true);
+  chars_[c].recordings.push_back(int(recordings_.size()) - 1);
   recordings_.back().reserve(64);
   sample(recordings_.back());
   return int(recordings_.size()) - 1;
@@ -341,7 +411,7 @@ void World::sample(Recording& r) {
     r.cycle.push_back(0);
   }
   Vec3 f[2] = {Vec3::Zero(), Vec3::Zero()};
-  for (const Contact& ct : engine_->contacts(s.engine_id)) {
+  for (const Contact& ct : s.engine->contacts(s.engine_id)) {
     // walk up to the foot this body belongs to (toes count with their foot)
     int b = ct.body;
     while (b >= 0 && b != s.foot_left && b != s.foot_right) {

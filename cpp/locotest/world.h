@@ -10,6 +10,7 @@
 #include "locotest/core/character_model.h"
 #include "locotest/core/joint_coordinates.h"
 #include "locotest/engine/engine.h"
+#include "locotest/step_pool.h"
 
 namespace locotest {
 
@@ -49,7 +50,10 @@ struct Push {
 
 struct CharacterSlot {
   CharacterModel model;
+  Engine* engine = nullptr;  // the engine world this character lives in (its own unless the world is shared)
   int engine_id = 0;
+  std::vector<int> recordings;  // indices of this character's recordings
+  std::string error;            // a divergence found while stepping, reported after the step
   std::vector<BodyState> state;  // mirror of the engine's bodies after the last step
   std::vector<Vec3> torques;     // joint torques applied in the last step
   std::vector<Vec3> extra_torques;  // constant user joint torques, added every step
@@ -68,15 +72,26 @@ struct CharacterSlot {
   CharacterSlot& operator=(CharacterSlot&&) noexcept;
 };
 
+/// How a World lays out its characters and threads.
+struct WorldLayout {
+  /// false (default): every character gets an engine world of its own, so characters never interact
+  /// and step in parallel; true: all characters share one engine world (one solver, one step).
+  bool shared = false;
+  /// threads used to step independent characters (0 = every core); results do not depend on it
+  int threads = 0;
+};
+
 class World {
  public:
   /// @throws std::invalid_argument for an unknown engine, a bad dt or a bad option
-  World(const std::string& engine, double dt, const OptionMap& options = {});
+  World(const std::string& engine, double dt, const OptionMap& options = {}, const WorldLayout& layout = {});
   ~World();
 
   const std::string& engine_name() const { return engine_name_; }
-  const EngineInfo& engine_info() const { return engine_->info(); }
-  OptionMap options() const { return engine_->options(); }
+  const EngineInfo& engine_info() const { return engines_.front()->info(); }
+  OptionMap options() const { return engines_.front()->options(); }
+  bool shared() const { return layout_.shared; }
+  int threads() const { return pool_ ? pool_->threads() : 1; }
   double dt() const { return dt_; }
   double time() const { return time_; }
   long steps_taken() const { return steps_; }
@@ -105,12 +120,14 @@ class World {
   /// Advances n steps. `interrupt` is called every `every` steps (Ctrl-C, progress); it may throw.
   /// @throws SimulationDiverged when a state becomes non-finite or a body exceeds max_speed.
   void step(long n, const std::function<void()>& interrupt = {}, long every = 2000);
+  /// Like step, on the calling thread only (for batches of worlds stepped on threads of their own).
+  void step_on_this_thread(long n);
   /// Runs for a duration; with stop_on_fall, stops at the step where any character has fallen.
   /// @returns the number of steps taken
   long run(double seconds, bool stop_on_fall, const std::function<void()>& interrupt = {}, long every = 2000);
 
   /// Contacts of the last step on character c (the ones its controller sees at the next step).
-  const std::vector<Contact>& contacts(int c) const { return engine_->contacts(character(c).engine_id); }
+  const std::vector<Contact>& contacts(int c) const { return character(c).engine->contacts(character(c).engine_id); }
 
   bool fallen(int c) const { return character(c).fall_time >= 0; }
   double fall_time(int c) const { return character(c).fall_time; }
@@ -128,13 +145,20 @@ class World {
   double fall_height = 0.35;    ///< a root CM below this height (m) is a fall
 
  private:
-  void one_step();
+  void one_step(bool pooled = true);
+  void control(CharacterSlot& s);
+  void after_step(CharacterSlot& s, int index);
   void sample(Recording& r);
   void reserve_recordings(long steps);
 
   std::string engine_name_;
   double dt_;
-  std::unique_ptr<Engine> engine_;
+  OptionMap engine_options_;
+  WorldLayout layout_;
+  std::vector<std::unique_ptr<Engine>> engines_;  // one per character, or one shared
+  bool first_engine_used_ = false;
+  std::unique_ptr<StepPool> pool_;
+  std::function<void(int)> step_task_;  // one character's whole step (independent engines)
   std::vector<CharacterSlot> chars_;
   std::vector<Recording> recordings_;
   std::vector<bool> recording_active_;
@@ -142,5 +166,9 @@ class World {
   long steps_ = 0;
   std::string poisoned_;
 };
+
+/// Steps independent worlds n steps each on up to `threads` threads (0 = every core); the result of each
+/// world is bit-identical to stepping it alone. The first failure (in world order) is rethrown.
+void step_worlds(const std::vector<World*>& worlds, long n, int threads);
 
 }  // namespace locotest

@@ -8,7 +8,7 @@ from __future__ import annotations
 from ._core import SimulationDivergedError, build_info, engines_not_built
 from . import _core
 from .data import character_path, controller_path, characters, styles
-from .world import Controller, Recording, World
+from .world import Controller, Recording, World, step_worlds
 
 __version__ = _core.build_info()["version"]
 
@@ -19,6 +19,6 @@ def engines() -> list[str]:
 
 
 __all__ = [
-    "World", "Controller", "Recording", "SimulationDivergedError", "engines", "engines_not_built",
+    "World", "Controller", "Recording", "step_worlds", "SimulationDivergedError", "engines", "engines_not_built",
     "build_info", "characters", "styles", "character_path", "controller_path",
 ]

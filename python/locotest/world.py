@@ -113,13 +113,17 @@ class World:
     Args:
         engine: an engine name from ``locotest.engines()``, e.g. ``"ode"`` or ``"ode-quick"``.
         dt: the fixed time step in seconds (the original's is 0.0005).
+        threads: threads that step the characters, each in an engine world of its own (default: every
+            core); the trajectories are bit-identical whatever the count.
+        shared_world: put every character in one engine world (one solver call per step, no threads).
         **options: the engine's own settings (``World(...).options`` lists them with their defaults).
 
     Raises:
         ValueError: an unknown engine (the message lists the available ones), a bad dt, an unknown option.
     """
 
-    def __init__(self, engine: str = "ode", dt: float = 0.0005, **options: Any):
+    def __init__(self, engine: str = "ode", dt: float = 0.0005, threads: int | None = None,
+                 shared_world: bool = False, **options: Any):
         if not isinstance(engine, str):
             raise TypeError(f"engine must be a string, got {type(engine).__name__}")
         if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
@@ -127,12 +131,16 @@ class World:
         self._engine = engine
         self._dt = float(dt)
         self._options = dict(options)
+        self._threads = 0 if threads is None else _check_int(threads, "threads")
+        if self._threads < 0:
+            raise ValueError(f"threads must be >= 1 (or None for every core), got {threads}")
+        self._shared = bool(shared_world)
         self._spawns: list[dict[str, Any]] = []
         self._core_id = 0
         self._new_core()
 
     def _new_core(self) -> None:
-        self._core = _core.World(self._engine, self._dt, self._options)
+        self._core = _core.World(self._engine, self._dt, self._options, self._threads, self._shared)
         self._core_id += 1
 
     # -- properties ----------------------------------------------------------------------------------
@@ -303,5 +311,16 @@ class World:
         else:
             object.__setattr__(self, name, value)
 
+    @property
+    def threads(self) -> int:
+        return self._core.threads
+
     def __repr__(self) -> str:
         return f"World(engine={self.engine!r}, dt={self.dt}, characters={self.n_characters}, time={self.time:.4f})"
+
+
+def step_worlds(worlds: Sequence[World], n: int, threads: int | None = None) -> None:
+    """Steps independent worlds n steps each, in C++ on up to ``threads`` threads (default every core).
+
+    Each world ends exactly as if it had been stepped alone."""
+    _core.step_worlds([w._core for w in worlds], _check_int(n, "n"), 0 if threads is None else _check_int(threads, "threads"))

@@ -15,6 +15,21 @@ static_assert(sizeof(dReal) == sizeof(double), "locotest needs a double-precisio
 // ODE's informational messages (e.g. an LCP that needed a retry) are not errors: keep them off stderr
 void quiet_message(int, const char*, va_list) {}
 
+void init_ode_thread() {
+  // every thread that steps a world needs ODE's per-thread data
+  thread_local bool ready = false;
+  if (!ready) {
+    dAllocateODEDataForThread(dAllocateMaskAll);
+    ready = true;
+  }
+}
+
+// ODE's random generator (used by quickstep to reorder constraint rows) is one process-wide seed
+std::mutex& ode_rng_mutex() {
+  static std::mutex m;
+  return m;
+}
+
 void init_ode_once() {
   static std::once_flag once;
   std::call_once(once, [] {
@@ -23,12 +38,7 @@ void init_ode_once() {
     if (!dCheckConfiguration("ODE_double_precision"))
       throw std::runtime_error("the ODE library is not built with double precision");
   });
-  // every thread that steps a world needs ODE's per-thread data
-  thread_local bool ready = false;
-  if (!ready) {
-    dAllocateODEDataForThread(dAllocateMaskAll);
-    ready = true;
-  }
+  init_ode_thread();
 }
 
 // the original's ODE world (CONTROLLER.md 4): every figure below is a default an option can change
@@ -99,6 +109,9 @@ class OdeEngine final : public Engine {
     info_.precision = "double";
 
     world_ = dWorldCreate();
+    // ODE's default job manager is one for the whole process; a world of its own lets worlds step in parallel
+    threading_ = dThreadingAllocateSelfThreadedImplementation();
+    dWorldSetStepThreadingImplementation(world_, dThreadingImplementationGetFunctions(threading_), threading_);
     dWorldSetGravity(world_, 0, s_.gravity, 0);
     dWorldSetERP(world_, s_.erp);
     dWorldSetCFM(world_, s_.cfm);
@@ -115,7 +128,9 @@ class OdeEngine final : public Engine {
   ~OdeEngine() override {
     dJointGroupDestroy(contact_group_);
     dSpaceDestroy(space_);  // destroys the geoms it holds
+    dWorldSetStepThreadingImplementation(world_, nullptr, nullptr);
     dWorldDestroy(world_);
+    dThreadingFreeImplementation(threading_);
   }
 
   const EngineInfo& info() const override { return info_; }
@@ -284,11 +299,14 @@ class OdeEngine final : public Engine {
   }
 
   void step(double dt) override {
+    init_ode_thread();
     dJointGroupEmpty(contact_group_);
     n_slots_ = 0;
     dSpaceCollide(space_, this, &OdeEngine::near_callback);
     if (quick_) {
-      // quickstep shuffles constraint rows with ODE's process-wide RNG: give each world its own stream
+      // quickstep shuffles constraint rows with ODE's process-wide RNG: give each world its own stream,
+      // and let one world at a time use it, so results do not depend on the threads
+      std::lock_guard<std::mutex> lock(ode_rng_mutex());
       dRandSetSeed(rng_seed_);
       dWorldQuickStep(world_, dt);
       rng_seed_ = dRandGetSeed();
@@ -393,6 +411,7 @@ class OdeEngine final : public Engine {
   OdeSettings s_;
   EngineInfo info_;
   dWorldID world_ = nullptr;
+  dThreadingImplementationID threading_ = nullptr;
   dSpaceID space_ = nullptr;
   dJointGroupID contact_group_ = nullptr;
   dGeomID ground_ = nullptr;
