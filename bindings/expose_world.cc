@@ -261,6 +261,28 @@ void expose_world(py::module_& m) {
              w.push(c, body, vec3_arg(f, "force"), vec3_arg(t, "torque"), dur);
            },
            py::arg("character"), py::arg("body"), py::arg("force"), py::arg("torque"), py::arg("duration"))
+      .def("capture_torques", &World::capture_torques, py::arg("character"), py::arg("steps"),
+           "Records the joint torques applied in each of the next `steps` steps.")
+      .def("captured_torques",
+           [](const World& w, int c) {
+             const auto& t = w.captured_torques(c);
+             const auto nj = py::ssize_t(w.character(c).model.joints.size());
+             Array a({py::ssize_t(t.size()) / nj, nj, py::ssize_t(3)});
+             double* p = a.mutable_data();
+             for (size_t i = 0; i < t.size(); ++i) put3(p + 3 * i, t[i]);
+             return a;
+           },
+           py::arg("character"), "(steps, joints, 3) the torques captured so far.")
+      .def("replay_torques",
+           [](World& w, int c, py::array_t<double, py::array::c_style | py::array::forcecast> a) {
+             if (a.ndim() != 3 || a.shape(2) != 3) throw std::invalid_argument("torques must have shape (steps, joints, 3)");
+             std::vector<Vec3> t(size_t(a.shape(0) * a.shape(1)));
+             const double* p = a.data();
+             for (size_t i = 0; i < t.size(); ++i) t[i] = Vec3(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+             w.replay_torques(c, std::move(t));
+           },
+           py::arg("character"), py::arg("torques"),
+           "Applies these (steps, joints, 3) torques, one row per step, instead of the character's own.")
       .def("fallen", &World::fallen, py::arg("character"))
       .def("fall_time", &World::fall_time, py::arg("character"))
       .def("state_hash", &World::state_hash)

@@ -40,12 +40,20 @@ def test_ill_typed_option():
         locotest.World(engine="ode", erp="high")
 
 
-def test_options_report_defaults(engine):
-    o = locotest.World(engine=engine).options
+@pytest.mark.parametrize("ode", [e for e in ("ode", "ode-quick") if e in locotest.engines()])
+def test_ode_options_report_the_originals_world(ode):
+    o = locotest.World(engine=ode).options
     assert o["erp"] == 0.2 and o["cfm"] == 1e-10 and o["gravity"] == -9.8
     assert o["contact_surface_layer"] == 0.001 and o["max_contacts_per_pair"] == 4
-    if engine == "ode-quick":
-        assert o["iterations"] == 20
+    if ode == "ode-quick":
+        assert o["iterations"] == 20 and o["sor_w"] == 1.3
+
+
+def test_options_in_force_round_trip(engine):
+    # every option reported, defaults included, is accepted back as it was reported
+    o = locotest.World(engine=engine).options
+    assert o
+    assert locotest.World(engine=engine, **o).options == o
 
 
 def test_unknown_character():

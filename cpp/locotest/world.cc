@@ -212,10 +212,37 @@ Vec3 hold_torque(const BodyState& p, const BodyState& c, const Quat& target, con
 
 }  // namespace
 
+void World::capture_torques(int c, long steps) {
+  character(c);
+  if (steps < 0) throw std::invalid_argument("capture_torques: steps must be >= 0");
+  CharacterSlot& s = chars_[c];
+  s.captured.clear();
+  s.captured.reserve(size_t(steps) * s.model.joints.size());
+  s.capturing = true;
+}
+
+void World::replay_torques(int c, std::vector<Vec3> torques) {
+  character(c);
+  CharacterSlot& s = chars_[c];
+  if (torques.size() % s.model.joints.size() != 0)
+    throw std::invalid_argument("replay_torques: expected a whole number of steps of " +
+                                std::to_string(s.model.joints.size()) + " joint torques");
+  s.replay = std::move(torques);
+  s.replay_pos = 0;
+}
+
 void World::control(CharacterSlot& s) {
   Engine& e = *s.engine;
   const std::vector<Contact>& prev = e.contacts(s.engine_id);
-  if (s.controller) {
+  if (!s.replay.empty()) {
+    const size_t nj = s.torques.size();
+    if (s.replay_pos + nj <= s.replay.size()) {
+      std::copy(s.replay.begin() + long(s.replay_pos), s.replay.begin() + long(s.replay_pos + nj), s.torques.begin());
+      s.replay_pos += nj;
+    } else {
+      std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
+    }
+  } else if (s.controller) {
     s.controller->compute(s.state.data(), prev.data(), int(prev.size()), s.torques.data());
   } else {
     std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
@@ -227,6 +254,12 @@ void World::control(CharacterSlot& s) {
     }
   if (s.has_extra_torques)
     for (size_t j = 0; j < s.torques.size(); ++j) s.torques[j] += s.extra_torques[j];
+  if (s.capturing) {
+    if (s.captured.size() + s.torques.size() <= s.captured.capacity())
+      s.captured.insert(s.captured.end(), s.torques.begin(), s.torques.end());
+    else
+      s.capturing = false;  // the reserved steps are done
+  }
   e.add_joint_torques(s.engine_id, s.torques.data());
   for (size_t k = 0; k < s.pushes.size();) {
     Push& p = s.pushes[k];

@@ -64,6 +64,11 @@ struct CharacterSlot {
   std::vector<Vec3> hold_kp, hold_kd;  // per joint, per child-frame axis
   std::vector<Quat> hold_target;
   std::vector<Push> pushes;
+  // torque capture and replay (the benchmark's bare-engine floor): a capture appends the torques applied
+  // each step into a buffer reserved up front; a replay applies a buffer instead of computing torques
+  std::vector<Vec3> captured, replay;
+  bool capturing = false;
+  size_t replay_pos = 0;
   double fall_time = -1;
   int foot_left = -1, foot_right = -1;
   CharacterSlot();
@@ -116,6 +121,11 @@ class World {
   void set_joint_torques(int c, const std::vector<Vec3>& tau);  // constant, world frame; empty clears
   void set_state(int c, const std::vector<BodyState>& bodies);
   void push(int c, int body, const Vec3& force, const Vec3& torque, double duration);
+  /// Records the joint torques applied in each of the next `steps` steps (capacity reserved now).
+  void capture_torques(int c, long steps);
+  const std::vector<Vec3>& captured_torques(int c) const { return character(c).captured; }
+  /// Applies these torques (steps x joints, in order) instead of the character's own; zeros after the end.
+  void replay_torques(int c, std::vector<Vec3> torques);
 
   /// Advances n steps. `interrupt` is called every `every` steps (Ctrl-C, progress); it may throw.
   /// @throws SimulationDiverged when a state becomes non-finite or a body exceeds max_speed.

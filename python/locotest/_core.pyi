@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'build_info', 'character_summary', 'engines', 'engines_not_built', 'evaluate_controller_instant']
+__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'build_info', 'character_summary', 'engines', 'engines_not_built', 'evaluate_controller_instant', 'step_worlds']
 class SimulationDivergedError(RuntimeError):
     pass
 class WalkController:
@@ -105,7 +105,7 @@ class World:
     """
     One physics engine with its characters (the C++ core; see locotest.World).
     """
-    def __init__(self, engine: str, dt: typing.SupportsFloat | typing.SupportsIndex, options: dict = {}) -> None:
+    def __init__(self, engine: str, dt: typing.SupportsFloat | typing.SupportsIndex, options: dict = {}, threads: typing.SupportsInt | typing.SupportsIndex = 0, shared: bool = False) -> None:
         ...
     def add_character(self, path: str, position: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None, heading: typing.SupportsFloat | typing.SupportsIndex = 0.0, use_start_state: bool = True, offset: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] | None = None) -> int:
         ...
@@ -125,6 +125,14 @@ class World:
         ...
     def body_states(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
         ...
+    def capture_torques(self, character: typing.SupportsInt | typing.SupportsIndex, steps: typing.SupportsInt | typing.SupportsIndex) -> None:
+        """
+        Records the joint torques applied in each of the next `steps` steps.
+        """
+    def captured_torques(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (steps, joints, 3) the torques captured so far.
+        """
     def character_height(self, character: typing.SupportsInt | typing.SupportsIndex) -> float:
         ...
     def character_name(self, character: typing.SupportsInt | typing.SupportsIndex) -> str:
@@ -173,6 +181,10 @@ class World:
         ...
     def release_pose(self, character: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
+    def replay_torques(self, character: typing.SupportsInt | typing.SupportsIndex, torques: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        """
+        Applies these (steps, joints, 3) torques, one row per step, instead of the character's own.
+        """
     def run(self, seconds: typing.SupportsFloat | typing.SupportsIndex, stop_on_fall: bool = False) -> int:
         ...
     def set_controller(self, character: typing.SupportsInt | typing.SupportsIndex, path: str) -> None:
@@ -221,8 +233,18 @@ class World:
     def options(self) -> dict:
         ...
     @property
+    def shared(self) -> bool:
+        """
+        Whether all characters share one engine world.
+        """
+    @property
     def steps_taken(self) -> int:
         ...
+    @property
+    def threads(self) -> int:
+        """
+        Threads that step independent characters.
+        """
     @property
     def time(self) -> float:
         ...
@@ -328,4 +350,8 @@ def evaluate_controller_instant(character_path: str, controller_path: str, golde
     """
     Replays one recorded instant of the original controller (golden JSON text) and returns every
     intermediate quantity as JSON text in the golden file's layout (targets, ik, pd, torque_stages, ...).
+    """
+def step_worlds(worlds: collections.abc.Sequence[...], n: typing.SupportsInt | typing.SupportsIndex, threads: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
+    """
+    Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL.
     """

@@ -1,9 +1,21 @@
-"""``locotest bench``: median wall time of one step per engine and character count, printed as a table
-of ratios measured side by side in one run, and written to JSON for tracking."""
+"""``locotest bench``: the cost of a step, measured side by side in one run, against the bare engine.
+
+For each engine, character count and thread count, three worlds of the same walk are built: one capture
+pass records every joint torque the controllers apply; then the walk with its controllers and a *bare*
+world without controllers that replays those torques are timed alike (median of repeats). The bare world
+does the same bodies, contacts and solver work (its final state must hash equal to the controlled one) and
+no control: it is the floor. ``--callgrind`` adds instructions per step (valgrind), split into engine,
+controller and the rest.
+"""
 from __future__ import annotations
 
 import json
 import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -12,45 +24,130 @@ import numpy as np
 from . import World, build_info, engines as available_engines
 
 
-def _world(engine, character, n, style="normal"):
-    w = World(engine=engine)
+def _crowd(engine, character, n, threads, controller="normal"):
+    w = World(engine=engine, threads=threads)
     side = int(np.ceil(np.sqrt(n)))
     for i in range(n):
-        w.add_character(character, controller=style, offset=((i % side) * 3.0, 0.0, (i // side) * 3.0))
+        w.add_character(character, controller=controller, offset=((i % side) * 3.0, 0.0, (i // side) * 3.0))
     return w
 
 
-def time_steps(engine: str, character: str, n: int, steps: int, repeats: int) -> list[float]:
-    w = _world(engine, character, n)
-    w.step(200)
-    out = []
+def _timed(w, warmup, steps, repeats):
+    w.step(warmup)
+    times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         w.step(steps)
-        out.append((time.perf_counter() - t0) / steps)
-    return out
+        times.append((time.perf_counter() - t0) / steps)
+    return float(np.median(times)), times
+
+
+def measure(engine: str, character: str, n: int, threads: int, steps: int, repeats: int, warmup: int = 200) -> dict:
+    """One row: controlled and bare step times (s) for n characters on `threads` threads."""
+    total = warmup + steps * repeats
+    cap = _crowd(engine, character, n, threads=1)
+    for c in range(n):
+        cap.capture_torques(c, total)
+    cap.step(total)
+    torques = [cap.captured_torques(c) for c in range(n)]
+    ours = _crowd(engine, character, n, threads)
+    t_ours, all_ours = _timed(ours, warmup, steps, repeats)
+    bare = _crowd(engine, character, n, threads, controller=None)
+    for c in range(n):
+        bare.replay_torques(c, torques[c])
+    t_bare, all_bare = _timed(bare, warmup, steps, repeats)
+    return dict(engine=engine, characters=n, threads=ours.threads, us_per_step=t_ours * 1e6, bare_us_per_step=t_bare * 1e6,
+                control_us_per_step=(t_ours - t_bare) * 1e6, over_bare=t_ours / t_bare,
+                steps_per_second=1.0 / t_ours, same_motion=ours.state_hash() == bare.state_hash(),
+                repeats_us=[t * 1e6 for t in all_ours], bare_repeats_us=[t * 1e6 for t in all_bare])
+
+
+_CG_SCRIPT = """
+import locotest
+w = locotest.World({engine!r}, threads=1)
+c = w.add_character({character!r}, controller="normal")
+w.step({warmup})
+w.step({steps})
+"""
+
+
+def callgrind(engine: str, character: str = "bipv3", steps: int = 2000, warmup: int = 200) -> dict | None:
+    """Instructions per step (valgrind callgrind, counted inside World::one_step only), split into the
+    engine (the adapter's step and everything below it), the controller (compute and post_step) and the
+    rest (state mirror, torque application, bookkeeping). None when valgrind is not installed."""
+    if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "cg.out"
+        script = _CG_SCRIPT.format(engine=engine, character=character, warmup=warmup, steps=steps)
+        # count only inside the stepping loop, and only after the warm-up call's steps
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
+                        "--toggle-collect=locotest::World::one_step*", sys.executable, "-c", script],
+                       check=True, capture_output=True)
+        text = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", str(out)],
+                              check=True, capture_output=True, text=True).stdout
+    total = None
+    parts = {"engine": 0, "controller": 0}
+    for line in text.splitlines():
+        m = re.match(r"\s*([\d,]+)\s+(?:\([^)]*\)\s+)?(.*)$", line)
+        if not m:
+            continue
+        ir, name = int(m.group(1).replace(",", "")), m.group(2)
+        if "PROGRAM TOTALS" in name:
+            total = ir
+        elif re.search(r"::(OdeEngine|BulletEngine|MujocoEngine)::step\(", name) and parts["engine"] == 0:
+            parts["engine"] = ir
+        elif "WalkController::compute(" in name:
+            parts["controller"] += ir
+        elif "WalkController::post_step(" in name:
+            parts["controller"] += ir
+    if total is None:
+        return None
+    n = warmup + steps
+    per = {k: v / n for k, v in parts.items()}
+    per["total"] = total / n
+    per["rest"] = per["total"] - per["engine"] - per["controller"]
+    return per
 
 
 def main(a) -> dict:
     engines = available_engines() if a.engines in ("all", "", None) else a.engines.split(",")
     counts = [int(x) for x in a.characters.split(",")]
+    cores = os.cpu_count() or 1
+    thread_counts = sorted({cores if t == "all" else int(t) for t in a.threads.split(",")})
     print(f"build: {build_info()}")
+    print(f"machine: {cores} cores; every row below comes from this one run")
     rows = []
     for e in engines:
-        one = None
         for n in counts:
-            t = time_steps(e, a.character, n, max(10, a.steps // max(1, n // 10 or 1)), a.repeats)
-            med = float(np.median(t))
-            if n == 1:
-                one = med
-            rows.append(dict(engine=e, characters=n, us_per_step=med * 1e6, us_per_character=med * 1e6 / n,
-                             scaling=(med / (n * one)) if one else float("nan"), steps_per_second=1.0 / med))
-    print(f"{'engine':<10} {'chars':>5} {'us/step':>10} {'us/char':>9} {'n-char/(n x 1)':>15} {'steps/s':>9}")
+            for t in thread_counts:
+                steps = max(100, a.steps // max(1, n))
+                rows.append(measure(e, a.character, n, t, steps, a.repeats))
+    one = {(r["engine"], r["threads"]): r["us_per_step"] for r in rows if r["characters"] == 1}
+    single = {(r["engine"], r["characters"]): r["us_per_step"] for r in rows if r["threads"] == 1}
+    print(f"{'engine':<10} {'chars':>5} {'thr':>3} {'us/step':>9} {'bare us':>9} {'ours/bare':>9} "
+          f"{'us/char':>8} {'n/(n x 1)':>9} {'speed-up':>8} {'steps/s':>8} same")
     for r in rows:
-        print(f"{r['engine']:<10} {r['characters']:>5} {r['us_per_step']:>10.1f} {r['us_per_character']:>9.1f} "
-              f"{r['scaling']:>15.3f} {r['steps_per_second']:>9.0f}")
-    result = dict(build=build_info(), rows=rows, cores=os.cpu_count())
+        r["us_per_character"] = r["us_per_step"] / r["characters"]
+        base = one.get((r["engine"], r["threads"]))
+        r["scaling"] = r["us_per_step"] / (r["characters"] * base) if base else float("nan")
+        ref = single.get((r["engine"], r["characters"]))
+        r["thread_speedup"] = ref / r["us_per_step"] if ref else float("nan")
+        print(f"{r['engine']:<10} {r['characters']:>5} {r['threads']:>3} {r['us_per_step']:>9.1f} "
+              f"{r['bare_us_per_step']:>9.1f} {r['over_bare']:>9.3f} {r['us_per_character']:>8.1f} "
+              f"{r['scaling']:>9.3f} {r['thread_speedup']:>8.2f} {r['steps_per_second']:>8.0f} "
+              f"{'yes' if r['same_motion'] else 'NO'}")
+    result = dict(build=build_info(), cores=cores, character=a.character, rows=rows)
+    if getattr(a, "callgrind", False):
+        result["callgrind"] = {}
+        print(f"\n{'engine':<10} {'instr/step':>11} {'engine':>10} {'controller':>11} {'rest':>9}")
+        for e in engines:
+            cg = callgrind(e, a.character)
+            result["callgrind"][e] = cg
+            if cg:
+                print(f"{e:<10} {cg['total']:>11,.0f} {cg['engine']:>10,.0f} {cg['controller']:>11,.0f} {cg['rest']:>9,.0f}")
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(a.json).write_text(json.dumps(result, indent=1))
+        Path(a.json).write_text(json.dumps(result, indent=1, default=float))
+        print(f"\nresults: {a.json}")
     return result

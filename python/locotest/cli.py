@@ -149,6 +149,7 @@ def build_parser():
     b.add_argument("--repeats", type=int, default=5)
     b.add_argument("--character", default="bipv3")
     b.add_argument("--json", default="benchmarks/results/latest.json")
+    b.add_argument("--callgrind", action="store_true", help="also count instructions per step with valgrind")
     b.set_defaults(fn=cmd_bench)
 
     r = sub.add_parser("report", help="all four tables as Markdown, with figures, into a folder")
