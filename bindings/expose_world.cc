@@ -131,14 +131,6 @@ void expose_world(py::module_& m) {
   }, py::arg("path"), "Loads and validates a character file; returns its names and masses. Raises ValueError naming "
                       "the file and field on a bad file.");
 
-  m.def("step_worlds",
-        [](const std::vector<World*>& worlds, long n, int threads) {
-          py::gil_scoped_release nogil;
-          step_worlds(worlds, n, threads);
-        },
-        py::arg("worlds"), py::arg("n"), py::arg("threads") = 0,
-        "Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL.");
-
   py::class_<WalkController>(m, "WalkController",
                              "The walking controller of one character: style parameters and FSM state.")
       .def_property("speed", &WalkController::speed, &WalkController::set_speed, "Desired forward speed, m/s.")
@@ -465,6 +457,14 @@ void expose_world(py::module_& m) {
              return d;
            },
            py::arg("character"));
+
+  m.def("step_worlds",
+        [](const std::vector<World*>& worlds, long n, int threads) {
+          py::gil_scoped_release nogil;
+          step_worlds(worlds, n, threads);
+        },
+        py::arg("worlds"), py::arg("n"), py::arg("threads") = 0,
+        "Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL.");
 }
 
 }  // namespace locotest

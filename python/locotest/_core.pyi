@@ -351,7 +351,7 @@ def evaluate_controller_instant(character_path: str, controller_path: str, golde
     Replays one recorded instant of the original controller (golden JSON text) and returns every
     intermediate quantity as JSON text in the golden file's layout (targets, ik, pd, torque_stages, ...).
     """
-def step_worlds(worlds: collections.abc.Sequence[...], n: typing.SupportsInt | typing.SupportsIndex, threads: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
+def step_worlds(worlds: collections.abc.Sequence[World], n: typing.SupportsInt | typing.SupportsIndex, threads: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
     """
     Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL.
     """
