@@ -62,6 +62,13 @@ def measure(engine: str, character: str, n: int, threads: int, steps: int, repea
                 repeats_us=[t * 1e6 for t in all_ours], bare_repeats_us=[t * 1e6 for t in all_bare])
 
 
+# the engine calls a step makes, counted with everything below them (collision, solver, integration);
+# the small state getters and setters of the adapters are left in "rest"
+ENGINE_ENTRY_POINTS = (r"\?\?\?:dWorldStep ", r"\?\?\?:dWorldQuickStep ", r"\?\?\?:dSpaceCollide ",
+                       r"\?\?\?:dJointGroupEmpty ", r"btDiscreteDynamicsWorld::stepSimulation\(",
+                       r"btCollisionWorld::performDiscreteCollisionDetection\(", r"\?\?\?:mj_step ",
+                       r"\?\?\?:mj_forward ", r"\?\?\?:mj_step1 ", r"\?\?\?:mj_step2 ")
+
 _CG_SCRIPT = """
 import locotest
 w = locotest.World({engine!r}, threads=1)
@@ -95,11 +102,9 @@ def callgrind(engine: str, character: str = "bipv3", steps: int = 2000, warmup: 
         ir, name = int(m.group(1).replace(",", "")), m.group(2)
         if "PROGRAM TOTALS" in name:
             total = ir
-        elif re.search(r"::(OdeEngine|BulletEngine|MujocoEngine)::step\(", name) and parts["engine"] == 0:
-            parts["engine"] = ir
-        elif "WalkController::compute(" in name:
-            parts["controller"] += ir
-        elif "WalkController::post_step(" in name:
+        elif any(re.search(p, name) for p in ENGINE_ENTRY_POINTS):
+            parts["engine"] += ir
+        elif "WalkController::compute(" in name or "WalkController::post_step(" in name:
             parts["controller"] += ir
     if total is None:
         return None
