@@ -59,3 +59,36 @@ def test_uncovered_steps_are_an_error():
     a = synthetic(steps=8)
     with pytest.raises(ValueError, match="covers steps"):
         analysis.motion_distance(a, a)
+
+
+def test_gait_measures_of_a_real_walk():
+    import locotest
+    w = locotest.World("ode")
+    c = w.add_character("instant", controller="normal")
+    rec = w.record(c, hz=60)
+    w.run(8.0)
+    g = analysis.gait_measures(rec)
+    steady = g[g.step >= 4]
+    assert len(steady) >= 8
+    assert steady.duration.mean() == pytest.approx(0.6, abs=0.01)
+    # the speed per step averages to the walk's speed, and a step covers speed x duration
+    assert steady.speed.mean() == pytest.approx(0.77, abs=0.05)
+    assert steady.step_length.mean() == pytest.approx(0.77 * 0.6, rel=0.1)
+    assert 0.05 < steady.step_width.mean() < 0.3
+    assert (steady.duty_factor > 0.8).all()
+    assert list(steady.stance[:2]) in (["left", "right"], ["right", "left"])
+
+
+def test_joint_curve_shapes():
+    import locotest
+    w = locotest.World("ode")
+    c = w.add_character("instant", controller="normal")
+    rec = w.record(c, hz=30)
+    w.run(12.0)
+    assert analysis.joint_curve(rec, "lKnee", per="step", count=6, frames=40).shape == (6, 40)
+    knee = analysis.joint_curve(rec, "lKnee", per="stride", count=3, frames=40)
+    assert knee.shape == (3, 40)
+    # the knee flexes in swing (second half of a stride that starts on the left foot)
+    assert knee[:, 20:].max() > knee[:, :20].max()
+    with pytest.raises(ValueError):
+        analysis.joint_curve(rec, "lKnee", per="cycle")

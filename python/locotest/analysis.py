@@ -164,3 +164,71 @@ def steps_distance(rec, steps_a: tuple[int, int], steps_b: tuple[int, int], hz: 
     if bodies is not None:
         a, b = a[:, bodies], b[:, bodies]
     return link_distance(a, b, rec.height)
+
+
+def gait_measures(rec, body_names: list[str] | None = None, contact_force: float = 20.0):
+    """Per-step gait measures as a table (pandas): one row per completed step k = 0, 1, ...
+
+    Columns: ``step``, ``stance`` ("left"/"right"), ``start`` (s), ``duration`` (s), ``speed`` (root
+    displacement over the step along the heading / duration, m/s), ``step_length`` (distance along the heading
+    between the stance foot of this step and that of the previous one, m), ``step_width`` (the same across the
+    heading, m), ``duty_factor`` (fraction of the step during which the stance foot carries more than
+    ``contact_force`` N).
+
+    Args:
+        rec: a recording with ``com_world``, ``grf``, ``stance``, ``cycle``, ``phase``, ``heading``.
+        body_names: the bodies of the recording (default ``rec.body_names``); must hold lFoot and rFoot.
+    """
+    import pandas as pd
+    names = list(body_names if body_names is not None else rec.body_names)
+    feet = (names.index("lFoot"), names.index("rFoot"))
+    t = np.asarray(rec.time)
+    starts = np.concatenate([[t[0]], step_start_times(rec)])
+    com = np.asarray(rec.com_world)
+    root = np.asarray(rec.root_position)
+    heading = np.asarray(rec.heading)
+    fy = np.asarray(rec.grf)[:, :, 1]
+    stance = np.asarray(rec.stance)
+    rows, prev_foot = [], None
+    for k in range(len(starts) - 1):
+        t0, t1 = starts[k], starts[k + 1]
+        inside = (t >= t0) & (t < t1)
+        if inside.sum() < 2:
+            continue
+        side = int(np.round(np.median(stance[inside])))
+        i_mid = np.nonzero(inside)[0][inside.sum() // 2]
+        psi = heading[i_mid]
+        fwd, left = np.array([np.sin(psi), 0.0, np.cos(psi)]), np.array([np.cos(psi), 0.0, -np.sin(psi)])
+        foot = com[i_mid, feet[side]]
+        r0 = np.array([np.interp(t0, t, root[:, j]) for j in range(3)])
+        r1 = np.array([np.interp(t1, t, root[:, j]) for j in range(3)])
+        row = dict(step=k, stance="left" if side == 0 else "right", start=t0, duration=t1 - t0,
+                   speed=float((r1 - r0) @ fwd / (t1 - t0)),
+                   duty_factor=float(np.mean(fy[inside, side] > contact_force)))
+        if prev_foot is not None:
+            d = foot - prev_foot
+            row["step_length"] = float(d @ fwd)
+            row["step_width"] = float(abs(d @ left))
+        else:
+            row["step_length"] = row["step_width"] = float("nan")
+        prev_foot = foot
+        rows.append(row)
+    return pd.DataFrame(rows, columns=["step", "stance", "start", "duration", "speed", "step_length", "step_width",
+                                       "duty_factor"])
+
+
+def joint_curve(rec, joint: str, coordinate: int = 0, per: str = "step", first_step: int = 5, count: int = 10,
+                frames: int = 50, joint_names: list[str] | None = None) -> np.ndarray:
+    """A joint coordinate over the normalised step (``per="step"``) or stride (two steps from a left stance,
+    ``per="stride"``): an array (count, frames), one curve per step or stride, at phases 0, 1/frames, ..."""
+    names = list(joint_names if joint_names is not None else rec.joint_names)
+    j = names.index(joint)
+    if per == "step":
+        a = resample_steps(rec, first_step, count, frames, field="joint_angles")[:, j, coordinate]
+        return a.reshape(count, frames)
+    if per == "stride":
+        first = first_step + (first_step % 2)
+        per_step = frames // 2
+        a = resample_steps(rec, first, 2 * count, per_step, field="joint_angles")[:, j, coordinate]
+        return a.reshape(count, 2 * per_step)
+    raise ValueError(f"per must be 'step' or 'stride', got {per!r}")
