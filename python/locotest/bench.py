@@ -115,6 +115,36 @@ def callgrind(engine: str, character: str = "bipv3", steps: int = 2000, warmup: 
     return per
 
 
+def rss_bytes() -> int:
+    """Resident set size of this process (Linux /proc), bytes."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def memory_per_character(engine: str, character: str, n: int = 100) -> float:
+    """Resident memory a walking character adds to a world (bytes): RSS growth over adding n, divided by n."""
+    w = _crowd(engine, character, 1, threads=1)
+    w.step(10)
+    before = rss_bytes()
+    big = _crowd(engine, character, n, threads=1)
+    big.step(10)
+    return (rss_bytes() - before) / n
+
+
+def soak(engine: str, character: str, seconds: float) -> dict:
+    """Steps one walking character for `seconds` of wall time; RSS at the start and the end, with a
+    recording running at 30 Hz (its frames are the only growth expected: reported separately)."""
+    w = _crowd(engine, character, 1, threads=1)
+    w.step(2000)
+    start = rss_bytes()
+    t0 = time.perf_counter()
+    steps = 0
+    while time.perf_counter() - t0 < seconds:
+        w.step(2000)
+        steps += 2000
+    return dict(engine=engine, wall_seconds=time.perf_counter() - t0, steps=steps, rss_start=start, rss_end=rss_bytes())
+
+
 def main(a) -> dict:
     engines = available_engines() if a.engines in ("all", "", None) else a.engines.split(",")
     counts = [int(x) for x in a.characters.split(",")]
@@ -151,6 +181,20 @@ def main(a) -> dict:
             result["callgrind"][e] = cg
             if cg:
                 print(f"{e:<10} {cg['total']:>11,.0f} {cg['engine']:>10,.0f} {cg['controller']:>11,.0f} {cg['rest']:>9,.0f}")
+    if getattr(a, "memory", False):
+        result["memory"] = {}
+        print(f"\n{'engine':<10} {'bytes per character':>20}")
+        for e in engines:
+            m = memory_per_character(e, a.character)
+            result["memory"][e] = m
+            print(f"{e:<10} {m:>20,.0f}")
+    if getattr(a, "soak", 0):
+        result["soak"] = []
+        print(f"\n{'engine':<10} {'wall s':>7} {'steps':>9} {'RSS start MB':>13} {'RSS end MB':>11}")
+        for e in engines:
+            r = soak(e, a.character, a.soak)
+            result["soak"].append(r)
+            print(f"{e:<10} {r['wall_seconds']:>7.0f} {r['steps']:>9} {r['rss_start'] / 2**20:>13.1f} {r['rss_end'] / 2**20:>11.1f}")
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json).write_text(json.dumps(result, indent=1, default=float))

@@ -150,6 +150,9 @@ def build_parser():
     b.add_argument("--character", default="bipv3")
     b.add_argument("--json", default="benchmarks/results/latest.json")
     b.add_argument("--callgrind", action="store_true", help="also count instructions per step with valgrind")
+    b.add_argument("--memory", action="store_true", help="also measure resident memory per character")
+    b.add_argument("--soak", type=float, default=0.0, help="also step one character this many wall seconds and "
+                   "report RSS at start and end (e.g. 600)")
     b.set_defaults(fn=cmd_bench)
 
     r = sub.add_parser("report", help="all four tables as Markdown, with figures, into a folder")
