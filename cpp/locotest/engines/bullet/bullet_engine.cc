@@ -60,6 +60,14 @@ std::string option_word(const OptionMap& o, const std::string& key, const std::s
 }
 
 btVector3 bt(const Vec3& v) { return btVector3(v.x(), v.y(), v.z()); }
+
+// Bullet wraps every Euler limit into [-pi, pi] (a 100 rad "no stop" would become -0.53 rad), and an empty range
+// means "free". An Euler angle only reaches [-reach, reach] (pi, or pi/2 for the middle one), so a stop beyond
+// that never binds: clamp it there, and free an axis whose stops both lie beyond it.
+Range euler_range(Range r, double reach) {
+  if (r.lo > r.hi || (r.lo <= -reach && r.hi >= reach)) return {1.0, -1.0};
+  return {std::max(r.lo, -reach), std::min(r.hi, reach)};
+}
 btQuaternion bt(const Quat& q) { return btQuaternion(q.x(), q.y(), q.z(), q.w()); }
 
 // a joint frame whose columns are the given (orthonormal, right-handed) axes, placed at `origin`
@@ -68,35 +76,37 @@ btTransform frame(const Vec3& x, const Vec3& y, const Vec3& z, const Vec3& origi
   return btTransform(m, bt(origin));
 }
 
-// Bullet's 6-DoF Euler constraint with ODE-style soft stops. Bullet scales a joint row's CFM by the row's
-// effective mass, ODE does not: a stop CFM c given in ODE units becomes c / (dt * (J M^-1 J^T)) per row, so a
-// stop behaves as the same spring-damper (k = erp / (dt c), d = (1 - erp) / c) in both engines.
-class EulerJoint final : public btGeneric6DofConstraint {
+// One soft stop of a ball joint: Bullet's 6-DoF Euler constraint with a single limited angle and nothing else.
+// ODE solves a stop row with CFM c as (A + c/dt) lambda = b (A = J M^-1 J^T): a spring-damper with
+// k = erp / (dt c) and d = (1 - erp) / c beyond the stop. Bullet cannot take that CFM on a joint row (its
+// Gauss-Seidel step for the row does not include it and diverges once c/dt > 2 A), so the row is scaled
+// instead: with r = A / (A + c/dt), error r b_pos and velocity damping r give lambda = r b / A, ODE's impulse
+// for the row on its own. One constraint per angle, because the damping factor is per constraint.
+class SoftEulerStop final : public btGeneric6DofConstraint {
  public:
-  EulerJoint(btRigidBody& a, btRigidBody& b, const btTransform& fa, const btTransform& fb)
-      : btGeneric6DofConstraint(a, b, fa, fb, /*useLinearReferenceFrameA=*/true) {}
-
-  void set_ode_stop_cfm(int axis, double c) { ode_cfm_[axis] = c; }
+  SoftEulerStop(btRigidBody& a, btRigidBody& b, const btTransform& fa, const btTransform& fb, int axis, double ode_cfm)
+      : btGeneric6DofConstraint(a, b, fa, fb, /*useLinearReferenceFrameA=*/true), axis_(axis), ode_cfm_(ode_cfm) {
+    setLinearLowerLimit(btVector3(1, 1, 1));  // lower > upper: free
+    setLinearUpperLimit(btVector3(-1, -1, -1));
+  }
 
   void getInfo2(btConstraintInfo2* info) override {
     btGeneric6DofConstraint::getInfo2(info);
-    // with the frame offset (Bullet's default) the angular limit rows come first, in axis order
-    int row = 0;
-    for (int i = 0; i < 3; ++i) {
-      if (!getRotationalLimitMotor(i)->needApplyTorques()) continue;
-      const int s = row * info->rowskip;
-      ++row;
-      if (ode_cfm_[i] <= 0) continue;
-      const btVector3 j1(info->m_J1angularAxis[s], info->m_J1angularAxis[s + 1], info->m_J1angularAxis[s + 2]);
-      const btVector3 j2(info->m_J2angularAxis[s], info->m_J2angularAxis[s + 1], info->m_J2angularAxis[s + 2]);
-      const double m_inv = j1.dot(getRigidBodyA().getInvInertiaTensorWorld() * j1) +
-                           j2.dot(getRigidBodyB().getInvInertiaTensorWorld() * j2);
-      if (m_inv > 0) info->cfm[s] = ode_cfm_[i] * info->fps / m_inv;
-    }
+    if (ode_cfm_ <= 0 || !getRotationalLimitMotor(axis_)->needApplyTorques()) return;
+    // the stop is the only row
+    const btVector3 j1(info->m_J1angularAxis[0], info->m_J1angularAxis[1], info->m_J1angularAxis[2]);
+    const btVector3 j2(info->m_J2angularAxis[0], info->m_J2angularAxis[1], info->m_J2angularAxis[2]);
+    const double a = j1.dot(getRigidBodyA().getInvInertiaTensorWorld() * j1) +
+                     j2.dot(getRigidBodyB().getInvInertiaTensorWorld() * j2);
+    if (!(a > 0)) return;
+    const double r = a / (a + ode_cfm_ * info->fps);
+    info->m_constraintError[0] *= r;
+    info->m_damping *= r;
   }
 
  private:
-  double ode_cfm_[3] = {0, 0, 0};
+  int axis_;
+  double ode_cfm_;
 };
 
 struct BodyMaterial {
@@ -111,6 +121,9 @@ struct CharacterBodies {
   std::vector<std::pair<int, int>> joint_bodies;  // (parent, child) per joint
   std::unique_ptr<btFixedConstraint> root_fix;
   std::vector<Contact> contacts;
+  // Bullet keeps a rotation matrix; the quaternion last handed out per body keeps the sign continuous, as an
+  // integrated quaternion (ODE's) is, so that relative rotations do not jump by a full turn
+  mutable std::vector<Quat> last_orientation;
 };
 
 class BulletEngine;
@@ -266,6 +279,7 @@ class BulletEngine final : public Engine {
       world_->addRigidBody(body.get(), kCharacterGroup, kGroundGroup);
       cb.bodies.push_back(std::move(body));
       cb.materials.push_back({b.friction, b.restitution, b.soft_cfm, b.soft_erp});
+      cb.last_orientation.push_back(Quat::Identity());
     }
     // joints are created in the identity pose, where every zero angle is defined
     for (size_t ji = 0; ji < m.joints.size(); ++ji) {
@@ -273,8 +287,13 @@ class BulletEngine final : public Engine {
       btRigidBody& p = *cb.bodies[j.parent];
       btRigidBody& c = *cb.bodies[j.child];
       cb.joint_bodies.emplace_back(j.parent, j.child);
-      cb.joints.push_back(make_joint(m, int(ji), p, c));
+      std::vector<std::unique_ptr<btTypedConstraint>> stops;
+      cb.joints.push_back(make_joint(m, int(ji), p, c, &stops));
       world_->addConstraint(cb.joints.back().get(), /*disableCollisionsBetweenLinkedBodies=*/true);
+      for (auto& st : stops) {
+        world_->addConstraint(st.get(), true);
+        cb.joints.push_back(std::move(st));
+      }
     }
     cb.contacts.reserve(n_shapes * 4 + 8);
     set_bodies(id, pose.data());
@@ -302,7 +321,9 @@ class BulletEngine final : public Engine {
           !s.angular_velocity.allFinite() || s.orientation.norm() < 1e-12)
         throw std::invalid_argument("body state " + std::to_string(i) + " is not finite (or has a zero quaternion)");
       btRigidBody& b = *cb.bodies[i];
-      b.setCenterOfMassTransform(btTransform(bt(s.orientation.normalized()), bt(s.position)));
+      const Quat q = s.orientation.normalized();
+      b.setCenterOfMassTransform(btTransform(bt(q), bt(s.position)));
+      cb.last_orientation[i] = q;
       b.setLinearVelocity(bt(s.velocity));
       b.setAngularVelocity(bt(s.angular_velocity));
       b.setInterpolationLinearVelocity(bt(s.velocity));
@@ -321,7 +342,10 @@ class BulletEngine final : public Engine {
       const btVector3& v = b.getLinearVelocity();
       const btVector3& w = b.getAngularVelocity();
       out[i].position = Vec3(p.x(), p.y(), p.z());
-      out[i].orientation = Quat(q.w(), q.x(), q.y(), q.z());
+      Quat o(q.w(), q.x(), q.y(), q.z());
+      if (o.coeffs().dot(cb.last_orientation[i].coeffs()) < 0) o.coeffs() = -o.coeffs();
+      cb.last_orientation[i] = o;
+      out[i].orientation = o;
       out[i].velocity = Vec3(v.x(), v.y(), v.z());
       out[i].angular_velocity = Vec3(w.x(), w.y(), w.z());
     }
@@ -472,7 +496,8 @@ class BulletEngine final : public Engine {
 
   // body A of every joint constraint is the child, body B the parent: Bullet's angles then read the child's
   // rotation relative to the parent (checked in tests/test_engine_bullet.py against joint_coordinates)
-  std::unique_ptr<btTypedConstraint> make_joint(const CharacterModel& m, int ji, btRigidBody& p, btRigidBody& c) {
+  std::unique_ptr<btTypedConstraint> make_joint(const CharacterModel& m, int ji, btRigidBody& p, btRigidBody& c,
+                                                std::vector<std::unique_ptr<btTypedConstraint>>* extra) {
     const Joint& j = m.joints[ji];
     const Body& bp = m.bodies[j.parent];
     const Body& bc = m.bodies[j.child];
@@ -485,7 +510,9 @@ class BulletEngine final : public Engine {
         auto h = std::make_unique<btHingeConstraint>(c, p, frame(x, y, z, in_child), frame(x, y, z, in_parent),
                                                      /*useReferenceFrameA=*/false);
         // ODE's hard stop: world ERP, no bounce (Bullet's limit otherwise scales ERP by 0.3 and bounces)
-        h->setLimit(j.limit.lo, j.limit.hi, 0.9, 1.0, 0.0);
+        // a range of a full turn or more is no stop at all (Bullet would wrap it)
+        if (j.limit.lo <= j.limit.hi && j.limit.hi - j.limit.lo < 2 * SIMD_PI)
+          h->setLimit(j.limit.lo, j.limit.hi, 0.9, 1.0, 0.0);
         return h;
       }
       case JointType::kUniversal: {
@@ -496,10 +523,12 @@ class BulletEngine final : public Engine {
         const Vec3 z = (reversed ? j.axis_a : j.axis_b).normalized();
         const Vec3 y = z.cross(x);
         const Range rx = reversed ? j.limit_b : j.limit_a, rz = reversed ? j.limit_a : j.limit_b;
-        auto u = std::make_unique<EulerJoint>(c, p, frame(x, y, z, in_child), frame(x, y, z, in_parent));
+        auto u = std::make_unique<btGeneric6DofConstraint>(c, p, frame(x, y, z, in_child), frame(x, y, z, in_parent),
+                                                           /*useLinearReferenceFrameA=*/true);
         lock_linear(*u);
-        u->setAngularLowerLimit(btVector3(rx.lo, 0, rz.lo));
-        u->setAngularUpperLimit(btVector3(rx.hi, 0, rz.hi));
+        const Range ex = euler_range(rx, SIMD_PI), ez = euler_range(rz, SIMD_PI);
+        u->setAngularLowerLimit(btVector3(ex.lo, 0, ez.lo));
+        u->setAngularUpperLimit(btVector3(ex.hi, 0, ez.hi));
         for (int k = 0; k < 3; ++k) {
           u->setParam(BT_CONSTRAINT_STOP_ERP, s_.erp, 3 + k);
           u->setParam(BT_CONSTRAINT_STOP_CFM, 0.0, 3 + k);
@@ -507,25 +536,31 @@ class BulletEngine final : public Engine {
         return u;
       }
       case JointType::kBall: {
-        // Euler axes (swing1, swing2, swing1 x swing2): x fixed in the parent, z (= -twist) in the child,
-        // as the original's Euler angular motor; the stops in the convention of joint_coordinate_limits
+        // the socket, then one soft stop per limited Euler angle. Euler axes (swing1, swing2, swing1 x swing2):
+        // x fixed in the parent, z (= -twist) in the child, as the original's Euler angular motor; the stops in
+        // the convention of joint_coordinate_limits (coordinate 2 is about +twist = -z)
+        auto socket = std::make_unique<btPoint2PointConstraint>(c, p, bt(in_child), bt(in_parent));
         const Vec3 x = j.swing1.normalized();
         const Vec3 y = j.swing2.normalized();
         const Vec3 z = x.cross(y);
         const Eigen::Matrix<double, 3, 2> L = joint_coordinate_limits(m, ji);
-        auto b = std::make_unique<EulerJoint>(c, p, frame(x, y, z, in_child), frame(x, y, z, in_parent));
-        lock_linear(*b);
-        // coordinate 2 is about +twist = -z
-        b->setAngularLowerLimit(btVector3(L(0, 0), L(1, 0), -L(2, 1)));
-        b->setAngularUpperLimit(btVector3(L(0, 1), L(1, 1), -L(2, 0)));
+        const Range r[3] = {euler_range({L(0, 0), L(0, 1)}, SIMD_PI), euler_range({L(1, 0), L(1, 1)}, SIMD_HALF_PI),
+                            euler_range({-L(2, 1), -L(2, 0)}, SIMD_PI)};
         const double erp = s_.ball_stop_erp >= 0 ? s_.ball_stop_erp : j.limit_erp;
         const double cfm = s_.ball_stop_cfm >= 0 ? s_.ball_stop_cfm : j.limit_cfm;
         for (int k = 0; k < 3; ++k) {
-          b->setParam(BT_CONSTRAINT_STOP_ERP, erp, 3 + k);
-          b->setParam(BT_CONSTRAINT_STOP_CFM, 0.0, 3 + k);
-          b->set_ode_stop_cfm(k, cfm);
+          if (r[k].lo > r[k].hi) continue;  // no stop on this angle
+          auto st = std::make_unique<SoftEulerStop>(c, p, frame(x, y, z, in_child), frame(x, y, z, in_parent), k, cfm);
+          btVector3 lo(1, 1, 1), hi(-1, -1, -1);
+          lo[k] = r[k].lo;
+          hi[k] = r[k].hi;
+          st->setAngularLowerLimit(lo);
+          st->setAngularUpperLimit(hi);
+          st->setParam(BT_CONSTRAINT_STOP_ERP, erp, 3 + k);
+          st->setParam(BT_CONSTRAINT_STOP_CFM, 0.0, 3 + k);
+          extra->push_back(std::move(st));
         }
-        return b;
+        return socket;
       }
     }
     throw std::invalid_argument("unknown joint type");
