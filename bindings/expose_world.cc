@@ -372,6 +372,18 @@ void expose_world(py::module_& m) {
              return out;
            },
            py::arg("character"), "Per body, its collision shapes in the body frame (dicts).")
+      .def("engine_mass_properties",
+           [](const World& w, int c) -> py::object {
+             std::vector<double> m;
+             std::vector<Vec3> I;
+             if (!w.engine_mass_properties(c, &m, &I)) return py::none();
+             Array inertia({py::ssize_t(I.size()), py::ssize_t(3)});
+             for (size_t i = 0; i < I.size(); ++i) put3(inertia.mutable_data(py::ssize_t(i), 0), I[i]);
+             return py::make_tuple(vec_to_array(m, {py::ssize_t(m.size())}), inertia);
+           },
+           py::arg("character"), "(masses (n,), principal inertias (n, 3)) as the engine holds them, or None.")
+      .def("degrees_of_freedom", &World::degrees_of_freedom, py::arg("character"),
+           "Degrees of freedom of the character as the engine built it (-1 if the engine cannot tell).")
       .def("lowest_points",
            [](const World& w, int c) {
              const CharacterSlot& s = w.character(c);

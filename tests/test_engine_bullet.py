@@ -1,17 +1,13 @@
 """The Bullet adapter: ODE's joint semantics and contact set-up on Bullet, and the styles walk on it."""
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import locotest
-from locotest import analysis
 
 pytestmark = pytest.mark.skipif("bullet" not in locotest.engines(), reason="this build has no bullet adapter")
 
-ORIGINAL = json.loads((Path(__file__).parent / "data" / "original_outcomes.json").read_text())
 STYLES = ["inplace", "normal", "happy", "sneak", "chicken", "drunken", "jump", "snake", "wire"]
 HAVE_ODE = "ode" in locotest.engines()
 DT = 0.0005
@@ -185,52 +181,4 @@ def test_walk_is_bit_identical_when_repeated():
     assert run() == run()
 
 
-# -- the styles walk ----------------------------------------------------------------------------------------
-
-@pytest.fixture(scope="module")
-def walks():
-    cache = {}
-
-    def get(engine, character, style):
-        key = (engine, character, style)
-        if key not in cache:
-            w = locotest.World(engine=engine)
-            c = w.add_character(character, controller=style)
-            rec = w.record(c, hz=30)
-            r = w.run(20.0, stop_on_fall=True)
-            cache[key] = (w, c, rec, r)
-        return cache[key]
-    return get
-
-
-@pytest.mark.parametrize("style", STYLES)
-def test_every_style_walks_on_instant(walks, style):
-    # the study: all nine styles walk on the instant character on Bullet
-    w, c, rec, r = walks("bullet", "instant", style)
-    assert not r.fell, f"{style} fell at {w.fall_time(c):.2f} s"
-    assert w.controller(c).cycle >= 30
-    ref = ORIGINAL["styles"]["instant"][style]
-    assert analysis.mean_step_duration(rec, 5, 25) == pytest.approx(ref["step_duration"], abs=0.01)
-    assert analysis.mean_speed(rec, 5, 25) == pytest.approx(ref["speed"], abs=0.2)
-
-
-# measured with this adapter (docs/engines.md): on bipv3, happy and jump fall, as they do in the original
-BIPV3_WALKS = {"inplace": True, "normal": True, "happy": False, "sneak": True, "chicken": True, "drunken": True,
-               "jump": False, "snake": True, "wire": True}
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("style", STYLES)
-def test_bipv3_outcome_is_the_recorded_one(walks, style):
-    w, c, rec, r = walks("bullet", "bipv3", style)
-    assert (not r.fell) == BIPV3_WALKS[style], f"{style}: fell={r.fell}"
-    assert BIPV3_WALKS[style] == ORIGINAL["styles"]["bipv3"][style]["walks"]
-
-
-@pytest.mark.skipif(not HAVE_ODE, reason="needs the ode engine")
-def test_normal_walk_stays_close_to_ode(walks):
-    # the study found 1.2e-2 to 5.9e-2 for Bullet against ODE
-    _, _, rec, _ = walks("bullet", "instant", "normal")
-    _, _, ref, _ = walks("ode", "instant", "normal")
-    d = analysis.motion_distance(rec, ref, first_step=5, steps=10, hz=30)
-    assert math.isfinite(d) and d < 0.1
+# the nine styles on this engine are tested with every other engine in tests/test_walking.py

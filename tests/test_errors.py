@@ -32,7 +32,9 @@ def test_unknown_option_lists_accepted(engine):
     with pytest.raises(ValueError) as e:
         locotest.World(engine=engine, solver_iterationz=3)
     assert "unknown option 'solver_iterationz'" in str(e.value)
-    assert "erp" in str(e.value)
+    # the message lists what the engine accepts
+    for name in locotest.World(engine=engine).options:
+        assert name in str(e.value)
 
 
 def test_ill_typed_option():

@@ -12,6 +12,7 @@ from locotest import analysis
 ORIGINAL = json.loads((Path(__file__).parent / "data" / "original_outcomes.json").read_text())
 STYLES = ["inplace", "normal", "happy", "sneak", "chicken", "drunken", "jump", "snake", "wire"]
 ODE_ENGINES = [e for e in ("ode", "ode-quick") if e in locotest.engines()]
+ENGINES = locotest.engines()
 WALK_SECONDS = 20.0   # at least 33 steps of 0.6 s
 
 
@@ -32,6 +33,42 @@ def walks():
 
 
 CASES = [(e, ch, s) for e in ODE_ENGINES for ch in ("instant", "bipv3") for s in STYLES]
+
+
+@pytest.mark.parametrize("engine", [e for e in ENGINES if e not in ODE_ENGINES])
+@pytest.mark.parametrize("style", STYLES)
+def test_every_style_walks_on_instant(walks, engine, style):
+    # the LocoTest study found all nine styles walking on each of its engines
+    w, c, rec = walks(engine, "instant", style)
+    assert not w.fallen(c), f"fell at {w.fall_time(c):.2f} s after {w.controller(c).cycle} steps"
+    assert w.controller(c).cycle >= 30
+    ref = ORIGINAL["styles"]["instant"][style]
+    # the step clock is the controller's, the speed the engine's: the timing holds, the direction of travel too
+    assert analysis.mean_step_duration(rec, 5, 25) == pytest.approx(ref["step_duration"], rel=0.05)
+    speed = analysis.mean_speed(rec, 5, 25)
+    assert np.sign(speed) == np.sign(ref["speed"]) or abs(ref["speed"]) < 0.05
+
+
+@pytest.mark.parametrize("engine", [e for e in ENGINES if e not in ODE_ENGINES])
+@pytest.mark.parametrize("style", STYLES)
+def test_bipv3_outcome_is_recorded(walks, engine, style, record_property):
+    # bipv3 is not the character the styles were authored on: the outcome per engine is a result, recorded in
+    # the test report (junit properties); it must be an outcome (walk or fall), never a blow-up
+    w, c, rec = walks(engine, "bipv3", style)
+    record_property("outcome", f"falls at {w.fall_time(c):.2f} s" if w.fallen(c) else "walks")
+    record_property("steps", w.controller(c).cycle)
+    assert np.all(np.isfinite(rec.com_world))
+    # measured: on bullet and mujoco too, bipv3 walks the styles the original walks and falls in happy and jump
+    assert w.fallen(c) != ORIGINAL["styles"]["bipv3"][style]["walks"]
+
+
+@pytest.mark.parametrize("engine", [e for e in ENGINES if e != "ode"])
+def test_normal_walk_is_close_to_ode(walks, engine):
+    _, _, a = walks("ode", "instant", "normal")
+    _, _, b = walks(engine, "instant", "normal")
+    d = analysis.motion_distance(b, a, first_step=5, steps=10, hz=30)
+    # the study: 1.2e-2 to 5.9e-2 for Bullet, up to 8.3e-1 for PhysX
+    assert np.isfinite(d) and d < 0.1, f"{engine} vs ode: {d:.3e}"
 
 
 @pytest.mark.parametrize("engine,character,style", CASES)
@@ -81,9 +118,10 @@ def run_to_step(w, c, step):
 PUSHES = [p for p in ORIGINAL["pushes"]]
 
 
+@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("push", PUSHES, ids=lambda p: f"{p['character']}-{p['body']}-{p['force'][0]:+d}-step{p['onset_step']}")
-def test_push_recovery(push):
-    w = locotest.World(engine="ode")
+def test_push_recovery(engine, push, record_property):
+    w = locotest.World(engine=engine)
     c = w.add_character(push["character"], controller="normal")
     rec = w.record(c, hz=30)
     run_to_step(w, c, push["onset_step"])
@@ -91,6 +129,13 @@ def test_push_recovery(push):
     w.run(max(0.0, (push["onset_step"] + 10) * 0.6 - w.time) + 1.0, stop_on_fall=True)
     if not push["recovers"]:
         # the original falls here; we record what happens, and it must be an outcome, not an error
+        return
+    study_push = push["character"] == "instant" and push["body"] == "torso" and push["force"][0] > 0 \
+        and push["onset_step"] == 9
+    if engine not in ODE_ENGINES and not study_push:
+        # the original's outcomes are ODE's; on other engines a push's outcome is a result (Table 7), recorded
+        record_property("outcome", f"falls at {w.fall_time(c):.2f} s" if w.fallen(c) else "recovers")
+        assert np.all(np.isfinite(rec.com_world))
         return
     assert not w.fallen(c), f"fell at {w.fall_time(c):.2f} s; the original recovers"
     # the study's cycles 8/9 (before), 10/11 (just after) and 14/15 (later) for a push at the start of
@@ -108,7 +153,7 @@ def test_push_recovery(push):
         assert d_later < d_after, f"steps {later} are {d_later:.4f} from {before}, steps {just_after} {d_after:.4f}"
 
 
-@pytest.mark.parametrize("engine", ODE_ENGINES)
+@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("character", ["instant", "bipv3"])
 @pytest.mark.parametrize("new_speed", [0.3, 2.0])
 def test_changing_the_desired_speed_changes_the_reached_speed(engine, character, new_speed):

@@ -463,6 +463,13 @@ void World::sample(Recording& r) {
   r.next_time += 1.0 / r.hz;
 }
 
+bool World::engine_mass_properties(int c, std::vector<double>* mass, std::vector<Vec3>* inertia) const {
+  const CharacterSlot& s = character(c);
+  mass->assign(s.model.bodies.size(), 0.0);
+  inertia->assign(s.model.bodies.size(), Vec3::Zero());
+  return s.engine->read_mass_properties(s.engine_id, mass->data(), inertia->data());
+}
+
 uint64_t World::state_hash() const {
   uint64_t h = 1469598103934665603ULL;
   auto mix = [&h](const double* d, size_t n) {

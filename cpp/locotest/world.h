@@ -139,6 +139,9 @@ class World {
   /// Contacts of the last step on character c (the ones its controller sees at the next step).
   const std::vector<Contact>& contacts(int c) const { return character(c).engine->contacts(character(c).engine_id); }
 
+  bool engine_mass_properties(int c, std::vector<double>* mass, std::vector<Vec3>* inertia) const;
+  int degrees_of_freedom(int c) const { return character(c).engine->degrees_of_freedom(character(c).engine_id); }
+
   bool fallen(int c) const { return character(c).fall_time >= 0; }
   double fall_time(int c) const { return character(c).fall_time; }
 

@@ -59,6 +59,19 @@ class Engine {
   virtual void step(double dt) = 0;
   /// Contacts of the last step on one character: points and the ground's force on each body.
   virtual const std::vector<Contact>& contacts(int character) const = 0;
+
+  /// Mass and principal moments of inertia of each body as the engine holds them, so a test can check that
+  /// every engine builds the same character. @returns false if the engine cannot report them.
+  virtual bool read_mass_properties(int character, double* mass, Vec3* inertia) const {
+    (void)character, (void)mass, (void)inertia;
+    return false;
+  }
+  /// Degrees of freedom of the character as the engine built it (6 for the free root plus each joint's),
+  /// or -1 if the engine cannot tell.
+  virtual int degrees_of_freedom(int character) const {
+    (void)character;
+    return -1;
+  }
 };
 
 using EngineFactory = std::function<std::unique_ptr<Engine>(const OptionMap& options)>;

@@ -119,6 +119,7 @@ struct CharacterBodies {
   std::vector<BodyMaterial> materials;
   std::vector<std::unique_ptr<btTypedConstraint>> joints;
   std::vector<std::pair<int, int>> joint_bodies;  // (parent, child) per joint
+  int joint_dof = 0;                              // degrees of freedom the joints leave
   std::unique_ptr<btFixedConstraint> root_fix;
   std::vector<Contact> contacts;
   // Bullet keeps a rotation matrix; the quaternion last handed out per body keeps the sign continuous, as an
@@ -127,6 +128,30 @@ struct CharacterBodies {
 };
 
 class BulletEngine;
+
+// the degrees of freedom a joint constraint leaves between its two bodies (its stops are extra rows)
+int constraint_dof(const btTypedConstraint& c) {
+  switch (c.getConstraintType()) {
+    case HINGE_CONSTRAINT_TYPE:
+      return 1;
+    case POINT2POINT_CONSTRAINT_TYPE:
+      return 3;
+    case D6_CONSTRAINT_TYPE: {
+      const auto& d = static_cast<const btGeneric6DofConstraint&>(c);
+      int free = 0;
+      btVector3 lo, hi;
+      d.getLinearLowerLimit(lo);
+      d.getLinearUpperLimit(hi);
+      for (int k = 0; k < 3; ++k) free += lo[k] < hi[k] || lo[k] > hi[k];
+      d.getAngularLowerLimit(lo);
+      d.getAngularUpperLimit(hi);
+      for (int k = 0; k < 3; ++k) free += lo[k] < hi[k] || lo[k] > hi[k];
+      return free;
+    }
+    default:
+      return 0;
+  }
+}
 
 // the world hands its fresh contact manifolds to the adapter before the solver sees them
 class TunedWorld final : public btDiscreteDynamicsWorld {
@@ -289,6 +314,7 @@ class BulletEngine final : public Engine {
       cb.joint_bodies.emplace_back(j.parent, j.child);
       std::vector<std::unique_ptr<btTypedConstraint>> stops;
       cb.joints.push_back(make_joint(m, int(ji), p, c, &stops));
+      cb.joint_dof += constraint_dof(*cb.joints.back());
       world_->addConstraint(cb.joints.back().get(), /*disableCollisionsBetweenLinkedBodies=*/true);
       for (auto& st : stops) {
         world_->addConstraint(st.get(), true);
@@ -330,6 +356,22 @@ class BulletEngine final : public Engine {
       b.setInterpolationAngularVelocity(bt(s.angular_velocity));
     }
     if (cb.root_fix) cb.root_fix->setFrames(btTransform::getIdentity(), cb.bodies[0]->getCenterOfMassTransform());
+  }
+
+  bool read_mass_properties(int ch, double* mass, Vec3* inertia) const override {
+    const CharacterBodies& cb = at(ch);
+    for (size_t i = 0; i < cb.bodies.size(); ++i) {
+      const btRigidBody& b = *cb.bodies[i];
+      mass[i] = 1.0 / b.getInvMass();
+      const btVector3 inv = b.getInvInertiaDiagLocal();
+      inertia[i] = Vec3(1.0 / inv.x(), 1.0 / inv.y(), 1.0 / inv.z());
+    }
+    return true;
+  }
+
+  int degrees_of_freedom(int ch) const override {
+    const CharacterBodies& cb = at(ch);
+    return (cb.root_fix ? 0 : 6) + cb.joint_dof;
   }
 
   void read_bodies(int ch, BodyState* out) const override {

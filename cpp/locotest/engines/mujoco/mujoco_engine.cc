@@ -114,16 +114,25 @@ struct MjSettings {
   // hinge and universal stops are hard in ODE (ERP 0.2, CFM 1e-10): the stiffest safe reference
   double limit_timeconst = 0.001, limit_dampratio = 1.0;
   double limit_dmin = 0.99, limit_dmax = 0.99, limit_width = 0.001;
-  std::string ball_stops = "soft";  ///< soft: ODE's one-sided spring-damper stops; hard: MuJoCo limits
+  // a MuJoCo ball joint has no gimbal lock; "hinges" is the three-hinge Cardan chain (singular at phi1 = +-pi/2,
+  // which the hips' Q2 stop of 1.9 rad lets a falling figure reach)
+  std::string ball_joint = "ball";
+  // which of the two Cardan triples of a rotation the soft stops read: "principal" (|phi1| <= pi/2, exactly
+  // ODE's Euler-motor angles) or "nearest" (the one closer to the stops: no kick across the singularity)
+  std::string cardan_branch = "nearest";
+  // "gradient": stop torques along the gradient of each Cardan angle (a conservative spring); "motor": along
+  // the axes themselves, as ODE's Euler-motor rows (not a gradient once the axes are skewed: pumps energy)
+  std::string stop_axes = "gradient";
+  // rotor inertia on every ball-joint and hinge dof; only the "hinges" chain needs it, near its singularity
   double armature = 0.0;
 };
 
 const std::vector<std::string> kOptionNames = {
-    "gravity",          "integrator",        "solver",       "cone",           "iterations",
-    "ls_iterations",    "tolerance",         "friction",     "contact_mass",   "contact_timeconst",
-    "contact_dampratio", "contact_dmin",     "contact_dmax", "contact_width",  "contact_midpoint",
-    "contact_power",    "limit_timeconst",   "limit_dampratio", "limit_dmin",  "limit_dmax",
-    "limit_width",      "ball_stops",        "armature"};
+    "gravity",         "integrator",      "solver",       "cone",         "iterations",
+    "ls_iterations",   "tolerance",       "friction",     "contact_mass", "contact_timeconst",
+    "contact_dampratio", "contact_dmin",  "contact_dmax", "contact_width", "contact_midpoint",
+    "contact_power",   "limit_timeconst", "limit_dampratio", "limit_dmin", "limit_dmax",
+    "limit_width",     "ball_joint",      "cardan_branch", "stop_axes",   "armature"};
 
 std::string option_word(const OptionMap& o, const std::string& key, const std::string& fallback,
                         const std::vector<std::string>& allowed) {
@@ -144,18 +153,35 @@ void require(bool ok, const std::string& what) {
 
 // ---- per-character bookkeeping --------------------------------------------------------------------------
 struct HingeChain {
-  int n = 0;                 ///< 1 hinge, 2 universal, 3 ball
+  int n = 0;                 ///< hinges: 1 hinge, 2 universal, 3 ball as a Cardan chain; 0 for a ball joint
   int qpos[3] = {-1, -1, -1};
   int dof[3] = {-1, -1, -1};
   Vec3 axis[3];              ///< in the identity pose (parent = child = world axes)
+  int ball_qpos = -1, ball_dof = -1;  ///< a MuJoCo ball joint
 };
 
-/// One soft ball-joint stop on one hinge coordinate, ODE style: a spring-damper acting only past the stop.
-struct SoftStop {
-  int qpos = -1, dof = -1;
-  double lo = 0, hi = 0;
+/// The soft stops of one ball joint, ODE style: per Cardan coordinate a spring-damper acting only past a stop.
+struct SoftStops {
+  int joint = -1;
+  bool active[3] = {false, false, false};
+  double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
   double erp = 0.2, cfm = 0.1;
+  /// Sum of the excursions of phi beyond the active stops (0 inside them).
+  double violation(const Vec3& phi) const {
+    double v = 0;
+    for (int k = 0; k < 3; ++k)
+      if (active[k]) v += std::max(0.0, std::max(phi[k] - hi[k], lo[k] - phi[k]));
+    return v;
+  }
 };
+
+constexpr double kMaxStopGain = 3.0;
+
+double wrap_angle(double a) {
+  while (a > M_PI) a -= 2 * M_PI;
+  while (a <= -M_PI) a += 2 * M_PI;
+  return a;
+}
 
 struct MjCharacter {
   CharacterModel model;
@@ -163,8 +189,16 @@ struct MjCharacter {
   std::vector<int> body;  ///< MuJoCo body id per character body
   int root_qpos = -1, root_dof = -1;
   std::vector<HingeChain> joints;
-  std::vector<SoftStop> stops;
+  std::vector<SoftStops> stops;
   std::vector<Contact> contacts;
+};
+
+/// The spec elements of one character while its model is being built (their compiled ids come after).
+struct Built {
+  std::vector<mjsBody*> bodies;
+  std::vector<std::array<mjsJoint*, 3>> joints;
+  mjsJoint* root_joint = nullptr;
+  std::vector<std::pair<mjsGeom*, int>> geoms;
 };
 
 // which coordinates of joint_coordinates() each hinge of the chain takes, in chain order
@@ -226,7 +260,9 @@ class MujocoEngine final : public Engine {
     s_.limit_dmin = option_number(o, "limit_dmin", s_.limit_dmin);
     s_.limit_dmax = option_number(o, "limit_dmax", s_.limit_dmax);
     s_.limit_width = option_number(o, "limit_width", s_.limit_width);
-    s_.ball_stops = option_word(o, "ball_stops", s_.ball_stops, {"soft", "hard"});
+    s_.ball_joint = option_word(o, "ball_joint", s_.ball_joint, {"ball", "hinges"});
+    s_.cardan_branch = option_word(o, "cardan_branch", s_.cardan_branch, {"nearest", "principal"});
+    s_.stop_axes = option_word(o, "stop_axes", s_.stop_axes, {"gradient", "motor"});
     s_.armature = option_number(o, "armature", s_.armature);
     require(std::isfinite(s_.gravity), "option 'gravity' expects a finite number");
     require(s_.iterations >= 1, "option 'iterations' expects an integer >= 1");
@@ -256,8 +292,8 @@ class MujocoEngine final : public Engine {
     info_.library = std::string("MuJoCo ") + mj_versionString();
 #endif
     const char* solver = s_.solver == "newton" ? "Newton" : s_.solver == "cg" ? "CG" : "PGS";
-    info_.solver = std::string(solver) + ", " + s_.cone + " cone, " + s_.integrator + ", " +
-                   s_.ball_stops + " ball-joint stops";
+    info_.solver = std::string(solver) + ", " + s_.cone + " cone, " + s_.integrator +
+                   (s_.ball_joint == "ball" ? "" : ", ball joints as hinge chains");
     info_.precision = "double";
   }
 
@@ -287,7 +323,9 @@ class MujocoEngine final : public Engine {
             {"limit_dmin", s_.limit_dmin},
             {"limit_dmax", s_.limit_dmax},
             {"limit_width", s_.limit_width},
-            {"ball_stops", s_.ball_stops},
+            {"ball_joint", s_.ball_joint},
+            {"cardan_branch", s_.cardan_branch},
+            {"stop_axes", s_.stop_axes},
             {"armature", s_.armature}};
   }
 
@@ -381,7 +419,7 @@ class MujocoEngine final : public Engine {
       dt_ = dt;
       apply_softness();
     }
-    if (s_.ball_stops == "soft") apply_soft_stops(dt);
+    apply_soft_stops(dt);
     const int bad_before = bad_warnings();
     const int full_before = d_->warning[mjWARN_CONTACTFULL].number + d_->warning[mjWARN_CNSTRFULL].number;
     MjCall call{m_, d_};
@@ -401,6 +439,30 @@ class MujocoEngine final : public Engine {
   }
 
   const std::vector<Contact>& contacts(int c) const override { return at(c).contacts; }
+
+  bool read_mass_properties(int c, double* mass, Vec3* inertia) const override {
+    const MjCharacter& ch = at(c);
+    for (size_t i = 0; i < ch.body.size(); ++i) {
+      const int b = ch.body[i];
+      mass[i] = m_->body_mass[b];
+      inertia[i] = Vec3(m_->body_inertia[3 * b], m_->body_inertia[3 * b + 1], m_->body_inertia[3 * b + 2]);
+    }
+    return true;
+  }
+
+  int degrees_of_freedom(int c) const override {
+    const MjCharacter& ch = at(c);
+    int dof = 0;
+    for (int q = 0; q < m_->njnt; ++q) {
+      if (std::find(ch.body.begin(), ch.body.end(), m_->jnt_bodyid[q]) == ch.body.end()) continue;
+      switch (m_->jnt_type[q]) {
+        case mjJNT_FREE: dof += 6; break;
+        case mjJNT_BALL: dof += 3; break;
+        default: dof += 1; break;
+      }
+    }
+    return dof;
+  }
 
  private:
   // ---- model building ---------------------------------------------------------------------------------
@@ -480,12 +542,6 @@ class MujocoEngine final : public Engine {
     plane->friction[0] = ground.friction;
     mjs_setName(plane->element, "ground");
 
-    struct Built {
-      std::vector<mjsBody*> bodies;
-      std::vector<std::array<mjsJoint*, 3>> joints;
-      mjsJoint* root_joint = nullptr;
-      std::vector<std::pair<mjsGeom*, int>> geoms;
-    };
     std::vector<Built> built(chars_.size());
     for (size_t c = 0; c < chars_.size(); ++c) {
       MjCharacter& ch = chars_[c];
@@ -572,6 +628,17 @@ class MujocoEngine final : public Engine {
         Vec3 axes[3];
         chain_layout(jt, cm.quirks, &n, axes, coord);
         Eigen::Matrix<double, 3, 2> lim = joint_coordinate_limits(cm, j);
+        if (jt.type == JointType::kBall && s_.ball_joint == "ball") {
+          // the stops act as ODE's Euler-motor stops do, as torques (apply_soft_stops)
+          mjsJoint* h = mjs_addJoint(mb, nullptr);
+          h->type = mjJNT_BALL;
+          mjs_setName(h->element, (prefix + jt.name).c_str());
+          for (int a = 0; a < 3; ++a) h->pos[a] = jt.anchor_child[a];
+          h->armature = s_.armature;
+          h->limited = mjLIMITED_FALSE;
+          b.joints[j][0] = h;
+          continue;
+        }
         for (int k = 0; k < n; ++k) {
           mjsJoint* h = mjs_addJoint(mb, nullptr);
           h->type = mjJNT_HINGE;
@@ -584,7 +651,7 @@ class MujocoEngine final : public Engine {
           const double lo = lim(coord[k], 0), hi = lim(coord[k], 1);
           // a stop beyond +-pi on both sides never binds in ODE's Euler angles: no limit
           const bool unlimited = lo <= -M_PI && hi >= M_PI;
-          const bool soft = jt.type == JointType::kBall && s_.ball_stops == "soft";
+          const bool soft = jt.type == JointType::kBall;
           if (!unlimited && !soft) {
             h->limited = mjLIMITED_TRUE;
             h->range[0] = lo;
@@ -613,7 +680,18 @@ class MujocoEngine final : public Engine {
     release();
     m_ = cc_call.model;
     d_ = md.d;
+    try {
+      finish_rebuild(built, states);
+    } catch (const SimulationDiverged&) {
+      throw;
+    } catch (const std::exception& e) {
+      // the old model is gone and the new one is not right: nothing is safe to step any more
+      if (unusable_.empty()) unusable_ = e.what();
+      throw;
+    }
+  }
 
+  void finish_rebuild(std::vector<Built>& built, const std::vector<std::vector<BodyState>>& states) {
     // ids of the compiled objects
     geom_char_.assign(size_t(m_->ngeom), -1);
     geom_body_.assign(size_t(m_->ngeom), -1);
@@ -636,15 +714,30 @@ class MujocoEngine final : public Engine {
         HingeChain& hc = ch.joints[j];
         int coord[3];
         chain_layout(jt, cm.quirks, &hc.n, hc.axis, coord);
-        const Eigen::Matrix<double, 3, 2> lim = joint_coordinate_limits(cm, int(j));
+        if (jt.type == JointType::kBall) {
+          const Eigen::Matrix<double, 3, 2> lim = joint_coordinate_limits(cm, int(j));
+          SoftStops st;
+          st.joint = int(j);
+          st.erp = jt.limit_erp;
+          st.cfm = jt.limit_cfm;
+          for (int k = 0; k < 3; ++k) {
+            st.lo[k] = lim(k, 0);
+            st.hi[k] = lim(k, 1);
+            st.active[k] = !(st.lo[k] <= -M_PI && st.hi[k] >= M_PI);
+          }
+          ch.stops.push_back(st);
+        }
+        if (jt.type == JointType::kBall && s_.ball_joint == "ball") {
+          const int jid = mjs_getId(b.joints[j][0]->element);
+          hc.n = 0;
+          hc.ball_qpos = m_->jnt_qposadr[jid];
+          hc.ball_dof = m_->jnt_dofadr[jid];
+          continue;
+        }
         for (int k = 0; k < hc.n; ++k) {
           const int jid = mjs_getId(b.joints[j][k]->element);
           hc.qpos[k] = m_->jnt_qposadr[jid];
           hc.dof[k] = m_->jnt_dofadr[jid];
-          if (jt.type == JointType::kBall && s_.ball_stops == "soft") {
-            const double lo = lim(coord[k], 0), hi = lim(coord[k], 1);
-            if (!(lo <= -M_PI && hi >= M_PI)) ch.stops.push_back({hc.qpos[k], hc.dof[k], lo, hi, jt.limit_erp, jt.limit_cfm});
-          }
         }
       }
       for (const auto& g : b.geoms) {
@@ -682,6 +775,16 @@ class MujocoEngine final : public Engine {
       for (size_t j = 0; j < cm.joints.size(); ++j) {
         const Joint& jt = cm.joints[j];
         const HingeChain& hc = ch.joints[j];
+        if (hc.ball_dof >= 0) {
+          int jid = -1;
+          for (int q = 0; q < m_->njnt; ++q)
+            if (m_->jnt_dofadr[q] == hc.ball_dof) jid = q;
+          if (jid < 0 || m_->jnt_type[jid] != mjJNT_BALL || m_->jnt_bodyid[jid] != ch.body[jt.child])
+            fail_check("joint layout of " + jt.name);
+          for (int a = 0; a < 3; ++a)
+            if (std::abs(m_->jnt_pos[3 * jid + a] - jt.anchor_child[a]) > 1e-9) fail_check("anchor of " + jt.name);
+          continue;
+        }
         const int expect = jt.type == JointType::kHinge ? 1 : jt.type == JointType::kUniversal ? 2 : 3;
         if (hc.n != expect) fail_check("hinge count of " + jt.name);
         for (int k = 0; k < hc.n; ++k) {
@@ -735,18 +838,69 @@ class MujocoEngine final : public Engine {
     }
   }
 
-  /// ODE's soft Euler-motor stops: beyond a stop, k = ERP/(dt CFM) and c = (1 - ERP)/CFM push back, never pull.
+  /// ODE's soft Euler-motor stops, from the body states as ODE computes them: per Cardan coordinate phi_k
+  /// about its world axis u_k (swing1 in the parent, swing2 after phi0, twist in the child), beyond a stop
+  /// a torque k (stop - phi_k) - c (u_k . w_rel) with k = ERP/(dt CFM), c = (1 - ERP)/CFM that pushes back,
+  /// never pulls; +tau on the child, -tau on the parent, like the original's stop rows.
   void apply_soft_stops(double dt) {
     for (const MjCharacter& ch : chars_)
-      for (const SoftStop& st : ch.stops) {
-        const double q = d_->qpos[st.qpos], v = d_->qvel[st.dof];
-        const double k = st.erp / (dt * st.cfm), c = (1 - st.erp) / st.cfm;
-        double tau = 0;
-        if (q > st.hi)
-          tau = std::min(0.0, -k * (q - st.hi) - c * v);
-        else if (q < st.lo)
-          tau = std::max(0.0, k * (st.lo - q) - c * v);
-        d_->qfrc_applied[st.dof] = tau;
+      for (const SoftStops& st : ch.stops) {
+        const Joint& jt = ch.model.joints[st.joint];
+        const int bp = ch.body[jt.parent], bc = ch.body[jt.child];
+        const Quat qp(d_->xquat[4 * bp], d_->xquat[4 * bp + 1], d_->xquat[4 * bp + 2], d_->xquat[4 * bp + 3]);
+        const Quat qc(d_->xquat[4 * bc], d_->xquat[4 * bc + 1], d_->xquat[4 * bc + 2], d_->xquat[4 * bc + 3]);
+        Vec3 phi = joint_coordinates(ch.model, st.joint, qp, qc);
+        double over = st.violation(phi);
+        if (over <= 0) continue;
+        if (s_.cardan_branch == "nearest") {
+          // the same rotation as (phi0 + pi, +-pi - phi1, phi2 + pi): past the Cardan singularity the
+          // principal angles jump by pi, and a stop reading them would kick; take the branch nearer the stops
+          const Vec3 alt(wrap_angle(phi[0] + M_PI), (phi[1] >= 0 ? M_PI : -M_PI) - phi[1], wrap_angle(phi[2] + M_PI));
+          const double over_alt = st.violation(alt);
+          if (over_alt < over) {
+            phi = alt;
+            over = over_alt;
+          }
+          if (over <= 0) continue;
+        }
+        // cvel's rotational part is the world angular velocity
+        const Vec3 w_rel = Vec3(d_->cvel[6 * bc], d_->cvel[6 * bc + 1], d_->cvel[6 * bc + 2]) -
+                           Vec3(d_->cvel[6 * bp], d_->cvel[6 * bp + 1], d_->cvel[6 * bp + 2]);
+        const Vec3 u[3] = {rotate(qp, jt.swing1), rotate(qp * axis_angle(phi[0], jt.swing1), jt.swing2),
+                           rotate(qc, jt.twist)};
+        const double kp = st.erp / (dt * st.cfm), kd = (1 - st.erp) / st.cfm;
+        // w_rel = sum_k phi_k' u_k, so phi_k' = g_k . w_rel with g_k the rows of [u0 u1 u2]^-1; a torque
+        // s_k g_k does the work s_k phi_k', which keeps the stop springs conservative
+        Vec3 g[3] = {u[0], u[1], u[2]};
+        if (s_.stop_axes == "gradient") {
+          Mat3 U;
+          for (int k = 0; k < 3; ++k) U.col(k) = u[k];
+          // near phi1 = +-pi/2 the gradients of phi0 and phi2 grow like 1/cos(phi1): capped, so that the
+          // explicit spring stays stable (k |g|^2 dt^2 / I well below 1 for the lightest limbs)
+          if (std::abs(U.determinant()) > 1e-9) {
+            const Mat3 inv = U.inverse();
+            for (int k = 0; k < 3; ++k) {
+              g[k] = inv.row(k).transpose();
+              const double n = g[k].norm();
+              if (n > kMaxStopGain) g[k] *= kMaxStopGain / n;
+            }
+          }
+        }
+        Vec3 tau = Vec3::Zero();
+        for (int k = 0; k < 3; ++k) {
+          if (!st.active[k]) continue;
+          const double rate = g[k].dot(w_rel);
+          if (phi[k] > st.hi[k])
+            tau += std::min(0.0, -kp * (phi[k] - st.hi[k]) - kd * rate) * g[k];
+          else if (phi[k] < st.lo[k])
+            tau += std::max(0.0, kp * (st.lo[k] - phi[k]) - kd * rate) * g[k];
+        }
+        mjtNum* tp = d_->xfrc_applied + 6 * bp + 3;
+        mjtNum* tc = d_->xfrc_applied + 6 * bc + 3;
+        for (int a = 0; a < 3; ++a) {
+          tc[a] += tau[a];
+          tp[a] -= tau[a];
+        }
       }
   }
 
@@ -780,6 +934,18 @@ class MujocoEngine final : public Engine {
       const Joint& jt = cm.joints[j];
       const HingeChain& hc = ch.joints[j];
       const Quat qp = in[jt.parent].orientation.normalized(), qc = in[jt.child].orientation.normalized();
+      if (hc.ball_qpos >= 0) {
+        // ball joint: qpos is the child's rotation in the parent, qvel its angular velocity in the child frame
+        const Quat q_rel = (qp.conjugate() * qc).normalized();
+        const Vec3 w_c = rotate_inv(qc, in[jt.child].angular_velocity - in[jt.parent].angular_velocity);
+        mjtNum* q = d_->qpos + hc.ball_qpos;
+        q[0] = q_rel.w();
+        q[1] = q_rel.x();
+        q[2] = q_rel.y();
+        q[3] = q_rel.z();
+        for (int k = 0; k < 3; ++k) d_->qvel[hc.ball_dof + k] = w_c[k];
+        continue;
+      }
       const Vec3 coords = joint_coordinates(cm, int(j), qp, qc);
       int n = 0, coord[3];
       Vec3 axes[3];

@@ -65,6 +65,7 @@ struct GeomInfo {
 struct CharacterBodies {
   std::vector<dBodyID> bodies;
   std::vector<std::pair<int, int>> joint_bodies;  // (parent, child) per joint
+  std::vector<dJointID> joints;                   // the joint proper (not its limit motor), per joint
   dJointID root_fix = nullptr;
   std::vector<Contact> contacts;
 };
@@ -190,6 +191,7 @@ class OdeEngine final : public Engine {
           dJointSetHingeAxis(h, j.axis.x(), j.axis.y(), j.axis.z());
           dJointSetHingeParam(h, dParamHiStop, j.limit.hi);
           dJointSetHingeParam(h, dParamLoStop, j.limit.lo);
+          cb.joints.push_back(h);
           break;
         }
         case JointType::kUniversal: {
@@ -206,12 +208,14 @@ class OdeEngine final : public Engine {
           dJointSetUniversalParam(u, dParamLoStop, j.limit_a.lo);
           dJointSetUniversalParam(u, dParamHiStop2, j.limit_b.hi);
           dJointSetUniversalParam(u, dParamLoStop2, j.limit_b.lo);
+          cb.joints.push_back(u);
           break;
         }
         case JointType::kBall: {
           dJointID b = dJointCreateBall(world_, nullptr);
           dJointAttach(b, c, p);
           dJointSetBallAnchor(b, a.x(), a.y(), a.z());
+          cb.joints.push_back(b);
           // an Euler angular motor used only for its (soft) stops, as the original did
           dJointID mo = dJointCreateAMotor(world_, nullptr);
           dJointAttach(mo, p, c);
@@ -322,6 +326,31 @@ class OdeEngine final : public Engine {
   }
 
   const std::vector<Contact>& contacts(int ch) const override { return at(ch).contacts; }
+
+  bool read_mass_properties(int ch, double* mass, Vec3* inertia) const override {
+    const CharacterBodies& cb = at(ch);
+    for (size_t i = 0; i < cb.bodies.size(); ++i) {
+      dMass m;
+      dBodyGetMass(cb.bodies[i], &m);
+      mass[i] = m.mass;
+      inertia[i] = Vec3(m.I[0], m.I[5], m.I[10]);
+    }
+    return true;
+  }
+
+  int degrees_of_freedom(int ch) const override {
+    const CharacterBodies& cb = at(ch);
+    int dof = cb.root_fix ? 0 : 6;
+    for (dJointID j : cb.joints) {
+      switch (dJointGetType(j)) {
+        case dJointTypeBall: dof += 3; break;
+        case dJointTypeUniversal: dof += 2; break;
+        case dJointTypeHinge: dof += 1; break;
+        default: break;
+      }
+    }
+    return dof;
+  }
 
  private:
   static std::string ode_version() {
