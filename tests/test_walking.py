@@ -132,8 +132,9 @@ def test_push_recovery(engine, push, record_property):
         return
     study_push = push["character"] == "instant" and push["body"] == "torso" and push["force"][0] > 0 \
         and push["onset_step"] == 9
-    if engine not in ODE_ENGINES and not study_push:
-        # the original's outcomes are ODE's; on other engines a push's outcome is a result (Table 7), recorded
+    if engine != "ode" and not study_push:
+        # the original's push outcomes were measured with dWorldStep; on other engines (ode-quick included) a
+        # push's outcome is a result (the study's Table 7), recorded
         record_property("outcome", f"falls at {w.fall_time(c):.2f} s" if w.fallen(c) else "recovers")
         assert np.all(np.isfinite(rec.com_world))
         return

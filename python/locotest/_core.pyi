@@ -147,6 +147,14 @@ class World:
         """
         The character's WalkController, or None.
         """
+    def degrees_of_freedom(self, character: typing.SupportsInt | typing.SupportsIndex) -> int:
+        """
+        Degrees of freedom of the character as the engine built it (-1 if the engine cannot tell).
+        """
+    def engine_mass_properties(self, character: typing.SupportsInt | typing.SupportsIndex) -> typing.Any:
+        """
+        (masses (n,), principal inertias (n, 3)) as the engine holds them, or None.
+        """
     def fall_time(self, character: typing.SupportsInt | typing.SupportsIndex) -> float:
         ...
     def fallen(self, character: typing.SupportsInt | typing.SupportsIndex) -> bool:

@@ -65,9 +65,8 @@ def measure(engine: str, character: str, n: int, threads: int, steps: int, repea
 # the engine calls a step makes, counted with everything below them (collision, solver, integration);
 # the small state getters and setters of the adapters are left in "rest"
 ENGINE_ENTRY_POINTS = (r"\?\?\?:dWorldStep ", r"\?\?\?:dWorldQuickStep ", r"\?\?\?:dSpaceCollide ",
-                       r"\?\?\?:dJointGroupEmpty ", r"btDiscreteDynamicsWorld::stepSimulation\(",
-                       r"btCollisionWorld::performDiscreteCollisionDetection\(", r"\?\?\?:mj_step ",
-                       r"\?\?\?:mj_forward ", r"\?\?\?:mj_step1 ", r"\?\?\?:mj_step2 ")
+                       r"\?\?\?:dJointGroupEmpty ", r"\?\?\?:dCollide ", r"\?\?\?:dJointCreateContact ",
+                       r"btDiscreteDynamicsWorld::stepSimulation\(", r"\?\?\?:mj_step ", r"\?\?\?:mj_contactForce ")
 
 _CG_SCRIPT = """
 import locotest

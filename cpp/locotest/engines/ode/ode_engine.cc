@@ -52,6 +52,9 @@ struct OdeSettings {
   double bounce_velocity = 1e-5;
   long max_contacts_per_pair = 4;
   long quickstep_iterations = 20;
+  /// "ground": test every character geom against the ground directly (the only pairs that can make
+  /// contacts); "hash": ODE's hash space, the original's broad phase. Same contacts, another order.
+  std::string broadphase = "ground";
   double quickstep_w = 1.3;
   long seed = 0;
 };
@@ -82,10 +85,10 @@ class OdeEngine final : public Engine {
                        quick ? std::vector<std::string>{"gravity", "erp", "cfm", "contact_surface_layer",
                                                         "contact_max_correcting_vel", "friction",
                                                         "bounce_velocity", "max_contacts_per_pair", "iterations",
-                                                        "sor_w", "seed"}
+                                                        "sor_w", "seed", "broadphase"}
                              : std::vector<std::string>{"gravity", "erp", "cfm", "contact_surface_layer",
                                                         "contact_max_correcting_vel", "friction",
-                                                        "bounce_velocity", "max_contacts_per_pair"});
+                                                        "bounce_velocity", "max_contacts_per_pair", "broadphase"});
     s_.gravity = option_number(o, "gravity", s_.gravity);
     s_.erp = option_number(o, "erp", s_.erp);
     s_.cfm = option_number(o, "cfm", s_.cfm);
@@ -97,6 +100,12 @@ class OdeEngine final : public Engine {
     s_.quickstep_iterations = option_integer(o, "iterations", s_.quickstep_iterations);
     s_.quickstep_w = option_number(o, "sor_w", s_.quickstep_w);
     s_.seed = option_integer(o, "seed", s_.seed);
+    if (auto it = o.find("broadphase"); it != o.end()) {
+      const std::string* v = std::get_if<std::string>(&it->second);
+      if (!v || (*v != "ground" && *v != "hash"))
+        throw std::invalid_argument("option 'broadphase' expects \"ground\" or \"hash\"");
+      s_.broadphase = *v;
+    }
     if (!(s_.erp > 0 && s_.erp <= 1)) throw std::invalid_argument("option 'erp' expects a value in (0, 1]");
     if (!(s_.cfm >= 0)) throw std::invalid_argument("option 'cfm' expects a value >= 0");
     if (s_.max_contacts_per_pair < 1 || s_.max_contacts_per_pair > 64)
@@ -144,7 +153,8 @@ class OdeEngine final : public Engine {
                 {"contact_max_correcting_vel", s_.contact_max_correcting_vel},
                 {"friction", s_.friction},
                 {"bounce_velocity", s_.bounce_velocity},
-                {"max_contacts_per_pair", s_.max_contacts_per_pair}};
+                {"max_contacts_per_pair", s_.max_contacts_per_pair},
+                {"broadphase", s_.broadphase}};
     if (quick_) {
       o["iterations"] = s_.quickstep_iterations;
       o["sor_w"] = s_.quickstep_w;
@@ -175,6 +185,7 @@ class OdeEngine final : public Engine {
         *info = {id, int(i), b.friction, b.restitution, b.soft_cfm, b.soft_erp};
         dGeomSetData(g, info.get());
         geom_info_.push_back(std::move(info));
+        char_geoms_.push_back(g);
         ++n_geoms;
       }
     }
@@ -306,7 +317,12 @@ class OdeEngine final : public Engine {
     init_ode_thread();
     dJointGroupEmpty(contact_group_);
     n_slots_ = 0;
-    dSpaceCollide(space_, this, &OdeEngine::near_callback);
+    if (s_.broadphase == "hash") {
+      dSpaceCollide(space_, this, &OdeEngine::near_callback);
+    } else {
+      // the ground is the only static geometry: every character geom against it, in creation order
+      for (dGeomID g : char_geoms_) collide(g, ground_);
+    }
     if (quick_) {
       // quickstep shuffles constraint rows with ODE's process-wide RNG: give each world its own stream,
       // and let one world at a time use it, so results do not depend on the threads
@@ -444,6 +460,7 @@ class OdeEngine final : public Engine {
   dSpaceID space_ = nullptr;
   dJointGroupID contact_group_ = nullptr;
   dGeomID ground_ = nullptr;
+  std::vector<dGeomID> char_geoms_;
   unsigned long rng_seed_ = 0;
   std::vector<CharacterBodies> chars_;
   std::vector<std::unique_ptr<GeomInfo>> geom_info_;
