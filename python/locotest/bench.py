@@ -32,14 +32,18 @@ def _crowd(engine, character, n, threads, controller="normal"):
     return w
 
 
-def _timed(w, warmup, steps, repeats):
-    w.step(warmup)
-    times = []
+def _timed_pair(a, b, warmup, steps, repeats):
+    """Median seconds per step of two worlds, timed in alternation so that drift on a shared machine hits
+    both alike."""
+    a.step(warmup)
+    b.step(warmup)
+    ta, tb = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        w.step(steps)
-        times.append((time.perf_counter() - t0) / steps)
-    return float(np.median(times)), times
+        for w, out in ((a, ta), (b, tb)):
+            t0 = time.perf_counter()
+            w.step(steps)
+            out.append((time.perf_counter() - t0) / steps)
+    return float(np.median(ta)), ta, float(np.median(tb)), tb
 
 
 def measure(engine: str, character: str, n: int, threads: int, steps: int, repeats: int, warmup: int = 200) -> dict:
@@ -51,11 +55,10 @@ def measure(engine: str, character: str, n: int, threads: int, steps: int, repea
     cap.step(total)
     torques = [cap.captured_torques(c) for c in range(n)]
     ours = _crowd(engine, character, n, threads)
-    t_ours, all_ours = _timed(ours, warmup, steps, repeats)
     bare = _crowd(engine, character, n, threads, controller=None)
     for c in range(n):
         bare.replay_torques(c, torques[c])
-    t_bare, all_bare = _timed(bare, warmup, steps, repeats)
+    t_ours, all_ours, t_bare, all_bare = _timed_pair(ours, bare, warmup, steps, repeats)
     return dict(engine=engine, characters=n, threads=ours.threads, us_per_step=t_ours * 1e6, bare_us_per_step=t_bare * 1e6,
                 control_us_per_step=(t_ours - t_bare) * 1e6, over_bare=t_ours / t_bare,
                 steps_per_second=1.0 / t_ours, same_motion=ours.state_hash() == bare.state_hash(),

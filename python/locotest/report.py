@@ -108,7 +108,8 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
 
     tim = ex.timing(engines, counts=counts, steps=tsteps, repeats=reps)
     sections += ["## Cost per step (Table 8)", "",
-                 f"Median wall time of one 0.5 ms step, {tsteps} steps x {reps} repeats, bipv3 normal walk, one thread.",
+                 f"Median wall time of one 0.5 ms step over {reps} repeats, bipv3 normal walk, each character in an engine "
+                 "world of its own, on one thread and on every core.",
                  "", markdown_table(tim, spec=".4g"), ""]
 
     # figures of the normal walk on every engine

@@ -189,19 +189,22 @@ def push_recovery(character: str = "instant", engines: Sequence[str] | None = No
 
 
 def timing(engines: Sequence[str] | None = None, counts: Iterable[int] = (1, 10, 100), character: str = "bipv3",
-           style: str = "normal", steps: int = 2000, repeats: int = 5, dt: float = 0.0005) -> pd.DataFrame:
-    """Table 8: median wall time of one step (µs) of a world of n walking characters, per engine.
-    Runs one at a time in this process (timings must not share the machine with each other)."""
+           style: str = "normal", steps: int = 2000, repeats: int = 5, dt: float = 0.0005,
+           threads: Iterable[int] = (1, 0)) -> pd.DataFrame:
+    """Table 8: median wall time of one step (µs) of a world of n walking characters, per engine, on one
+    thread and on every core (``threads`` 0). Runs one at a time in this process (timings must not share the
+    machine with each other); ``steps`` is divided among the characters (at least 100 steps per repeat)."""
     engines = _engines(engines)
     sweep = Sweep(cache_dir=None, processes=1, progress=False)
-    cfgs = [dict(engine=e, character=character, style=style, characters=int(n), steps=int(steps),
-                 repeats=int(repeats), dt=dt) for e in engines for n in counts]
+    cfgs = [dict(engine=e, character=character, style=style, characters=int(n), steps=max(100, int(steps) // max(1, int(n) // 10)),
+                 repeats=int(repeats), dt=dt, threads=int(t)) for e in engines for n in counts for t in threads]
     rows = []
     for c, r in zip(cfgs, sweep.run(run_timing, cfgs)):
         us = r["seconds_per_step"] * 1e6
-        rows.append(dict(engine=c["engine"], characters=c["characters"], us_per_step=us,
+        rows.append(dict(engine=c["engine"], characters=c["characters"], threads=r["threads"], us_per_step=us,
                          us_per_character=us / c["characters"]))
-    return pd.DataFrame(rows)
+    df = pd.DataFrame(rows).drop_duplicates(subset=["engine", "characters", "threads"])
+    return df.reset_index(drop=True)
 
 
 __all__ = ["Sweep", "style_outcomes", "deviation", "timestep_stability", "push_recovery", "timing",

@@ -95,7 +95,7 @@ def distance(result: dict[str, Any], reference: dict[str, Any], first_step: int 
 
 def run_timing(cfg: dict[str, Any]) -> dict[str, Any]:
     """Wall time per step of a world with n walking characters placed apart (median of repeats)."""
-    w = World(engine=cfg["engine"], dt=cfg["dt"], **cfg.get("options", {}))
+    w = World(engine=cfg["engine"], dt=cfg["dt"], threads=cfg.get("threads", 1), **cfg.get("options", {}))
     n = cfg["characters"]
     side = int(np.ceil(np.sqrt(n)))
     # characters 3 m apart on a square grid: they never touch
@@ -107,4 +107,4 @@ def run_timing(cfg: dict[str, Any]) -> dict[str, Any]:
         t0 = time.perf_counter()
         w.step(cfg["steps"])
         times.append((time.perf_counter() - t0) / cfg["steps"])
-    return dict(config=cfg, seconds_per_step=float(np.median(times)), all=times)
+    return dict(config=cfg, seconds_per_step=float(np.median(times)), all=times, threads=w.threads)
