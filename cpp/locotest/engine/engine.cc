@@ -47,6 +47,26 @@ long option_integer(const OptionMap& o, const std::string& key, long fallback) {
   throw std::invalid_argument("option '" + key + "' expects an integer");
 }
 
+bool option_flag(const OptionMap& o, const std::string& key, bool fallback) {
+  auto it = o.find(key);
+  if (it == o.end()) return fallback;
+  if (auto b = std::get_if<bool>(&it->second)) return *b;
+  throw std::invalid_argument("option '" + key + "' expects a bool");
+}
+
+std::string option_word(const OptionMap& o, const std::string& key, const std::string& fallback,
+                        const std::vector<std::string>& allowed) {
+  auto it = o.find(key);
+  if (it == o.end()) return fallback;
+  const std::string* w = std::get_if<std::string>(&it->second);
+  std::string list;
+  for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+  if (!w) throw std::invalid_argument("option '" + key + "' expects one of: " + list);
+  if (std::find(allowed.begin(), allowed.end(), *w) == allowed.end())
+    throw std::invalid_argument("option '" + key + "' got '" + *w + "'; expected one of: " + list);
+  return *w;
+}
+
 void check_option_names(const std::string& engine, const OptionMap& o, const std::vector<std::string>& known) {
   for (const auto& kv : o)
     if (std::find(known.begin(), known.end(), kv.first) == known.end()) {

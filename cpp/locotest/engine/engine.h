@@ -98,6 +98,10 @@ std::vector<std::string> engines_not_built();
 /// Reads an option with a default; a value of the wrong type is an invalid_argument naming it.
 double option_number(const OptionMap& o, const std::string& key, double fallback);
 long option_integer(const OptionMap& o, const std::string& key, long fallback);
+bool option_flag(const OptionMap& o, const std::string& key, bool fallback);
+/// A word option that must be one of `allowed`; the error lists them.
+std::string option_word(const OptionMap& o, const std::string& key, const std::string& fallback,
+                        const std::vector<std::string>& allowed);
 /// Fails on options outside `known`, listing the accepted ones.
 void check_option_names(const std::string& engine, const OptionMap& o, const std::vector<std::string>& known);
 

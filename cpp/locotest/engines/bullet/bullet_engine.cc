@@ -39,25 +39,7 @@ const std::vector<std::string> kOptionNames = {
     "bounce_velocity", "linear_slop", "split_impulse", "warmstarting_factor", "two_friction_directions",
     "ball_stop_erp", "ball_stop_cfm", "gyroscopic", "plane_contact_points"};
 
-bool option_flag(const OptionMap& o, const std::string& key, bool fallback) {
-  auto it = o.find(key);
-  if (it == o.end()) return fallback;
-  if (auto b = std::get_if<bool>(&it->second)) return *b;
-  throw std::invalid_argument("option '" + key + "' expects a bool");
-}
 
-std::string option_word(const OptionMap& o, const std::string& key, const std::string& fallback,
-                        const std::vector<std::string>& allowed) {
-  auto it = o.find(key);
-  if (it == o.end()) return fallback;
-  const std::string* w = std::get_if<std::string>(&it->second);
-  std::string list;
-  for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-  if (!w) throw std::invalid_argument("option '" + key + "' expects one of: " + list);
-  if (std::find(allowed.begin(), allowed.end(), *w) == allowed.end())
-    throw std::invalid_argument("option '" + key + "' got '" + *w + "'; expected one of: " + list);
-  return *w;
-}
 
 btVector3 bt(const Vec3& v) { return btVector3(v.x(), v.y(), v.z()); }
 

@@ -134,18 +134,6 @@ const std::vector<std::string> kOptionNames = {
     "contact_power",   "limit_timeconst", "limit_dampratio", "limit_dmin", "limit_dmax",
     "limit_width",     "ball_joint",      "cardan_branch", "stop_axes",   "armature"};
 
-std::string option_word(const OptionMap& o, const std::string& key, const std::string& fallback,
-                        const std::vector<std::string>& allowed) {
-  auto it = o.find(key);
-  if (it == o.end()) return fallback;
-  const std::string* s = std::get_if<std::string>(&it->second);
-  std::string list;
-  for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-  if (!s) throw std::invalid_argument("option '" + key + "' expects one of: " + list);
-  if (std::find(allowed.begin(), allowed.end(), *s) == allowed.end())
-    throw std::invalid_argument("option '" + key + "' got '" + *s + "'; expected one of: " + list);
-  return *s;
-}
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);

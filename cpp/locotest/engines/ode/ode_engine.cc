@@ -100,12 +100,7 @@ class OdeEngine final : public Engine {
     s_.quickstep_iterations = option_integer(o, "iterations", s_.quickstep_iterations);
     s_.quickstep_w = option_number(o, "sor_w", s_.quickstep_w);
     s_.seed = option_integer(o, "seed", s_.seed);
-    if (auto it = o.find("broadphase"); it != o.end()) {
-      const std::string* v = std::get_if<std::string>(&it->second);
-      if (!v || (*v != "ground" && *v != "hash"))
-        throw std::invalid_argument("option 'broadphase' expects \"ground\" or \"hash\"");
-      s_.broadphase = *v;
-    }
+    s_.broadphase = option_word(o, "broadphase", s_.broadphase, {"ground", "hash"});
     if (!(s_.erp > 0 && s_.erp <= 1)) throw std::invalid_argument("option 'erp' expects a value in (0, 1]");
     if (!(s_.cfm >= 0)) throw std::invalid_argument("option 'cfm' expects a value >= 0");
     if (s_.max_contacts_per_pair < 1 || s_.max_contacts_per_pair > 64)
