@@ -170,15 +170,4 @@ def test_contact_forces_respect_the_friction_pyramid():
     assert max(loose) < 0.2 and np.mean(loose) < 0.02
 
 
-# -- determinism --------------------------------------------------------------------------------------------
-
-def test_walk_is_bit_identical_when_repeated():
-    def run():
-        w = locotest.World(engine="bullet")
-        c = w.add_character("instant", controller="normal")
-        w.step(4000)
-        return w.state_hash()
-    assert run() == run()
-
-
 # the nine styles on this engine are tested with every other engine in tests/test_walking.py

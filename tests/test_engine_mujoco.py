@@ -171,16 +171,6 @@ def test_a_blow_up_is_reported_and_poisons_the_engine():
         w.step(1)
 
 
-def test_walking_is_deterministic():
-    def run():
-        w = locotest.World(engine="mujoco")
-        c = w.add_character("instant", controller="drunken")
-        w.push(c, "torso", force=(40, 0, 0), duration=0.2)
-        w.step(4000)
-        return w.state_hash()
-    assert run() == run()
-
-
 # the nine styles on this engine are tested with every other engine in tests/test_walking.py
 
 

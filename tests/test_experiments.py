@@ -1,5 +1,4 @@
 """Experiments: the sweep runner's cache, the dt search, the tables' shapes, the command line."""
-import math
 import subprocess
 import sys
 import time
@@ -7,9 +6,7 @@ import time
 import numpy as np
 import pytest
 
-import locotest
 from locotest import experiments as ex
-from locotest.experiments import jobs as jobs_mod
 
 
 def test_sweep_caches_and_resumes(tmp_path):

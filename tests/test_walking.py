@@ -189,10 +189,11 @@ def test_heading_change_of_90_degrees(engine, character):
     assert abs(math.degrees(ctl.heading_now) - 90.0) <= 10.0, f"heading {math.degrees(ctl.heading_now):.1f} deg"
 
 
-def test_same_walk_same_bits():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_same_walk_same_bits(engine):
     def run():
-        w = locotest.World(engine="ode-quick")
-        c = w.add_character("instant", controller="happy")
+        w = locotest.World(engine=engine)
+        w.add_character("instant", controller="happy")
         w.run(3.0)
         return w.state_hash()
     assert run() == run()

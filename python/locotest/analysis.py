@@ -6,8 +6,6 @@ step clock that aligns two motions step by step, whatever their step durations.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 
@@ -89,15 +87,6 @@ def link_distance(a: np.ndarray, b: np.ndarray, height: float) -> float:
         raise ValueError(f"height must be positive, got {height}")
     n, l = a.shape[0], a.shape[1]
     return float(np.sum(np.linalg.norm(a - b, axis=2)) / (n * l * height))
-
-
-@dataclass
-class DistanceOptions:
-    """How two walks are compared: ten steps from the fifth, 30 samples per second of step."""
-
-    first_step: int = 5
-    steps: int = 10
-    hz: float = 30.0
 
 
 def motion_distance(rec, reference, first_step: int = 5, steps: int = 10, hz: float = 30.0,

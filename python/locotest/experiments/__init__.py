@@ -12,14 +12,12 @@ style outcomes and the deviation table, say) compute each walk once.
 """
 from __future__ import annotations
 
-import math
 from typing import Iterable, Sequence
 
 import numpy as np
 import pandas as pd
 
 from .. import engines as available_engines
-from ..data import styles as shipped_styles
 from .jobs import distance, run_timing, run_walk, walk_config, walk_measures
 from .runner import Sweep
 
