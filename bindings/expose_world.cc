@@ -8,6 +8,9 @@
 #include "locotest/controller/walk_controller.h"
 #include "locotest/core/joint_coordinates.h"
 #include "locotest/world.h"
+#ifdef LOCOTEST_HAVE_ODE
+#include "locotest/engines/ode/ode_engine.h"
+#endif
 
 namespace py = pybind11;
 
@@ -105,6 +108,12 @@ void expose_world(py::module_& m) {
     d["engines"] = EngineRegistry::builtin().names();
     return d;
   }, "Versions, precisions and compile flags of this build, as a dict.");
+
+#ifdef LOCOTEST_HAVE_ODE
+  m.def("ode_quickstep_rng", &ode_quickstep_rng,
+        "How ode-quick worlds draw quickstep's random row order: 'per-thread streams' (they step in parallel) "
+        "or 'serialised: <why>'.");
+#endif
 
   m.def("character_summary", [](const std::string& path) {
     const CharacterModel cm = load_character(path);

@@ -54,3 +54,79 @@ def test_batch_reports_a_divergence():
 def test_bad_thread_count():
     with pytest.raises(ValueError, match="threads"):
         locotest.World("ode", threads=-2)
+
+
+@pytest.mark.parametrize("engine", locotest.engines())
+def test_blocks_of_steps_match_lockstep(engine):
+    # one call steps each character its whole block in a row; one step per call keeps them in lockstep
+    block, lock = crowd(engine, 3, threads=2), crowd(engine, 3, threads=2)
+    rb, rl = block.record(1, hz=30), lock.record(1, hz=30)
+    block.step(900)
+    for _ in range(900):
+        lock.step(1)
+    assert block.time == lock.time == pytest.approx(0.45)
+    assert block.state_hash() == lock.state_hash()
+    assert np.array_equal(rb.time, rl.time) and np.array_equal(rb.com_root, rl.com_root)
+    assert np.array_equal(rb.phase, rl.phase)
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_run_stops_at_the_step_of_the_fall(n):
+    # a ragdoll falls within a second; with two characters the walking one stops with it
+    def world():
+        w = locotest.World("ode", threads=2)
+        w.add_character("instant", controller=None)
+        if n == 2:
+            w.add_character("instant", controller="normal", offset=(3.0, 0.0, 0.0))
+        return w
+
+    a, b = world(), world()
+    result = a.run(3.0, stop_on_fall=True)
+    steps = 0
+    while not b.fallen(0):
+        b.step(1)
+        steps += 1
+    assert 0 < result.steps == steps < 6000
+    assert a.fall_time(0) == b.fall_time(0) == pytest.approx(a.time)
+    assert a.state_hash() == b.state_hash()
+
+
+@pytest.mark.parametrize("engine", locotest.engines())
+def test_a_blow_up_on_a_worker_thread_is_an_exception(engine):
+    w = crowd(engine, 3, threads=2)
+    joints = w.joint_angles(1).shape[0]
+    w.set_joint_torques(1, np.full((joints, 3), 1e9))
+    with pytest.raises(locotest.SimulationDivergedError, match="character 1"):
+        w.step(200)
+    with pytest.raises(RuntimeError, match="unusable"):
+        w.step(1)
+
+
+_RNG_SCRIPT = """
+import locotest
+from locotest import _core
+w = locotest.World("ode-quick", threads=2)
+for i in range(4):
+    w.add_character("instant", controller="normal", offset=(3.0 * i, 0.0, 0.0))
+w.step(1200)
+print(hex(w.state_hash()), _core.ode_quickstep_rng())
+"""
+
+
+@pytest.mark.skipif("ode-quick" not in locotest.engines(), reason="ode-quick not built")
+def test_ode_quick_worlds_draw_from_streams_of_their_own():
+    # quickstep's random row order comes from one process-wide seed in ODE; with the per-thread stream
+    # the worlds step in parallel, without it one at a time: the same bits either way
+    import os
+    import subprocess
+    import sys
+
+    def run(env):
+        out = subprocess.run([sys.executable, "-c", _RNG_SCRIPT], env={**os.environ, **env}, check=True,
+                             capture_output=True, text=True).stdout.split(maxsplit=1)
+        return out[0], out[1].strip()
+
+    hooked, plain = run({}), run({"LOCOTEST_NO_ODE_RNG": "1"})
+    assert hooked[1] == "per-thread streams"
+    assert plain[1].startswith("serialised")
+    assert hooked[0] == plain[0]

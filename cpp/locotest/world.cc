@@ -43,12 +43,7 @@ World::World(const std::string& engine, double dt, const OptionMap& options, con
   engines_.push_back(EngineRegistry::builtin().create(engine, options));
   int threads = layout.threads > 0 ? layout.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   if (threads > 1 && !layout.shared) pool_ = std::make_unique<StepPool>(threads);
-  step_task_ = [this](int i) {
-    CharacterSlot& s = chars_[size_t(i)];
-    control(s);
-    s.engine->step(dt_);
-    after_step(s, i);
-  };
+  step_task_ = [this](int i) { advance_character(i, block_first_, block_length_); };
 }
 
 World::~World() = default;
@@ -273,15 +268,15 @@ void World::control(CharacterSlot& s) {
   }
 }
 
-void World::after_step(CharacterSlot& s, int index) {
-  // time_ already holds the time at the end of this step
+void World::after_step(CharacterSlot& s, int index, long step) {
+  const double t = double(step) * dt_;  // the time at the end of this step
   s.engine->read_bodies(s.engine_id, s.state.data());
   for (size_t b = 0; b < s.state.size(); ++b) {
     const BodyState& st = s.state[b];
     const bool finite = st.position.allFinite() && st.orientation.coeffs().allFinite() && st.velocity.allFinite() &&
                         st.angular_velocity.allFinite();
     if (!finite || st.velocity.norm() > max_speed) {
-      s.error = "simulation diverged at t = " + std::to_string(time_) + " s (step " + std::to_string(steps_) +
+      s.error = "simulation diverged at t = " + std::to_string(t) + " s (step " + std::to_string(step) +
                 "): body '" + s.model.bodies[b].name + "' of character " + std::to_string(index) +
                 (finite ? " moves at " + std::to_string(st.velocity.norm()) + " m/s (limit " +
                               std::to_string(max_speed) + ")"
@@ -295,40 +290,113 @@ void World::after_step(CharacterSlot& s, int index) {
     bool fell = s.state[s.model.root].position.y() < fall_height;
     for (const Contact& ct : now)
       if (!s.model.bodies[ct.body].is_foot) fell = true;
-    if (fell) s.fall_time = time_;
+    if (fell) s.fall_time = t;
   }
   for (int r : s.recordings)
-    if (recording_active_[size_t(r)] && time_ >= recordings_[size_t(r)].next_time - 1e-9 * dt_)
-      sample(recordings_[size_t(r)]);
+    if (recording_active_[size_t(r)] && t >= recordings_[size_t(r)].next_time - 1e-9 * dt_)
+      sample(recordings_[size_t(r)], t);
+}
+
+void World::advance_character(int i, long first, long m) {
+  CharacterSlot& s = chars_[size_t(i)];
+  long step = first;
+  try {
+    for (long k = 0; k < m; ++k) {
+      ++step;
+      control(s);
+      s.engine->step(dt_);
+      after_step(s, i, step);
+      if (!s.error.empty() || (block_stop_on_fall_ && s.fall_time >= 0)) break;
+    }
+  } catch (const SimulationDiverged& e) {
+    s.error = "character " + std::to_string(i) + ", step " + std::to_string(step) + ": " + e.what();
+  } catch (...) {
+    s.failure = std::current_exception();
+  }
+  if (!s.error.empty() || s.failure) s.failed_at = step;
+  s.block_steps = step - first;
+}
+
+void World::raise_failures() {
+  const CharacterSlot* first = nullptr;
+  for (const CharacterSlot& s : chars_)
+    if ((!s.error.empty() || s.failure) && (!first || s.failed_at < first->failed_at)) first = &s;
+  if (!first) return;
+  // the world stays at the last step every character completed: it is unusable from here on
+  if (first->failure) {
+    try {
+      std::rethrow_exception(first->failure);
+    } catch (const std::exception& e) {
+      poisoned_ = e.what();
+    } catch (...) {
+      poisoned_ = "unknown failure while stepping";
+    }
+    std::rethrow_exception(first->failure);
+  }
+  poisoned_ = first->error;
+  throw SimulationDiverged(poisoned_);
 }
 
 void World::one_step(bool pooled) {
-  ++steps_;
-  time_ = double(steps_) * dt_;
   if (layout_.shared) {
-    for (CharacterSlot& s : chars_) control(s);
-    engines_.front()->step(dt_);
-    for (size_t i = 0; i < chars_.size(); ++i) after_step(chars_[i], int(i));
-  } else if (pool_ && pooled) {
-    pool_->run(int(chars_.size()), step_task_);
-  } else {
-    for (size_t i = 0; i < chars_.size(); ++i) step_task_(int(i));
-  }
-  // report the first divergence in character order, whichever thread found it
-  for (const CharacterSlot& s : chars_)
-    if (!s.error.empty()) {
-      poisoned_ = s.error;
-      throw SimulationDiverged(poisoned_);
+    ++steps_;
+    time_ = double(steps_) * dt_;
+    try {
+      for (CharacterSlot& s : chars_) control(s);
+      engines_.front()->step(dt_);
+      for (size_t i = 0; i < chars_.size(); ++i) after_step(chars_[i], int(i), steps_);
+    } catch (const std::exception& e) {
+      poisoned_ = e.what();
+      throw;
     }
+    for (CharacterSlot& s : chars_)
+      if (!s.error.empty()) s.failed_at = steps_;
+    raise_failures();
+    return;
+  }
+  advance(1, pooled, false);
+}
+
+long World::advance(long m, bool pooled, bool stop_on_fall) {
+  if (m <= 0) return 0;
+  auto any_fallen = [this] {
+    for (const CharacterSlot& s : chars_)
+      if (s.fall_time >= 0) return true;
+    return false;
+  };
+  if (layout_.shared || (stop_on_fall && chars_.size() > 1)) {
+    // lockstep: the world must stop at the very step the first character falls
+    for (long k = 0; k < m; ++k) {
+      one_step(pooled);
+      if (stop_on_fall && any_fallen()) return k + 1;
+    }
+    return m;
+  }
+  block_first_ = steps_;
+  block_length_ = m;
+  block_stop_on_fall_ = stop_on_fall;
+  if (pool_ && pooled)
+    pool_->run(int(chars_.size()), step_task_);
+  else
+    for (size_t i = 0; i < chars_.size(); ++i) step_task_(int(i));
+  // with stop_on_fall there is at most one character, which may have stopped early
+  const long taken = stop_on_fall && !chars_.empty() ? chars_.front().block_steps : m;
+  steps_ += taken;
+  time_ = double(steps_) * dt_;
+  raise_failures();
+  return taken;
 }
 
 void World::step(long n, const std::function<void()>& interrupt, long every) {
   check_usable();
   if (n < 0) throw std::invalid_argument("step count must be >= 0, got " + std::to_string(n));
   reserve_recordings(n);
-  for (long i = 0; i < n; ++i) {
-    one_step();
-    if (interrupt && every > 0 && (i + 1) % every == 0) interrupt();
+  const long block = every > 0 ? every : std::max(1L, n);
+  for (long done = 0; done < n;) {
+    const long m = std::min(block, n - done);
+    advance(m, /*pooled=*/true, /*stop_on_fall=*/false);
+    done += m;
+    if (interrupt && every > 0) interrupt();
   }
 }
 
@@ -336,7 +404,7 @@ void World::step_on_this_thread(long n) {
   check_usable();
   if (n < 0) throw std::invalid_argument("step count must be >= 0, got " + std::to_string(n));
   reserve_recordings(n);
-  for (long i = 0; i < n; ++i) one_step(/*pooled=*/false);
+  advance(n, /*pooled=*/false, /*stop_on_fall=*/false);
 }
 
 void step_worlds(const std::vector<World*>& worlds, long n, int threads) {
@@ -368,14 +436,13 @@ long World::run(double seconds, bool stop_on_fall, const std::function<void()>& 
   if (!std::isfinite(seconds) || seconds < 0) throw std::invalid_argument("run: seconds must be >= 0");
   const long n = std::lround(seconds / dt_);
   reserve_recordings(n);
-  for (long i = 0; i < n; ++i) {
-    one_step();
-    if (stop_on_fall) {
-      bool any = false;
-      for (const auto& s : chars_) any = any || s.fall_time >= 0;
-      if (any) return i + 1;
-    }
-    if (interrupt && every > 0 && (i + 1) % every == 0) interrupt();
+  const long block = every > 0 ? every : std::max(1L, n);
+  for (long done = 0; done < n;) {
+    const long m = std::min(block, n - done);
+    const long taken = advance(m, /*pooled=*/true, stop_on_fall);
+    done += taken;
+    if (taken < m) return done;
+    if (interrupt && every > 0) interrupt();
   }
   return n;
 }
@@ -398,7 +465,7 @@ int World::record(int c, double hz) {
   recording_active_.push_back(true);
   chars_[c].recordings.push_back(int(recordings_.size()) - 1);
   recordings_.back().reserve(64);
-  sample(recordings_.back());
+  sample(recordings_.back(), time_);
   return int(recordings_.size()) - 1;
 }
 
@@ -412,11 +479,11 @@ void World::stop_recording(int r) {
   recording_active_[r] = false;
 }
 
-void World::sample(Recording& r) {
+void World::sample(Recording& r, double time) {
   const CharacterSlot& s = chars_[r.character];
   const BodyState& root = s.state[s.model.root];
   const Quat H = heading_of(root.orientation);
-  r.time.push_back(time_);
+  r.time.push_back(time);
   for (const BodyState& b : s.state) {
     const Vec3 rel = rotate_inv(H, b.position - root.position);
     for (int k = 0; k < 3; ++k) {

@@ -1,6 +1,7 @@
 // A World owns one engine, its characters, their controllers and recorders, and the stepping loop.
 #pragma once
 
+#include <exception>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -54,6 +55,9 @@ struct CharacterSlot {
   int engine_id = 0;
   std::vector<int> recordings;  // indices of this character's recordings
   std::string error;            // a divergence found while stepping, reported after the step
+  std::exception_ptr failure;   // an exception the engine or controller threw while stepping
+  long failed_at = 0;           // the step (world step count) at which error or failure arose
+  long block_steps = 0;         // steps this character took in the last block
   std::vector<BodyState> state;  // mirror of the engine's bodies after the last step
   std::vector<Vec3> torques;     // joint torques applied in the last step
   std::vector<Vec3> extra_torques;  // constant user joint torques, added every step
@@ -159,9 +163,18 @@ class World {
 
  private:
   void one_step(bool pooled = true);
+  /// Steps every character m steps. Characters in engine worlds of their own do not interact, so each
+  /// takes its m steps in a row (its data stays in cache; threads need no barrier per step); the result
+  /// is bit-identical to stepping them in lockstep. Shared worlds step in lockstep.
+  /// With stop_on_fall, stops after the step at which a character has fallen. @returns steps taken
+  long advance(long m, bool pooled, bool stop_on_fall);
+  /// Character i's steps first+1 .. first+m; stops at its first failure.
+  void advance_character(int i, long first, long m);
+  /// Throws the failure of the earliest step (ties: the first character), if any, and poisons the world.
+  void raise_failures();
   void control(CharacterSlot& s);
-  void after_step(CharacterSlot& s, int index);
-  void sample(Recording& r);
+  void after_step(CharacterSlot& s, int index, long step);
+  void sample(Recording& r, double time);
   void reserve_recordings(long steps);
 
   std::string engine_name_;
@@ -171,7 +184,9 @@ class World {
   std::vector<std::unique_ptr<Engine>> engines_;  // one per character, or one shared
   bool first_engine_used_ = false;
   std::unique_ptr<StepPool> pool_;
-  std::function<void(int)> step_task_;  // one character's whole step (independent engines)
+  std::function<void(int)> step_task_;  // one character's steps of the current block (independent engines)
+  long block_first_ = 0, block_length_ = 0;
+  bool block_stop_on_fall_ = false;
   std::vector<CharacterSlot> chars_;
   std::vector<Recording> recordings_;
   std::vector<bool> recording_active_;

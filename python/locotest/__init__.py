@@ -5,6 +5,26 @@ this package adds name resolution, recordings as numpy arrays and the analysis o
 """
 from __future__ import annotations
 
+
+def _load_ode_rng() -> None:
+    # ODE's quickstep draws from one process-wide random seed; this small library gives each thread a
+    # stream of its own and must be in the global symbol scope before ODE is loaded (ode_rng_hook.cc).
+    # Without it (or with LOCOTEST_NO_ODE_RNG=1) ode-quick gives the same results, one world's quickstep
+    # at a time.
+    import ctypes
+    import os
+    from pathlib import Path
+
+    lib = Path(__file__).with_name("liblocotest_ode_rng.so")
+    if lib.exists() and not os.environ.get("LOCOTEST_NO_ODE_RNG"):
+        try:
+            ctypes.CDLL(str(lib), mode=os.RTLD_GLOBAL | os.RTLD_NOW)
+        except OSError:
+            pass
+
+
+_load_ode_rng()
+
 from ._core import SimulationDivergedError, build_info, engines_not_built
 from . import _core
 from .data import character_path, controller_path, characters, styles

@@ -2,7 +2,10 @@
 
 #include <ode/ode.h>
 
+#include <dlfcn.h>
+
 #include <algorithm>
+#include <atomic>
 #include <cstdarg>
 #include <cstring>
 #include <mutex>
@@ -28,6 +31,39 @@ void init_ode_thread() {
 std::mutex& ode_rng_mutex() {
   static std::mutex m;
   return m;
+}
+
+// The per-thread stream of ode_rng_hook.cc, when that library was loaded ahead of ODE (locotest/__init__.py).
+struct RngHook {
+  using Bind = unsigned long* (*)(unsigned long*);
+  using Draws = unsigned long (*)();
+  Bind bind = nullptr;
+  Draws draws = nullptr;
+  std::string why_not;             ///< why quicksteps are serialised, empty once per-thread streams are in use
+  std::atomic<bool> verified{false};  ///< a quickstep has drawn through the hook: ODE calls it from now on
+};
+
+RngHook& rng_hook() {
+  static RngHook* h = [] {
+    auto* hook = new RngHook;
+    hook->bind = reinterpret_cast<RngHook::Bind>(dlsym(RTLD_DEFAULT, "locotest_ode_rng_bind"));
+    hook->draws = reinterpret_cast<RngHook::Draws>(dlsym(RTLD_DEFAULT, "locotest_ode_rng_draws"));
+    auto check = reinterpret_cast<int (*)()>(dlsym(RTLD_DEFAULT, "locotest_ode_rng_selfcheck"));
+    if (!hook->bind || !hook->draws || !check) {
+      hook->bind = nullptr;
+      hook->why_not = "the per-thread RNG library is not loaded";
+    } else {
+      std::lock_guard<std::mutex> lock(ode_rng_mutex());
+      if (!check()) {
+        hook->bind = nullptr;
+        hook->why_not = "the per-thread RNG does not reproduce this ODE's dRandInt";
+      } else {
+        hook->why_not = "not yet seen in use by dWorldQuickStep";
+      }
+    }
+    return hook;
+  }();
+  return *h;
 }
 
 void init_ode_once() {
@@ -319,12 +355,33 @@ class OdeEngine final : public Engine {
       for (dGeomID g : char_geoms_) collide(g, ground_);
     }
     if (quick_) {
-      // quickstep shuffles constraint rows with ODE's process-wide RNG: give each world its own stream,
-      // and let one world at a time use it, so results do not depend on the threads
-      std::lock_guard<std::mutex> lock(ode_rng_mutex());
-      dRandSetSeed(rng_seed_);
-      dWorldQuickStep(world_, dt);
-      rng_seed_ = dRandGetSeed();
+      // quickstep shuffles constraint rows with ODE's process-wide RNG: each world has a stream of its own,
+      // so that results do not depend on the threads. With the hook in use the stream is this thread's
+      // for the duration of the step; without it, one world at a time gets the global seed.
+      RngHook& h = rng_hook();
+      if (h.verified.load(std::memory_order_acquire)) {
+        unsigned long* previous = h.bind(&rng_seed_);
+        dWorldQuickStep(world_, dt);
+        h.bind(previous);
+      } else {
+        std::lock_guard<std::mutex> lock(ode_rng_mutex());
+        dRandSetSeed(rng_seed_);
+        unsigned long* previous = nullptr;
+        unsigned long before = 0;
+        if (h.bind) {
+          previous = h.bind(&rng_seed_);
+          before = h.draws();
+        }
+        dWorldQuickStep(world_, dt);
+        const bool hooked = h.bind && h.draws() != before;
+        if (h.bind) h.bind(previous);
+        if (hooked) {
+          h.why_not.clear();
+          h.verified.store(true, std::memory_order_release);
+        } else {
+          rng_seed_ = dRandGetSeed();  // the draws, if any, went to ODE's own generator
+        }
+      }
     } else {
       dWorldStep(world_, dt);
     }
@@ -465,6 +522,13 @@ class OdeEngine final : public Engine {
 };
 
 }  // namespace
+
+std::string ode_quickstep_rng() {
+  init_ode_once();
+  RngHook& h = rng_hook();
+  std::lock_guard<std::mutex> lock(ode_rng_mutex());
+  return h.verified.load() ? "per-thread streams" : "serialised: " + h.why_not;
+}
 
 std::unique_ptr<Engine> make_ode_engine(const OptionMap& options, bool quick) {
   return std::make_unique<OdeEngine>(options, quick);
