@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'build_info', 'character_summary', 'engines', 'engines_not_built', 'evaluate_controller_instant', 'step_worlds']
+__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'build_info', 'character_summary', 'engines', 'engines_not_built', 'evaluate_controller_instant', 'ode_quickstep_rng', 'step_worlds']
 class SimulationDivergedError(RuntimeError):
     pass
 class WalkController:
@@ -358,6 +358,10 @@ def evaluate_controller_instant(character_path: str, controller_path: str, golde
     """
     Replays one recorded instant of the original controller (golden JSON text) and returns every
     intermediate quantity as JSON text in the golden file's layout (targets, ik, pd, torque_stages, ...).
+    """
+def ode_quickstep_rng() -> str:
+    """
+    How ode-quick worlds draw quickstep's random row order: 'per-thread streams' (they step in parallel) or 'serialised: <why>'.
     """
 def step_worlds(worlds: collections.abc.Sequence[World], n: typing.SupportsInt | typing.SupportsIndex, threads: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
     """
