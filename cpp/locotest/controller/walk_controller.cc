@@ -240,6 +240,7 @@ WalkController::WalkController(const CharacterModel& model, const ControllerSpec
   character_frame_.assign(n_joints_, 0);
   tau_.assign(n_joints_, Vec3::Zero());
   gravity_.assign(n_joints_, Vec3::Zero());
+  joint_at_.assign(n_joints_, Vec3::Zero());
   s_ = initial_state();
 }
 
@@ -962,14 +963,17 @@ void WalkController::compute(const BodyState* bodies, const Contact* contacts, i
   if (trace_) trace_->after_bubbling = tau_;
 
   // 9.2: gravity compensation of every body below a non-stance-leg joint (Q10: the stance toes count)
-  for (int j = 0; j < n_joints_; ++j) gravity_[j] = Vec3::Zero();
+  for (int j = 0; j < n_joints_; ++j) {
+    gravity_[j] = Vec3::Zero();
+    joint_at_[j] = joint_position_from_parent(bodies, j);  // each joint's position once, not once per body below it
+  }
   for (int j = 0; j < n_joints_; ++j) {
     if (j == stance_hip || j == stance_knee || j == stance_ankle) continue;
     const int b = child_[j];
     const Vec3 force(0.0, mass_[b] * kGravity, 0.0);
     const Vec3& at = bodies[b].position;
     for (int k = j;;) {
-      gravity_[k] -= (at - joint_position_from_parent(bodies, k)).cross(force);
+      gravity_[k] -= (at - joint_at_[k]).cross(force);
       if (parent_[k] == root_) break;
       k = body_parent_joint_[parent_[k]];
     }

@@ -210,7 +210,7 @@ class WalkController {
   std::vector<Quat> q_target_;
   std::vector<Vec3> omega_d_;
   std::vector<char> character_frame_;
-  std::vector<Vec3> tau_, gravity_;
+  std::vector<Vec3> tau_, gravity_, joint_at_;
   Quat root_target_ = Quat::Identity();
   double root_strength_ = 1.0;
   double panic_height_ = 0.0;
