@@ -130,3 +130,25 @@ def test_ode_quick_worlds_draw_from_streams_of_their_own():
     assert hooked[1] == "per-thread streams"
     assert plain[1].startswith("serialised")
     assert hooked[0] == plain[0]
+
+
+@pytest.mark.parametrize("engine", locotest.engines())
+def test_a_hundred_characters_each_see_all_their_contacts(engine):
+    # the original kept feedback for 200 contacts per step and dropped the rest; here every character of
+    # a crowd sees exactly the contacts and forces it would see alone
+    w = locotest.World(engine, threads=2)
+    for i in range(100):
+        w.add_character("bipv3", controller="normal", offset=(3.0 * (i % 10), 0.0, 3.0 * (i // 10)))
+    alone = locotest.World(engine, threads=1)
+    alone.add_character("bipv3", controller="normal")
+    w.step(100)  # both feet down: 8 contacts each, 800 in the step
+    alone.step(100)
+    lone = alone.contacts(0)
+    assert len(lone["body"]) >= 3
+    total = 0
+    for c in range(100):
+        seen = w.contacts(c)
+        total += len(seen["body"])
+        assert np.array_equal(seen["body"], lone["body"])
+        assert np.allclose(seen["force"], lone["force"], rtol=1e-6, atol=1e-6)
+    assert total == 100 * len(lone["body"]) > 200

@@ -2,10 +2,12 @@
 
 For each engine, character count and thread count, three worlds of the same walk are built: one capture
 pass records every joint torque the controllers apply; then the walk with its controllers and a *bare*
-world without controllers that replays those torques are timed alike (median of repeats). The bare world
-does the same bodies, contacts and solver work (its final state must hash equal to the controlled one) and
-no control: it is the floor. ``--callgrind`` adds instructions per step (valgrind), split into engine,
-controller and the rest.
+world without controllers that replays those torques. The bare world does the same bodies, contacts and
+solver work (its final state must hash equal to the controlled one) and no control: it is the floor. All
+the worlds of an engine are timed in turns, a slice each per round, so that drift on a shared machine hits
+every row alike; ratios are medians of per-round ratios. ``--callgrind`` adds instructions per step
+(valgrind), split into engine, controller and the rest; the closing summary checks the targets of the
+performance issue against this run.
 """
 from __future__ import annotations
 
@@ -21,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import World, build_info, engines as available_engines
+from . import World, _core, build_info, engines as available_engines
 
 
 def _crowd(engine, character, n, threads, controller="normal"):
@@ -32,44 +34,71 @@ def _crowd(engine, character, n, threads, controller="normal"):
     return w
 
 
-def _timed_pair(a, b, warmup, steps, repeats):
-    """Median seconds per step of two worlds, timed in alternation so that drift on a shared machine hits
-    both alike."""
-    a.step(warmup)
-    b.step(warmup)
-    ta, tb = [], []
+def _time(w, steps: int) -> float:
+    t0 = time.perf_counter()
+    w.step(steps)
+    return (time.perf_counter() - t0) / steps
+
+
+def steps_per_slice(n: int, steps: int) -> int:
+    """Steps per timed slice for n characters: `steps` for one, fewer for many, never under 100 (a world
+    steps each character a block of steps in a row; a block that short would measure something else)."""
+    return max(100, steps // max(1, n))
+
+
+def measure_engine(engine: str, character: str, counts, thread_counts, steps: int, repeats: int,
+                   warmup: int = 200) -> list[dict]:
+    """Rows for one engine: for every (characters, threads), our step and the bare engine's (seconds).
+
+    All the worlds are built first and then timed in turns, one slice each per round, for `repeats`
+    rounds: drift on a shared machine then hits every row alike, and each ratio (ours / bare, n / (n x 1),
+    the threaded speed-up) is the median of ratios within a round."""
+    worlds = {}
+    for n in counts:
+        per = steps_per_slice(n, steps)
+        total = warmup + per * repeats
+        cap = _crowd(engine, character, n, threads=1)
+        for c in range(n):
+            cap.capture_torques(c, total)
+        cap.step(total)
+        torques = [cap.captured_torques(c) for c in range(n)]
+        del cap
+        for t in thread_counts:
+            ours = _crowd(engine, character, n, t)
+            bare = _crowd(engine, character, n, t, controller=None)
+            for c in range(n):
+                bare.replay_torques(c, torques[c])
+            ours.step(warmup)
+            bare.step(warmup)
+            worlds[n, t] = (ours, bare, per)
+    times = {key: ([], []) for key in worlds}
     for _ in range(repeats):
-        for w, out in ((a, ta), (b, tb)):
-            t0 = time.perf_counter()
-            w.step(steps)
-            out.append((time.perf_counter() - t0) / steps)
-    return float(np.median(ta)), ta, float(np.median(tb)), tb
-
-
-def measure(engine: str, character: str, n: int, threads: int, steps: int, repeats: int, warmup: int = 200) -> dict:
-    """One row: controlled and bare step times (s) for n characters on `threads` threads."""
-    total = warmup + steps * repeats
-    cap = _crowd(engine, character, n, threads=1)
-    for c in range(n):
-        cap.capture_torques(c, total)
-    cap.step(total)
-    torques = [cap.captured_torques(c) for c in range(n)]
-    ours = _crowd(engine, character, n, threads)
-    bare = _crowd(engine, character, n, threads, controller=None)
-    for c in range(n):
-        bare.replay_torques(c, torques[c])
-    t_ours, all_ours, t_bare, all_bare = _timed_pair(ours, bare, warmup, steps, repeats)
-    return dict(engine=engine, characters=n, threads=ours.threads, us_per_step=t_ours * 1e6, bare_us_per_step=t_bare * 1e6,
-                control_us_per_step=(t_ours - t_bare) * 1e6, over_bare=t_ours / t_bare,
-                steps_per_second=1.0 / t_ours, same_motion=ours.state_hash() == bare.state_hash(),
-                repeats_us=[t * 1e6 for t in all_ours], bare_repeats_us=[t * 1e6 for t in all_bare])
+        for key, (ours, bare, per) in worlds.items():
+            times[key][0].append(_time(ours, per))
+            times[key][1].append(_time(bare, per))
+    rows = []
+    for (n, t), (ours, bare, per) in worlds.items():
+        to, tb = np.array(times[n, t][0]), np.array(times[n, t][1])
+        row = dict(engine=engine, characters=n, threads=ours.threads, steps_per_slice=per,
+                   us_per_step=float(np.median(to)) * 1e6, bare_us_per_step=float(np.median(tb)) * 1e6,
+                   over_bare=float(np.median(to / tb)), same_motion=ours.state_hash() == bare.state_hash(),
+                   repeats_us=(to * 1e6).tolist(), bare_repeats_us=(tb * 1e6).tolist())
+        row["control_us_per_step"] = row["us_per_step"] - row["bare_us_per_step"]
+        row["steps_per_second"] = 1e6 / row["us_per_step"]
+        row["us_per_character"] = row["us_per_step"] / n
+        # per round: this row against one character on as many threads, and against one thread
+        row["scaling"] = float(np.median(to / (n * np.array(times[1, t][0])))) if (1, t) in times else float("nan")
+        row["thread_speedup"] = float(np.median(np.array(times[n, 1][0]) / to)) if (n, 1) in times else float("nan")
+        rows.append(row)
+    return rows
 
 
 # the engine calls a step makes, counted with everything below them (collision, solver, integration);
 # the small state getters and setters of the adapters are left in "rest"
 ENGINE_ENTRY_POINTS = (r"\?\?\?:dWorldStep ", r"\?\?\?:dWorldQuickStep ", r"\?\?\?:dSpaceCollide ",
                        r"\?\?\?:dJointGroupEmpty ", r"\?\?\?:dCollide ", r"\?\?\?:dJointCreateContact ",
-                       r"btDiscreteDynamicsWorld::stepSimulation\(", r"\?\?\?:mj_step ", r"\?\?\?:mj_contactForce ")
+                       r"btDiscreteDynamicsWorld::stepSimulation\(", r"\?\?\?:mj_step ", r"\?\?\?:mj_contactForce ",
+                       r"\?\?\?:mj_kinematics ")
 
 _CG_SCRIPT = """
 import locotest
@@ -81,7 +110,7 @@ w.step({steps})
 
 
 def callgrind(engine: str, character: str = "bipv3", steps: int = 2000, warmup: int = 200) -> dict | None:
-    """Instructions per step (valgrind callgrind, counted inside World::one_step only), split into the
+    """Instructions per step (valgrind callgrind, counted inside World::advance only), split into the
     engine (the adapter's step and everything below it), the controller (compute and post_step) and the
     rest (state mirror, torque application, bookkeeping). None when valgrind is not installed."""
     if shutil.which("valgrind") is None or shutil.which("callgrind_annotate") is None:
@@ -91,7 +120,7 @@ def callgrind(engine: str, character: str = "bipv3", steps: int = 2000, warmup: 
         script = _CG_SCRIPT.format(engine=engine, character=character, warmup=warmup, steps=steps)
         # count only inside the stepping loop, and only after the warm-up call's steps
         subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
-                        "--toggle-collect=locotest::World::one_step*", sys.executable, "-c", script],
+                        "--toggle-collect=locotest::World::advance(*", sys.executable, "-c", script],
                        check=True, capture_output=True)
         text = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--threshold=100", str(out)],
                               check=True, capture_output=True, text=True).stdout
@@ -147,6 +176,47 @@ def soak(engine: str, character: str, seconds: float) -> dict:
     return dict(engine=engine, wall_seconds=time.perf_counter() - t0, steps=steps, rss_start=start, rss_end=rss_bytes())
 
 
+# the original implementation on a machine of this kind (one BipV3, ODE 0.9): wall time and instructions
+ORIGINAL_US = {"ode": 45.5}
+ORIGINAL_INSTRUCTIONS = {"ode": 707_173, "ode-quick": 422_172, "controller": 127_294}
+
+
+def targets(result: dict) -> list[dict]:
+    """The performance issue's targets, each with what this run measured."""
+    out = []
+
+    def add(target, measured, met, fmt="{:.3f}"):
+        out.append(dict(target=target, measured=fmt.format(measured), value=float(measured), met=bool(met)))
+
+    rows = result["rows"]
+    by = {(r["engine"], r["characters"], r["threads"]): r for r in rows}
+    cg = result.get("callgrind") or {}
+    if cg:
+        worst = max(v["controller"] for v in cg.values() if v)
+        add("controller instructions/step <= 0.25 x original (32,000)", worst, worst <= 32_000, "{:,.0f}")
+    for e, limit in (("ode", 600_000), ("ode-quick", 0.9 * ORIGINAL_INSTRUCTIONS["ode-quick"])):
+        if cg.get(e):
+            add(f"{e}: instructions/step <= {limit:,.0f}", cg[e]["total"], cg[e]["total"] <= limit, "{:,.0f}")
+    for e, us in ORIGINAL_US.items():
+        r = by.get((e, 1, 1))
+        if r:
+            add(f"{e}: 1 character, us/step <= 0.85 x original's {us} us", r["us_per_step"],
+                r["us_per_step"] <= 0.85 * us, "{:.1f}")
+    for r in rows:
+        if r["characters"] == 1 and r["threads"] == 1:
+            add(f"{r['engine']}: ours / bare engine <= 1.10 (1 character)", r["over_bare"], r["over_bare"] <= 1.10)
+    top = max(r["characters"] for r in rows)
+    if top > 1:
+        for r in rows:
+            if r["characters"] == top and r["threads"] == 1:
+                add(f"{r['engine']}: {top} characters / ({top} x one) <= 1.05", r["scaling"], r["scaling"] <= 1.05)
+        for r in rows:
+            if r["characters"] == top and r["threads"] > 1:
+                add(f"{r['engine']}: {top} characters, {r['threads']} threads speed-up >= 1.8", r["thread_speedup"],
+                    r["thread_speedup"] >= 1.8, "{:.2f}")
+    return out
+
+
 def main(a) -> dict:
     engines = available_engines() if a.engines in ("all", "", None) else a.engines.split(",")
     counts = [int(x) for x in a.characters.split(",")]
@@ -156,25 +226,20 @@ def main(a) -> dict:
     print(f"machine: {cores} cores; every row below comes from this one run")
     rows = []
     for e in engines:
-        for n in counts:
-            for t in thread_counts:
-                steps = max(100, a.steps // max(1, n))
-                rows.append(measure(e, a.character, n, t, steps, a.repeats))
-    one = {(r["engine"], r["threads"]): r["us_per_step"] for r in rows if r["characters"] == 1}
-    single = {(r["engine"], r["characters"]): r["us_per_step"] for r in rows if r["threads"] == 1}
+        rows += measure_engine(e, a.character, counts, thread_counts, a.steps, a.repeats)
     print(f"{'engine':<10} {'chars':>5} {'thr':>3} {'us/step':>9} {'bare us':>9} {'ours/bare':>9} "
           f"{'us/char':>8} {'n/(n x 1)':>9} {'speed-up':>8} {'steps/s':>8} same")
     for r in rows:
-        r["us_per_character"] = r["us_per_step"] / r["characters"]
-        base = one.get((r["engine"], r["threads"]))
-        r["scaling"] = r["us_per_step"] / (r["characters"] * base) if base else float("nan")
-        ref = single.get((r["engine"], r["characters"]))
-        r["thread_speedup"] = ref / r["us_per_step"] if ref else float("nan")
         print(f"{r['engine']:<10} {r['characters']:>5} {r['threads']:>3} {r['us_per_step']:>9.1f} "
               f"{r['bare_us_per_step']:>9.1f} {r['over_bare']:>9.3f} {r['us_per_character']:>8.1f} "
               f"{r['scaling']:>9.3f} {r['thread_speedup']:>8.2f} {r['steps_per_second']:>8.0f} "
               f"{'yes' if r['same_motion'] else 'NO'}")
-    result = dict(build=build_info(), cores=cores, character=a.character, rows=rows)
+    if "ode-quick" in engines:
+        print(f"ode-quick quickstep RNG: {_core.ode_quickstep_rng()}")
+    result = dict(build=build_info(), cores=cores, character=a.character, steps=a.steps, repeats=a.repeats,
+                  rows=rows)
+    if "ode-quick" in engines:
+        result["ode_quickstep_rng"] = _core.ode_quickstep_rng()
     if getattr(a, "callgrind", False):
         result["callgrind"] = {}
         print(f"\n{'engine':<10} {'instr/step':>11} {'engine':>10} {'controller':>11} {'rest':>9}")
@@ -197,6 +262,10 @@ def main(a) -> dict:
             r = soak(e, a.character, a.soak)
             result["soak"].append(r)
             print(f"{e:<10} {r['wall_seconds']:>7.0f} {r['steps']:>9} {r['rss_start'] / 2**20:>13.1f} {r['rss_end'] / 2**20:>11.1f}")
+    result["targets"] = targets(result)
+    print(f"\n{'target':<58} {'measured':>12}  met")
+    for t in result["targets"]:
+        print(f"{t['target']:<58} {t['measured']:>12}  {'yes' if t['met'] else 'NO'}")
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json).write_text(json.dumps(result, indent=1, default=float))

@@ -16,8 +16,12 @@
 
 namespace {
 
-thread_local unsigned long* t_seed = nullptr;
-thread_local unsigned long t_draws = 0;
+// one thread-local block, so that a draw looks its thread's data up once
+struct ThreadStream {
+  unsigned long* seed = nullptr;
+  unsigned long draws = 0;
+};
+thread_local ThreadStream t_stream;
 
 // ODE's generator: a 32-bit linear congruential step
 inline uint32_t next_value(uint32_t s) { return s * 1664525u + 1013904223u; }
@@ -50,10 +54,11 @@ RandIntFn ode_rand_int() {
 extern "C" {
 
 __attribute__((visibility("default"))) int dRandInt(int n) {
-  if (t_seed) {
-    const uint32_t r = next_value(uint32_t(*t_seed));
-    *t_seed = r;
-    ++t_draws;
+  ThreadStream& t = t_stream;
+  if (t.seed) {
+    const uint32_t r = next_value(uint32_t(*t.seed));
+    *t.seed = r;
+    ++t.draws;
     return fold(r, uint32_t(n));
   }
   return fold(uint32_t(dRand()), uint32_t(n));
@@ -61,13 +66,13 @@ __attribute__((visibility("default"))) int dRandInt(int n) {
 
 /// Binds the calling thread's draws to *seed (nullptr: back to ODE's global seed); returns the previous one.
 __attribute__((visibility("default"))) unsigned long* locotest_ode_rng_bind(unsigned long* seed) {
-  unsigned long* previous = t_seed;
-  t_seed = seed;
+  unsigned long* previous = t_stream.seed;
+  t_stream.seed = seed;
   return previous;
 }
 
 /// Draws made on the calling thread from a bound seed, since the thread started.
-__attribute__((visibility("default"))) unsigned long locotest_ode_rng_draws() { return t_draws; }
+__attribute__((visibility("default"))) unsigned long locotest_ode_rng_draws() { return t_stream.draws; }
 
 /// 1 when this library's draws equal ODE's dRandInt for a spread of seeds and ranges. Uses ODE's global
 /// seed (restored after): call it while no world steps.

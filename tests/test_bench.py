@@ -1,0 +1,36 @@
+"""The benchmark's machinery (not its timings): it runs, its bare floor replays the same motion, and its
+target summary reads the rows it measured."""
+import json
+import shutil
+
+import pytest
+
+import locotest
+from locotest import bench
+
+
+def test_a_small_bench_run_writes_rows_and_targets(tmp_path, capsys):
+    from locotest.cli import main
+
+    out = tmp_path / "bench.json"
+    main(["bench", "--engines", "ode", "--characters", "1,2", "--threads", "1,2", "--steps", "100",
+          "--repeats", "2", "--json", str(out)])
+    result = json.loads(out.read_text())
+    rows = {(r["characters"], r["threads"]): r for r in result["rows"]}
+    assert set(rows) == {(1, 1), (1, 2), (2, 1), (2, 2)}
+    for r in rows.values():
+        assert r["same_motion"], "the bare engine must replay exactly the controlled walk"
+        assert r["us_per_step"] > 0 and r["bare_us_per_step"] > 0
+        assert len(r["repeats_us"]) == 2
+    assert rows[1, 1]["scaling"] == pytest.approx(1.0)
+    names = [t["target"] for t in result["targets"]]
+    assert any("ours / bare" in n for n in names) and any("speed-up" in n for n in names)
+    assert "target" in capsys.readouterr().out
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
+def test_callgrind_counts_a_step():
+    cg = bench.callgrind("ode", steps=100, warmup=20)
+    assert cg is not None
+    assert 300_000 < cg["total"] < 2_000_000
+    assert cg["engine"] > cg["controller"] > 5_000 and cg["rest"] > 0
