@@ -215,11 +215,26 @@ WalkController::WalkController(const CharacterModel& model, const ControllerSpec
       }
     }
     tr.frame = t.frame;
-    tr.strength = t.strength;
-    for (const TrajectoryComponent& c : t.components)
-      tr.components.push_back(Component{c.axis, c.reverse_on, c.base, c.d_scale, c.v_scale, c.feedback.has_value(),
-                                        c.feedback.value_or(LinearFeedback())});
-    tr.offset.assign(tr.components.size(), 0.0);
+    auto span = [this](const std::vector<Knot>& k) {
+      const KnotSpan out{int(knots_.size()), int(k.size())};
+      knots_.insert(knots_.end(), k.begin(), k.end());
+      return out;
+    };
+    tr.strength = span(t.strength);
+    tr.first = int(components_.size());
+    tr.n = int(t.components.size());
+    for (const TrajectoryComponent& c : t.components) {
+      Component comp;
+      comp.axis = c.axis;
+      comp.feedback = c.feedback.value_or(LinearFeedback());
+      comp.d_scale = span(c.d_scale);
+      comp.v_scale = span(c.v_scale);
+      comp.base = span(c.base);
+      comp.reverse_on = c.reverse_on;
+      comp.has_feedback = c.feedback.has_value();
+      components_.push_back(comp);
+    }
+    offsets_.resize(components_.size(), 0.0);
     const int k = int(trajectories_.size());
     if (t.joint == "root") root_traj_ = k;
     if (t.joint == "STANCE_Knee") stance_knee_traj_ = k;
@@ -263,7 +278,7 @@ WalkControllerState WalkController::initial_state() const {
 
 void WalkController::reset(const BodyState* bodies) {
   s_ = initial_state();
-  for (Trajectory& t : trajectories_) std::fill(t.offset.begin(), t.offset.end(), 0.0);
+  std::fill(offsets_.begin(), offsets_.end(), 0.0);
 
   refresh(bodies);
   request_heading(s_.requests.heading);
@@ -399,10 +414,10 @@ void WalkController::set_pose_offsets(double lean_sagittal, double lean_coronal,
   const double sigma = s_.stance == 0 ? -1.0 : 1.0;
   for (int i = 0; i < 4; ++i) {
     if (pose_traj_[i] < 0) continue;
-    std::vector<double>& off = trajectories_[pose_traj_[i]].offset;
+    const Trajectory& tr = trajectories_[pose_traj_[i]];
     const double values[3] = {kPoseMultipliers[i][2] * twist * sigma, kPoseMultipliers[i][1] * lean_coronal * sigma,
                               kPoseMultipliers[i][0] * lean_sagittal};
-    for (int c = 0; c < 3 && c < int(off.size()); ++c) off[c] = values[c];
+    for (int c = 0; c < 3 && c < tr.n; ++c) offsets_[size_t(tr.first + c)] = values[c];
   }
 }
 
@@ -514,8 +529,8 @@ void WalkController::behaviour_step(const BodyState* bodies) {
 
   const WalkRequests& rq = s_.requests;
   set_pose_offsets(rq.lean_sagittal, rq.lean_coronal, rq.twist);
-  if (stance_knee_traj_ >= 0 && !trajectories_[stance_knee_traj_].offset.empty())
-    trajectories_[stance_knee_traj_].offset[0] = rq.knee_bend;
+  if (stance_knee_traj_ >= 0 && trajectories_[stance_knee_traj_].n > 0)
+    offsets_[size_t(trajectories_[stance_knee_traj_].first)] = rq.knee_bend;
   s_.leg_plane_angle = st == 0 ? -rq.duck_foot : rq.duck_foot;
   s_.desired_heading = s_.settled_heading;
   s_.desired_sagittal_speed = rq.speed;
@@ -661,15 +676,16 @@ void WalkController::evaluate_targets() {
   root_target_ = Quat::Identity();
   root_strength_ = 1.0;
   bool swing_hip_has_trajectory = false;
+  const Knot* knots = knots_.data();
   for (const Trajectory& tr : trajectories_) {
     Quat q = Quat::Identity();
-    for (size_t c = 0; c < tr.components.size(); ++c) {
-      const Component& comp = tr.components[c];
+    for (int c = tr.first; c < tr.first + tr.n; ++c) {
+      const Component& comp = components_[size_t(c)];
       double scale = 1.0;
-      if (!comp.d_scale.empty()) scale *= linear_interp(comp.d_scale, d.z());
-      if (!comp.v_scale.empty()) scale *= linear_interp(comp.v_scale, v.z());
-      double theta = tr.offset[c];
-      if (!comp.base.empty()) theta += catmull_rom(comp.base, phase) * scale;
+      if (!comp.d_scale.empty()) scale *= linear_interp(knots + comp.d_scale.first, comp.d_scale.n, d.z());
+      if (!comp.v_scale.empty()) scale *= linear_interp(knots + comp.v_scale.first, comp.v_scale.n, v.z());
+      double theta = offsets_[size_t(c)];
+      if (!comp.base.empty()) theta += catmull_rom(knots + comp.base.first, comp.base.n, phase) * scale;
       if ((st == 0 && comp.reverse_on == ReverseOn::kLeft) || (st == 1 && comp.reverse_on == ReverseOn::kRight))
         theta = -theta;
       if (comp.has_feedback) {
@@ -679,7 +695,7 @@ void WalkController::evaluate_targets() {
       }
       q = axis_angle(theta, comp.axis) * q;
     }
-    const double strength = tr.strength.empty() ? 1.0 : catmull_rom(tr.strength, phase);
+    const double strength = tr.strength.empty() ? 1.0 : catmull_rom(knots + tr.strength.first, tr.strength.n, phase);
     const int j = tr.joint[st];
     if (j < 0) {
       root_target_ = q;

@@ -138,19 +138,24 @@ class WalkController {
   void set_trace(WalkControllerTrace* trace);
 
  private:
+  // The style's curves, laid out flat for the step loop: every knot in one array, every component in
+  // another, in trajectory order, so that evaluating the targets reads memory front to back.
+  struct KnotSpan {
+    int first = 0, n = 0;  // knots_[first, first + n)
+    bool empty() const { return n == 0; }
+  };
   struct Component {
     Vec3 axis;
-    ReverseOn reverse_on;
-    std::vector<Knot> base, d_scale, v_scale;
-    bool has_feedback;
     LinearFeedback feedback;
+    KnotSpan base, d_scale, v_scale;
+    ReverseOn reverse_on;
+    bool has_feedback;
   };
   struct Trajectory {
     int joint[2];  // per stance: joint index, or -1 for the root
     TargetFrame frame;
-    std::vector<Knot> strength;
-    std::vector<Component> components;
-    std::vector<double> offset;  // per component, written by the behaviour layer
+    KnotSpan strength;
+    int first = 0, n = 0;  // components_ and offsets_ [first, first + n)
   };
 
   WalkControllerState initial_state() const;  // left stance, phase 0, the style's default requests
@@ -196,6 +201,9 @@ class WalkController {
   PdGains root_gains_;
   std::vector<PdGains> gains_;
   std::vector<Trajectory> trajectories_;
+  std::vector<Component> components_;
+  std::vector<Knot> knots_;
+  std::vector<double> offsets_;  // per component, written by the behaviour layer
   int root_traj_ = -1, stance_knee_traj_ = -1;
   int pose_traj_[4] = {-1, -1, -1, -1};  // root, pelvis_lowerback, lowerback_torso, torso_head
   std::vector<Knot> delta_sagittal_, delta_coronal_, delta_height_;
