@@ -204,7 +204,12 @@ class BulletEngine final : public Engine {
     info_.solver = "btSequentialImpulseConstraintSolver";
     info_.precision = "double";
 
-    config_ = std::make_unique<btDefaultCollisionConfiguration>();
+    // Bullet's default pools hold 4096 manifolds and 4096 collision algorithms, about 7 MB resident per
+    // world; one character needs a few dozen, and Bullet allocates beyond a pool when it runs out
+    btDefaultCollisionConstructionInfo pools;
+    pools.m_defaultMaxPersistentManifoldPoolSize = 128;
+    pools.m_defaultMaxCollisionAlgorithmPoolSize = 128;
+    config_ = std::make_unique<btDefaultCollisionConfiguration>(pools);
     // a box meeting the plane: probe this many tilted supports per step so all its corners appear at once
     if (s_.plane_contact_points > 1)
       config_->setPlaneConvexMultipointIterations(int(s_.plane_contact_points), int(s_.plane_contact_points));
