@@ -152,28 +152,65 @@ def rss_bytes() -> int:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
-def memory_per_character(engine: str, character: str, n: int = 100) -> float:
-    """Resident memory a walking character adds to a world (bytes): RSS growth over adding n, divided by n."""
+def heap_in_use() -> int | None:
+    """Bytes the C allocator has handed out and not taken back (glibc mallinfo2, every arena); None
+    where that call is missing. Unlike RSS it does not hide reuse of memory freed earlier."""
+    import ctypes
+
+    class MallInfo2(ctypes.Structure):
+        _fields_ = [(name, ctypes.c_size_t) for name in
+                    ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks",
+                     "keepcost")]
+
+    try:
+        f = ctypes.CDLL(None).mallinfo2
+    except (OSError, AttributeError):
+        return None
+    f.restype = MallInfo2
+    m = f()
+    return int(m.uordblks + m.hblkhd)
+
+
+_MEMORY_SCRIPT = """
+import json, sys
+from locotest import bench
+print(json.dumps(bench._memory_here({engine!r}, {character!r}, {n})))
+"""
+
+
+def _memory_here(engine: str, character: str, n: int) -> dict:
     w = _crowd(engine, character, 1, threads=1)
     w.step(10)
-    before = rss_bytes()
+    rss, heap = rss_bytes(), heap_in_use()
     big = _crowd(engine, character, n, threads=1)
     big.step(10)
-    return (rss_bytes() - before) / n
+    out = dict(rss_per_character=(rss_bytes() - rss) / n)
+    if heap is not None:
+        out["heap_per_character"] = (heap_in_use() - heap) / n
+    return out
+
+
+def memory_per_character(engine: str, character: str, n: int = 100) -> dict:
+    """Memory a walking character adds to a world (bytes), over adding n of them in a fresh process (so
+    that memory freed by earlier runs cannot hide it): RSS growth / n and allocator bytes in use / n."""
+    script = _MEMORY_SCRIPT.format(engine=engine, character=character, n=n)
+    out = subprocess.run([sys.executable, "-c", script], check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def soak(engine: str, character: str, seconds: float) -> dict:
-    """Steps one walking character for `seconds` of wall time; RSS at the start and the end, with a
-    recording running at 30 Hz (its frames are the only growth expected: reported separately)."""
+    """Steps one walking character for `seconds` of wall time; RSS and allocator bytes in use at the start
+    and the end (no recording runs, so nothing is expected to grow)."""
     w = _crowd(engine, character, 1, threads=1)
     w.step(2000)
-    start = rss_bytes()
+    start, heap_start = rss_bytes(), heap_in_use()
     t0 = time.perf_counter()
     steps = 0
     while time.perf_counter() - t0 < seconds:
         w.step(2000)
         steps += 2000
-    return dict(engine=engine, wall_seconds=time.perf_counter() - t0, steps=steps, rss_start=start, rss_end=rss_bytes())
+    return dict(engine=engine, wall_seconds=time.perf_counter() - t0, steps=steps, rss_start=start, rss_end=rss_bytes(),
+                heap_start=heap_start, heap_end=heap_in_use(), fallen=w.fallen(0))
 
 
 # the original implementation on a machine of this kind (one BipV3, ODE 0.9): wall time and instructions
@@ -250,18 +287,20 @@ def main(a) -> dict:
                 print(f"{e:<10} {cg['total']:>11,.0f} {cg['engine']:>10,.0f} {cg['controller']:>11,.0f} {cg['rest']:>9,.0f}")
     if getattr(a, "memory", False):
         result["memory"] = {}
-        print(f"\n{'engine':<10} {'bytes per character':>20}")
+        print(f"\n{'engine':<10} {'heap bytes/character':>21} {'RSS bytes/character':>20}")
         for e in engines:
             m = memory_per_character(e, a.character)
             result["memory"][e] = m
-            print(f"{e:<10} {m:>20,.0f}")
+            print(f"{e:<10} {m.get('heap_per_character', float('nan')):>21,.0f} {m['rss_per_character']:>20,.0f}")
     if getattr(a, "soak", 0):
         result["soak"] = []
-        print(f"\n{'engine':<10} {'wall s':>7} {'steps':>9} {'RSS start MB':>13} {'RSS end MB':>11}")
+        print(f"\n{'engine':<10} {'wall s':>7} {'steps':>9} {'RSS start MB':>13} {'RSS end MB':>11} "
+              f"{'heap start B':>13} {'heap end B':>11}")
         for e in engines:
             r = soak(e, a.character, a.soak)
             result["soak"].append(r)
-            print(f"{e:<10} {r['wall_seconds']:>7.0f} {r['steps']:>9} {r['rss_start'] / 2**20:>13.1f} {r['rss_end'] / 2**20:>11.1f}")
+            print(f"{e:<10} {r['wall_seconds']:>7.0f} {r['steps']:>9} {r['rss_start'] / 2**20:>13.1f} "
+                  f"{r['rss_end'] / 2**20:>11.1f} {r['heap_start'] or 0:>13,} {r['heap_end'] or 0:>11,}")
     result["targets"] = targets(result)
     print(f"\n{'target':<58} {'measured':>12}  met")
     for t in result["targets"]:
