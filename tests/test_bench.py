@@ -14,7 +14,7 @@ def test_a_small_bench_run_writes_rows_and_targets(tmp_path, capsys):
 
     out = tmp_path / "bench.json"
     main(["bench", "--engines", "ode", "--characters", "1,2", "--threads", "1,2", "--steps", "100",
-          "--repeats", "2", "--json", str(out)])
+          "--repeats", "2", "--json", str(out), "--markdown", str(tmp_path / "bench.md")])
     result = json.loads(out.read_text())
     rows = {(r["characters"], r["threads"]): r for r in result["rows"]}
     assert set(rows) == {(1, 1), (1, 2), (2, 1), (2, 2)}
@@ -26,6 +26,8 @@ def test_a_small_bench_run_writes_rows_and_targets(tmp_path, capsys):
     names = [t["target"] for t in result["targets"]]
     assert any("ours / bare" in n for n in names) and any("speed-up" in n for n in names)
     assert "target" in capsys.readouterr().out
+    table = (tmp_path / "bench.md").read_text()
+    assert table.count("| ode | ") == 4 and "| target | measured | met |" in table
 
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")

@@ -254,6 +254,31 @@ def targets(result: dict) -> list[dict]:
     return out
 
 
+def to_markdown(result: dict) -> str:
+    """The run as Markdown tables (cost per step, instructions, memory, soak, targets), for a README."""
+    lines = ["| engine | characters | threads | µs/step | bare µs/step | ours / bare | µs/character | n / (n × one) "
+             "| thread speed-up | steps/s |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in result["rows"]:
+        lines.append(f"| {r['engine']} | {r['characters']} | {r['threads']} | {r['us_per_step']:.1f} | "
+                     f"{r['bare_us_per_step']:.1f} | {r['over_bare']:.3f} | {r['us_per_character']:.1f} | "
+                     f"{r['scaling']:.3f} | {r['thread_speedup']:.2f} | {r['steps_per_second']:.0f} |")
+    if result.get("callgrind"):
+        lines += ["", "| engine | instructions/step | engine | controller | rest |", "|---|---|---|---|---|"]
+        for e, cg in result["callgrind"].items():
+            if cg:
+                lines.append(f"| {e} | {cg['total']:,.0f} | {cg['engine']:,.0f} | {cg['controller']:,.0f} | "
+                             f"{cg['rest']:,.0f} |")
+    if result.get("memory"):
+        lines += ["", "| engine | resident bytes/character | allocated bytes/character |", "|---|---|---|"]
+        for e, m in result["memory"].items():
+            lines.append(f"| {e} | {m['rss_per_character']:,.0f} | {m.get('heap_per_character', float('nan')):,.0f} |")
+    if result.get("targets"):
+        lines += ["", "| target | measured | met |", "|---|---|---|"]
+        for t in result["targets"]:
+            lines.append(f"| {t['target']} | {t['measured']} | {'yes' if t['met'] else '**no**'} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(a) -> dict:
     engines = available_engines() if a.engines in ("all", "", None) else a.engines.split(",")
     counts = [int(x) for x in a.characters.split(",")]
@@ -305,6 +330,10 @@ def main(a) -> dict:
     print(f"\n{'target':<58} {'measured':>12}  met")
     for t in result["targets"]:
         print(f"{t['target']:<58} {t['measured']:>12}  {'yes' if t['met'] else 'NO'}")
+    if getattr(a, "markdown", None):
+        Path(a.markdown).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.markdown).write_text(to_markdown(result))
+        print(f"tables: {a.markdown}")
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json).write_text(json.dumps(result, indent=1, default=float))

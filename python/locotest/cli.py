@@ -147,6 +147,7 @@ def build_parser():
     b.add_argument("--repeats", type=int, default=9, help="timed rounds; every row gets one slice a round")
     b.add_argument("--character", default="bipv3")
     b.add_argument("--json", default="benchmarks/results/latest.json")
+    b.add_argument("--markdown", default=None, help="also write the tables as Markdown to this file")
     b.add_argument("--callgrind", action="store_true", help="also count instructions per step with valgrind")
     b.add_argument("--memory", action="store_true", help="also measure resident memory per character")
     b.add_argument("--soak", type=float, default=0.0, help="also step one character this many wall seconds and "
