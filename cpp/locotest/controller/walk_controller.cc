@@ -1,6 +1,7 @@
 #include "locotest/controller/walk_controller.h"
 
 #include <algorithm>
+#include <cstring>
 #include <cmath>
 #include <stdexcept>
 
@@ -677,10 +678,12 @@ void WalkController::evaluate_targets() {
   root_strength_ = 1.0;
   bool swing_hip_has_trajectory = false;
   const Knot* knots = knots_.data();
-  for (const Trajectory& tr : trajectories_) {
-    Quat q = Quat::Identity();
+  for (Trajectory& tr : trajectories_) {
+    // the target is a pure function of the components' angles: when none changed since the last step,
+    // the last product is the answer, bit for bit
+    bool same = tr.has_last_target;
     for (int c = tr.first; c < tr.first + tr.n; ++c) {
-      const Component& comp = components_[size_t(c)];
+      Component& comp = components_[size_t(c)];
       double scale = 1.0;
       if (!comp.d_scale.empty()) scale *= linear_interp(knots + comp.d_scale.first, comp.d_scale.n, d.z());
       if (!comp.v_scale.empty()) scale *= linear_interp(knots + comp.v_scale.first, comp.v_scale.n, v.z());
@@ -693,8 +696,22 @@ void WalkController::evaluate_targets() {
         theta += f.cd * clampd(d.dot(f.projection_axis), f.d_min, f.d_max) +
                  f.cv * clampd(v.dot(f.projection_axis), f.v_min, f.v_max);
       }
-      q = axis_angle(theta, comp.axis) * q;
+      uint64_t bits;
+      std::memcpy(&bits, &theta, sizeof bits);
+      if (!comp.has_last || bits != comp.last_theta_bits) {
+        comp.has_last = true;
+        comp.last_theta_bits = bits;
+        comp.last_rotation = axis_angle(theta, comp.axis);
+        same = false;
+      }
     }
+    if (!same) {
+      Quat q = Quat::Identity();
+      for (int c = tr.first; c < tr.first + tr.n; ++c) q = components_[size_t(c)].last_rotation * q;
+      tr.last_target = q;
+      tr.has_last_target = true;
+    }
+    const Quat& q = tr.last_target;
     const double strength = tr.strength.empty() ? 1.0 : catmull_rom(knots + tr.strength.first, tr.strength.n, phase);
     const int j = tr.joint[st];
     if (j < 0) {

@@ -9,6 +9,7 @@
 
 #include <array>
 #include <string>
+#include <cstdint>
 #include <vector>
 
 #include "locotest/controller/controller_spec.h"
@@ -150,12 +151,18 @@ class WalkController {
     KnotSpan base, d_scale, v_scale;
     ReverseOn reverse_on;
     bool has_feedback;
+    // the last angle and its rotation: most curves are a single knot, so the angle repeats step after step
+    uint64_t last_theta_bits = 0;
+    Quat last_rotation = Quat::Identity();
+    bool has_last = false;
   };
   struct Trajectory {
     int joint[2];  // per stance: joint index, or -1 for the root
     TargetFrame frame;
     KnotSpan strength;
     int first = 0, n = 0;  // components_ and offsets_ [first, first + n)
+    Quat last_target = Quat::Identity();  // the product of its components' last rotations
+    bool has_last_target = false;
   };
 
   WalkControllerState initial_state() const;  // left stance, phase 0, the style's default requests
