@@ -144,7 +144,7 @@ def build_parser():
     b.add_argument("--characters", default="1,10,100", help="comma-separated character counts")
     b.add_argument("--threads", default="1,all", help="comma-separated thread counts ('all' = every core)")
     b.add_argument("--steps", type=int, default=2000)
-    b.add_argument("--repeats", type=int, default=9, help="timed rounds; every row gets one slice a round")
+    b.add_argument("--repeats", type=int, default=15, help="timed rounds; every row gets one slice a round")
     b.add_argument("--character", default="bipv3")
     b.add_argument("--json", default="benchmarks/results/latest.json")
     b.add_argument("--markdown", default=None, help="also write the tables as Markdown to this file")
