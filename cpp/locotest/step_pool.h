@@ -11,9 +11,9 @@
 
 namespace locotest {
 
-/// Runs fn(i) for i in [0, n) on the workers and the calling thread. Built for a barrier per simulation
-/// step: workers spin briefly between tasks, then sleep. Which thread runs which index varies; the tasks
-/// must be independent (each touches only its own character and engine).
+/// Runs fn(i) for i in [0, n) on the workers and the calling thread, once per block of steps (a task is one
+/// character's block, see World::advance): workers spin briefly between batches, then sleep. Which thread
+/// runs which index varies; the tasks must be independent (each touches only its own character and engine).
 class StepPool {
  public:
   /// @param threads total threads including the caller (1 = everything runs on the caller)

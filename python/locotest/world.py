@@ -230,6 +230,9 @@ class World:
     def step(self, n: int = 1) -> None:
         """Advances n steps of dt in C++ (the GIL is released; Ctrl-C is honoured every 2000 steps).
 
+        Characters in engine worlds of their own take their steps a block at a time (up to 2000 in a row
+        each, on the thread pool); the result is bit-identical to stepping them together step by step.
+
         Raises:
             ValueError: n < 0.
             SimulationDivergedError: a state became non-finite or a body exceeded ``max_speed``.
