@@ -37,15 +37,6 @@ def test_options_are_applied_and_reported():
     assert o["friction"] == 1.0 and o["erp"] == 0.2
 
 
-def test_unknown_option_lists_every_accepted_one():
-    with pytest.raises(ValueError) as e:
-        locotest.World(engine="bullet", substeps=4)
-    msg = str(e.value)
-    assert "unknown option 'substeps'" in msg
-    for k in DEFAULTS:
-        assert k in msg
-
-
 @pytest.mark.parametrize("key,value,match", [
     ("iterations", 2.5, "option 'iterations' expects an integer"),
     ("iterations", 0, "option 'iterations' expects an integer in 1..100000"),

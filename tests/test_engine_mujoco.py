@@ -40,15 +40,6 @@ def test_options_are_applied_and_reported():
     assert o["contact_mass"] == 8.0 and o["ball_joint"] == "hinges" and o["armature"] == 0.001
 
 
-def test_unknown_option_lists_the_accepted_ones():
-    with pytest.raises(ValueError) as e:
-        locotest.World(engine="mujoco", solver_iterationz=3)
-    msg = str(e.value)
-    assert "unknown option 'solver_iterationz' for engine 'mujoco'" in msg
-    for name in DEFAULTS:
-        assert name in msg
-
-
 @pytest.mark.parametrize("options,pattern", [
     (dict(integrator="verlet"), r"option 'integrator' got 'verlet'; expected one of: euler, implicit, implicitfast, rk4"),
     (dict(solver=3), r"option 'solver' expects one of: newton, cg, pgs"),

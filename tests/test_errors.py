@@ -31,7 +31,7 @@ def test_dt_of_wrong_type():
 def test_unknown_option_lists_accepted(engine):
     with pytest.raises(ValueError) as e:
         locotest.World(engine=engine, solver_iterationz=3)
-    assert "unknown option 'solver_iterationz'" in str(e.value)
+    assert f"unknown option 'solver_iterationz' for engine '{engine}'" in str(e.value)
     # the message lists what the engine accepts
     for name in locotest.World(engine=engine).options:
         assert name in str(e.value)

@@ -67,11 +67,11 @@ std::string option_word(const OptionMap& o, const std::string& key, const std::s
   return *w;
 }
 
-void check_option_names(const std::string& engine, const OptionMap& o, const std::vector<std::string>& known) {
+void check_option_names(const std::string& engine, const OptionMap& o, const OptionMap& defaults) {
   for (const auto& kv : o)
-    if (std::find(known.begin(), known.end(), kv.first) == known.end()) {
+    if (defaults.count(kv.first) == 0) {
       std::string list;
-      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+      for (const auto& k : defaults) list += (list.empty() ? "" : ", ") + k.first;
       throw std::invalid_argument("unknown option '" + kv.first + "' for engine '" + engine +
                                   "'; accepted: " + list);
     }

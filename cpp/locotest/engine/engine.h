@@ -102,7 +102,7 @@ bool option_flag(const OptionMap& o, const std::string& key, bool fallback);
 /// A word option that must be one of `allowed`; the error lists them.
 std::string option_word(const OptionMap& o, const std::string& key, const std::string& fallback,
                         const std::vector<std::string>& allowed);
-/// Fails on options outside `known`, listing the accepted ones.
-void check_option_names(const std::string& engine, const OptionMap& o, const std::vector<std::string>& known);
+/// Fails on options that are not keys of `defaults` (the engine's options() before any is set), listing them.
+void check_option_names(const std::string& engine, const OptionMap& o, const OptionMap& defaults);
 
 }  // namespace locotest

@@ -34,13 +34,6 @@ struct BulletSettings {
   long plane_contact_points = 4;  ///< Bullet: 1 new point per step. ODE gives a box all its corners at once
 };
 
-const std::vector<std::string> kOptionNames = {
-    "gravity", "iterations", "erp", "cfm", "contact_erp", "contact_cfm", "friction", "restitution",
-    "bounce_velocity", "linear_slop", "split_impulse", "warmstarting_factor", "two_friction_directions",
-    "ball_stop_erp", "ball_stop_cfm", "gyroscopic", "plane_contact_points"};
-
-
-
 btVector3 bt(const Vec3& v) { return btVector3(v.x(), v.y(), v.z()); }
 
 // Bullet wraps every Euler limit into [-pi, pi] (a 100 rad "no stop" would become -0.53 rad), and an empty range
@@ -153,7 +146,7 @@ constexpr int kGroundGroup = btBroadphaseProxy::StaticFilter;
 class BulletEngine final : public Engine {
  public:
   explicit BulletEngine(const OptionMap& o) {
-    check_option_names("bullet", o, kOptionNames);
+    check_option_names("bullet", o, options());  // s_ still holds the defaults
     s_.gravity = option_number(o, "gravity", s_.gravity);
     s_.iterations = option_integer(o, "iterations", s_.iterations);
     s_.erp = option_number(o, "erp", s_.erp);

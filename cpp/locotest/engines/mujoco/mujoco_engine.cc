@@ -127,14 +127,6 @@ struct MjSettings {
   double armature = 0.0;
 };
 
-const std::vector<std::string> kOptionNames = {
-    "gravity",         "integrator",      "solver",       "cone",         "iterations",
-    "ls_iterations",   "tolerance",       "friction",     "contact_mass", "contact_timeconst",
-    "contact_dampratio", "contact_dmin",  "contact_dmax", "contact_width", "contact_midpoint",
-    "contact_power",   "limit_timeconst", "limit_dampratio", "limit_dmin", "limit_dmax",
-    "limit_width",     "ball_joint",      "cardan_branch", "stop_axes",   "armature"};
-
-
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
 }
@@ -226,7 +218,7 @@ void chain_layout(const Joint& j, const CharacterQuirks& q, int* n, Vec3 axes[3]
 class MujocoEngine final : public Engine {
  public:
   explicit MujocoEngine(const OptionMap& o) {
-    check_option_names("mujoco", o, kOptionNames);
+    check_option_names("mujoco", o, options());  // s_ still holds the defaults
     s_.gravity = option_number(o, "gravity", s_.gravity);
     s_.integrator = option_word(o, "integrator", s_.integrator, {"euler", "implicit", "implicitfast", "rk4"});
     s_.solver = option_word(o, "solver", s_.solver, {"newton", "cg", "pgs"});

@@ -117,14 +117,7 @@ struct ContactSlot {
 class OdeEngine final : public Engine {
  public:
   OdeEngine(const OptionMap& o, bool quick) : quick_(quick) {
-    check_option_names(quick ? "ode-quick" : "ode", o,
-                       quick ? std::vector<std::string>{"gravity", "erp", "cfm", "contact_surface_layer",
-                                                        "contact_max_correcting_vel", "friction",
-                                                        "bounce_velocity", "max_contacts_per_pair", "iterations",
-                                                        "sor_w", "seed", "broadphase"}
-                             : std::vector<std::string>{"gravity", "erp", "cfm", "contact_surface_layer",
-                                                        "contact_max_correcting_vel", "friction",
-                                                        "bounce_velocity", "max_contacts_per_pair", "broadphase"});
+    check_option_names(quick ? "ode-quick" : "ode", o, options());  // s_ still holds the defaults
     s_.gravity = option_number(o, "gravity", s_.gravity);
     s_.erp = option_number(o, "erp", s_.erp);
     s_.cfm = option_number(o, "cfm", s_.cfm);
