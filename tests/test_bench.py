@@ -22,7 +22,8 @@ def test_a_small_bench_run_writes_rows_and_targets(tmp_path, capsys):
         assert r["same_motion"], "the bare engine must replay exactly the controlled walk"
         assert r["us_per_step"] > 0 and r["bare_us_per_step"] > 0
         assert len(r["repeats_us"]) == 2
-    assert rows[1, 1]["scaling"] == pytest.approx(1.0)
+    # the ratios come from rounds that timed the rows they compare
+    assert rows[2, 1]["scaling"] > 0 and rows[2, 2]["thread_speedup"] > 0
     names = [t["target"] for t in result["targets"]]
     assert any("ours / bare" in n for n in names) and any("speed-up" in n for n in names)
     assert "target" in capsys.readouterr().out

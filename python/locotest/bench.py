@@ -296,12 +296,11 @@ def main(a) -> dict:
               f"{r['bare_us_per_step']:>9.1f} {r['over_bare']:>9.3f} {r['us_per_character']:>8.1f} "
               f"{r['scaling']:>9.3f} {r['thread_speedup']:>8.2f} {r['steps_per_second']:>8.0f} "
               f"{'yes' if r['same_motion'] else 'NO'}")
-    if "ode-quick" in engines:
-        print(f"ode-quick quickstep RNG: {_core.ode_quickstep_rng()}")
     result = dict(build=build_info(), cores=cores, character=a.character, steps=a.steps, repeats=a.repeats,
                   rows=rows)
     if "ode-quick" in engines:
         result["ode_quickstep_rng"] = _core.ode_quickstep_rng()
+        print(f"ode-quick quickstep RNG: {result['ode_quickstep_rng']}")
     if getattr(a, "callgrind", False):
         result["callgrind"] = {}
         print(f"\n{'engine':<10} {'instr/step':>11} {'engine':>10} {'controller':>11} {'rest':>9}")
