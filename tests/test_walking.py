@@ -234,3 +234,15 @@ def test_recording_arrays():
     assert np.abs(rec.com_root[:, 0]).max() < 1e-12
     # standing on the ground, the feet carry the weight on average
     assert np.mean(rec.grf[:, :, 1].sum(axis=1)) == pytest.approx(70.4 * 9.8, rel=0.15)
+
+
+@pytest.mark.parametrize("engine", ODE_ENGINES)
+def test_hash_space_broad_phase_walks_the_same_walk(engine):
+    # the original's hash space and the direct test against the ground find the same pairs and contacts
+    walks = []
+    for broadphase in ("ground", "hash"):
+        w = locotest.World(engine, broadphase=broadphase)
+        w.add_character("instant", controller="normal")
+        w.step(6000)
+        walks.append(w.state_hash())
+    assert walks[0] == walks[1]

@@ -130,6 +130,7 @@ class OdeEngine final : public Engine {
     s_.quickstep_w = option_number(o, "sor_w", s_.quickstep_w);
     s_.seed = option_integer(o, "seed", s_.seed);
     s_.broadphase = option_word(o, "broadphase", s_.broadphase, {"ground", "hash"});
+    hash_space_ = s_.broadphase == "hash";
     if (!(s_.erp > 0 && s_.erp <= 1)) throw std::invalid_argument("option 'erp' expects a value in (0, 1]");
     if (!(s_.cfm >= 0)) throw std::invalid_argument("option 'cfm' expects a value >= 0");
     if (s_.max_contacts_per_pair < 1 || s_.max_contacts_per_pair > 64)
@@ -341,7 +342,7 @@ class OdeEngine final : public Engine {
     init_ode_thread();
     dJointGroupEmpty(contact_group_);
     n_slots_ = 0;
-    if (s_.broadphase == "hash") {
+    if (hash_space_) {
       dSpaceCollide(space_, this, &OdeEngine::near_callback);
     } else {
       // the ground is the only static geometry: every character geom against it, in creation order
@@ -498,6 +499,7 @@ class OdeEngine final : public Engine {
   }
 
   bool quick_;
+  bool hash_space_ = false;  ///< broadphase "hash", decided once rather than by a string compare per step
   OdeSettings s_;
   EngineInfo info_;
   dWorldID world_ = nullptr;
