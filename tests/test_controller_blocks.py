@@ -111,3 +111,42 @@ def test_pd_takes_the_short_way_round():
     # 3.5 rad about +z is 2*pi - 3.5 rad about -z: the child is pulled the short way, about -z
     tau = _core._pd_torque((1, 0, 0, 0), _q(3.5, (0, 0, 1)), (0, 0, 0), (0, 0, 0), kp=1, kd=0.1, torque_limit=1e6)
     assert tau[2] == pytest.approx(2 * math.pi - 3.5)
+
+
+@pytest.mark.parametrize("angle", [1e-9, 1e-6, 1e-3, 0.02, 2 * math.asin(0.05) * (1 - 1e-12),
+                                   2 * math.asin(0.05) * (1 + 1e-12), 0.2, 1.0, 2.0, 3.0])
+def test_pd_error_angle_is_exact_at_every_size(angle):
+    # identity against a rotation by `angle`: the torque is -kp times the rotation vector, whichever way the
+    # controller evaluates 2 asin(|v|) / |v| (a series for small errors, asin beyond)
+    axis = (0.48, -0.6, 0.64)
+    tau = _core._pd_torque((1, 0, 0, 0), _q(angle, axis), (0, 0, 0), (0, 0, 0), kp=1, kd=0, torque_limit=1e6)
+    assert tau == pytest.approx(tuple(-angle * a for a in axis), rel=1e-13, abs=1e-300)
+
+
+def _rotate(q, v):
+    w, x, y, z = q
+    u = (x, y, z)
+    c = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+    c2 = (u[1] * c[2] - u[2] * c[1], u[2] * c[0] - u[0] * c[2], u[0] * c[1] - u[1] * c[0])
+    return tuple(v[i] + 2 * (w * c[i] + c2[i]) for i in range(3))
+
+
+def _mul(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+
+
+@pytest.mark.parametrize("target", [(0.08, -0.70, 0.20), (0.0, -0.75, -0.1), (0.15, -0.6, 0.3), (0.08, -0.5, 0.0)])
+def test_two_link_ik_reaches_the_target(target):
+    # straight links: the chain's forward kinematics land on the target (the first is in the leg plane, so
+    # the knee axis already is the plane normal and the IK's first rotation is the identity)
+    hip, thigh, shin = (0.08, -0.03, -0.01), (0.0, -0.4, 0.0), (0.0, -0.45, 0.0)
+    q_hip, q_knee, knee = _core._two_link_ik(hip=hip, target=target, normal=(-1.0, 0.0, 0.0), thigh=thigh,
+                                             shin=shin, knee_axis=(-1.0, 0.0, 0.0))
+    assert sum(c * c for c in q_hip) == pytest.approx(1.0, abs=1e-14)
+    assert sum(c * c for c in q_knee) == pytest.approx(1.0, abs=1e-14)
+    assert tuple(h + t for h, t in zip(hip, _rotate(q_hip, thigh))) == pytest.approx(knee, abs=1e-12)
+    end = tuple(k + s for k, s in zip(knee, _rotate(_mul(q_hip, q_knee), shin)))
+    assert end == pytest.approx(target, abs=1e-12)

@@ -15,29 +15,55 @@ double angle_between(const Vec3& a, const Vec3& b) {
   return std::acos(clampd(a.dot(b) / n, -1.0, 1.0));
 }
 
+// 2 asin(l) / l, the rotation angle per unit of |vec(q)|: the Maclaurin series of asin(l) / l for small l
+// (every joint that tracks its target; through l^12 the error is below one ulp for l < 0.05), asin beyond
+double angle_per_sine(double l) {
+  if (l < 0.05) {
+    const double x = l * l;
+    return 2.0 * (1.0 + x * (1.0 / 6 + x * (3.0 / 40 + x * (5.0 / 112 + x * (35.0 / 1152 + x * (63.0 / 2816 +
+                                                                                               x * (231.0 / 13312)))))));
+  }
+  return 2.0 * std::asin(l) / l;
+}
+
 }  // namespace
 
-Vec3 pd_torque(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, const Vec3& omega_d, const PdGains& g,
-               double strength, Quat* q_err_out) {
+Vec3 pd_torque_child(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, const Vec3& omega_d, const PdGains& g,
+                     double strength, Quat* q_err_out) {
   const Quat q_e = q_r.conjugate() * q_d;
   if (q_err_out) *q_err_out = q_e;
   const Vec3 v_e = q_e.vec();
   const double len = v_e.norm();
-  Vec3 e = Vec3::Zero();
+  Vec3 tc = g.kd * (omega_r - omega_d);
   if (len >= 1e-10) {
-    // the short way round: flip with the sign of the scalar part (sgn(0) = +1)
+    // the short way round: flip with the sign of the scalar part (sgn(0) = +1); the rotation vector of
+    // q_e is already in the child frame
     const double lambda = std::min(len, 1.0);
-    const double theta = 2.0 * std::asin(lambda);
-    e = (q_e.w() < 0.0 ? -1.0 : 1.0) * theta * v_e / lambda;
+    tc -= (g.kp * (q_e.w() < 0.0 ? -1.0 : 1.0) * angle_per_sine(lambda)) * v_e;
   }
-  Vec3 tau = -g.kp * rotate(q_r, e) - g.kd * (omega_d - omega_r);
-  tau *= strength;
-  Vec3 tc = rotate_inv(q_r, tau);
   for (int i = 0; i < 3; ++i) {
     const double lim = g.scale[i] * g.torque_limit;
-    tc[i] = clampd(g.scale[i] * tc[i], -lim, lim);
+    tc[i] = clampd(g.scale[i] * (strength * tc[i]), -lim, lim);
   }
-  return rotate(q_r, tc);
+  return tc;
+}
+
+Vec3 pd_torque(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, const Vec3& omega_d, const PdGains& g,
+               double strength, Quat* q_err_out) {
+  return rotate(q_r, pd_torque_child(q_r, q_d, rotate_inv(q_r, omega_r), rotate_inv(q_r, omega_d), g, strength,
+                                     q_err_out));
+}
+
+Quat rotation_between(const Vec3& a, const Vec3& b) {
+  // (|a||b| + a.b, a x b) is the half-angle rotation unnormalised: no acos, no sine and cosine
+  const Vec3 axis = a.cross(b);
+  const double w = std::sqrt(a.squaredNorm() * b.squaredNorm()) + a.dot(b);
+  const double n = std::sqrt(w * w + axis.squaredNorm());
+  if (!(n > 0.0) || axis.squaredNorm() == 0.0) {
+    // parallel, antiparallel or a zero vector: the angle-axis form, whose axis is then zero
+    return axis_angle(angle_between(a, b), Vec3::Zero());
+  }
+  return Quat(w / n, axis.x() / n, axis.y() / n, axis.z() / n);
 }
 
 void two_link_ik(const Vec3& hip, const Vec3& target, const Vec3& normal, const Vec3& thigh, const Vec3& shin,
@@ -54,15 +80,24 @@ void two_link_ik(const Vec3& hip, const Vec3& target, const Vec3& normal, const 
   if (knee_out) *knee_out = knee;
 
   // thigh: first turn the knee axis onto the plane normal, then swing the thigh onto hip->knee
-  const Quat q1 = axis_angle(angle_between(knee_axis, n), unit_or_zero(knee_axis.cross(n)));
+  const Quat q1 = rotation_between(knee_axis, n);
   const Vec3 thigh_now = rotate(q1, thigh);
   const Vec3 hip_to_knee = knee - hip;
-  *q_hip = axis_angle(angle_between(thigh_now, hip_to_knee), unit_or_zero(thigh_now.cross(hip_to_knee))) * q1;
+  *q_hip = rotation_between(thigh_now, hip_to_knee) * q1;
 
+  // knee: the angle between the two links, signed by the plane normal, about the knee axis
   const Vec3 knee_to_target = target - knee;
-  double gamma = angle_between(hip_to_knee, knee_to_target);
-  if (hip_to_knee.cross(knee_to_target).dot(n) < 0.0) gamma = -gamma;
-  *q_knee = axis_angle(gamma, knee_axis);
+  const Vec3 bend = hip_to_knee.cross(knee_to_target);
+  const double sine = bend.norm();
+  const double w = std::sqrt(hip_to_knee.squaredNorm() * knee_to_target.squaredNorm()) +
+                   hip_to_knee.dot(knee_to_target);
+  const double len = std::sqrt(w * w + sine * sine);
+  if (!(len > 0.0) || sine == 0.0) {
+    *q_knee = axis_angle(angle_between(hip_to_knee, knee_to_target), knee_axis);
+  } else {
+    const double s = (bend.dot(n) < 0.0 ? -sine : sine) / len;
+    *q_knee = Quat(w / len, s * knee_axis.x(), s * knee_axis.y(), s * knee_axis.z());
+  }
 }
 
 Vec3 ip_step(const Vec3& v, double h) {

@@ -25,6 +25,16 @@ inline Vec3 unit_or_zero(const Vec3& v) {
 Vec3 pd_torque(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, const Vec3& omega_d, const PdGains& gains,
                double strength, Quat* q_err_out = nullptr);
 
+/// The same law with everything in the child frame: omega_r and omega_d are given in the child frame and the
+/// scaled, clamped torque is returned there (rotate by the child's orientation for the world torque). The
+/// controller's form: two rotations fewer than going through the parent frame.
+Vec3 pd_torque_child(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, const Vec3& omega_d,
+                     const PdGains& gains, double strength, Quat* q_err_out = nullptr);
+
+/// The shortest rotation taking the direction of a onto that of b (identity when either is zero or they are
+/// parallel; for antiparallel vectors, the angle-axis form with a zero axis, as the original builds it).
+Quat rotation_between(const Vec3& a, const Vec3& b);
+
 /// Two-link IK (CONTROLLER.md 8.6), all vectors in the frame of the first link's parent.
 /// @param hip joint centre of the first link; @param target where the end of the second link should be
 /// @param normal preferred normal of the leg plane; @param thigh, shin link vectors in their own frames

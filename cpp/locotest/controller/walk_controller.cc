@@ -146,8 +146,10 @@ WalkController::WalkController(const CharacterModel& model, const ControllerSpec
     if (b != root_ && body_parent_joint_[b] < 0)
       fail("body '" + model.bodies[b].name + "' is not attached by any joint");
   // bubbling and gravity compensation walk towards the root through lower joint indices
+  joint_above_.resize(n_joints_);
   for (int j = 0; j < n_joints_; ++j) {
     const int up = body_parent_joint_[parent_[j]];
+    joint_above_[j] = parent_[j] == root_ ? -1 : up;
     if (up >= j)
       fail("joint '" + model.joints[j].name + "' comes before its parent joint; joints must be ordered parent first");
   }
@@ -256,7 +258,8 @@ WalkController::WalkController(const CharacterModel& model, const ControllerSpec
   character_frame_.assign(n_joints_, 0);
   tau_.assign(n_joints_, Vec3::Zero());
   gravity_.assign(n_joints_, Vec3::Zero());
-  joint_at_.assign(n_joints_, Vec3::Zero());
+  below_moment_.assign(n_joints_, Vec3::Zero());
+  below_mass_.assign(n_joints_, 0.0);
   s_ = initial_state();
 }
 
@@ -350,17 +353,7 @@ void WalkController::set_trace(WalkControllerTrace* trace) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// geometry helpers
-
-Vec3 WalkController::joint_position_from_parent(const BodyState* bodies, int j) const {
-  const BodyState& p = bodies[parent_[j]];
-  return p.position + rotate(p.orientation, anchor_parent_[j]);
-}
-
-Vec3 WalkController::joint_position_from_child(const BodyState* bodies, int j) const {
-  const BodyState& c = bodies[child_[j]];
-  return c.position + rotate(c.orientation, anchor_child_[j]);
-}
+// state the controller reads
 
 // 1.4: character frame, whole-body COM, d and v
 void WalkController::refresh(const BodyState* bodies) {
@@ -678,19 +671,22 @@ void WalkController::evaluate_targets() {
   root_strength_ = 1.0;
   bool swing_hip_has_trajectory = false;
   const Knot* knots = knots_.data();
+  const ReverseOn reversed_by = st == 0 ? ReverseOn::kLeft : ReverseOn::kRight;
   for (Trajectory& tr : trajectories_) {
     // the target is a pure function of the components' angles: when none changed since the last step,
     // the last product is the answer, bit for bit
     bool same = tr.has_last_target;
-    for (int c = tr.first; c < tr.first + tr.n; ++c) {
-      Component& comp = components_[size_t(c)];
+    Component* comps = components_.data() + tr.first;
+    const double* offsets = offsets_.data() + tr.first;
+    const int n = tr.n;
+    for (int i = 0; i < n; ++i) {
+      Component& comp = comps[i];
       double scale = 1.0;
       if (!comp.d_scale.empty()) scale *= linear_interp(knots + comp.d_scale.first, comp.d_scale.n, d.z());
       if (!comp.v_scale.empty()) scale *= linear_interp(knots + comp.v_scale.first, comp.v_scale.n, v.z());
-      double theta = offsets_[size_t(c)];
+      double theta = offsets[i];
       if (!comp.base.empty()) theta += catmull_rom(knots + comp.base.first, comp.base.n, phase) * scale;
-      if ((st == 0 && comp.reverse_on == ReverseOn::kLeft) || (st == 1 && comp.reverse_on == ReverseOn::kRight))
-        theta = -theta;
+      if (comp.reverse_on == reversed_by) theta = -theta;
       if (comp.has_feedback) {
         const LinearFeedback& f = comp.feedback;
         theta += f.cd * clampd(d.dot(f.projection_axis), f.d_min, f.d_max) +
@@ -706,8 +702,8 @@ void WalkController::evaluate_targets() {
       }
     }
     if (!same) {
-      Quat q = Quat::Identity();
-      for (int c = tr.first; c < tr.first + tr.n; ++c) q = components_[size_t(c)].last_rotation * q;
+      Quat q = n > 0 ? comps[0].last_rotation : Quat::Identity();
+      for (int i = 1; i < n; ++i) q = comps[i].last_rotation * q;
       tr.last_target = q;
       tr.has_last_target = true;
     }
@@ -769,7 +765,9 @@ void WalkController::swing_leg_ik(const BodyState* bodies) {
   const Vec3 p = rotate_inv(pelvis.orientation, now - pelvis.position);
   const Vec3 u_hip = pelvis.velocity + pelvis.angular_velocity.cross(rotate(pelvis.orientation, hip_anchor));
   const Vec3 p_future = rotate_inv(pelvis.orientation, future - kLookAhead * u_hip - pelvis.position);
-  const Vec3 normal = rotate(yaw_quat(s_.leg_plane_angle), kDefaultLegPlaneNormal);
+  const Vec3& normal = leg_plane_normal_.get(s_.leg_plane_angle, [](double a) {
+    return rotate(yaw_quat(a), kDefaultLegPlaneNormal);
+  });
   const Vec3 thigh = anchor_parent_[knee] - anchor_child_[hip];
   const Vec3 shin = anchor_parent_[ankle] - anchor_child_[knee];
 
@@ -888,8 +886,11 @@ void WalkController::root_control(const BodyState* bodies) {
   const int st = s_.stance;
   const int stance_hip = hip_[st], swing_hip = hip_[1 - st];
   const BodyState& pelvis = bodies[root_];
-  const Quat target = yaw_quat(s_.desired_heading) * root_target_;
-  const Vec3 root_pd = pd_torque(pelvis.orientation, target, pelvis.angular_velocity, Vec3::Zero(), root_gains_, 1.0);
+  const Quat target = desired_heading_q_.get(s_.desired_heading, yaw_quat) * root_target_;
+  const Vec3 root_pd =
+      rotate(pelvis.orientation, pd_torque_child(pelvis.orientation, target,
+                                                 rotate_inv(pelvis.orientation, pelvis.angular_velocity),
+                                                 Vec3::Zero(), root_gains_, 1.0));
   const Vec3 root = root_pd + root_feedforward_;
   double strength = clampd(root_strength_, 0.0, 1.0);
   if (weight_ratio_ < 0) strength = 0.0;
@@ -942,40 +943,36 @@ void WalkController::root_control(const BodyState* bodies) {
   }
 }
 
-void WalkController::compute(const BodyState* bodies, const Contact* contacts, int n_contacts, Vec3* torques_out) {
+// 7: PD torque of every joint, world frame. The law runs in the child frame (CONTROLLER.md 7.2 clamps there):
+// q_p q_r = q_c, so the parent-frame velocities and torque need never be formed
+void WalkController::pd_torques(const BodyState* bodies) {
   const int st = s_.stance;
-  behaviour_step(bodies);
-  refresh(bodies);
-  read_contacts(bodies, contacts, n_contacts);
-  evaluate_targets();
-  swing_leg_ik(bodies);
-
-  // 7: PD torque of every joint, world frame
+  const int swing_hip = hip_[1 - st], swing_knee = knee_[1 - st];
   const Quat& h = s_.heading_frame;
   for (int j = 0; j < n_joints_; ++j) {
     const BodyState& p = bodies[parent_[j]];
     const BodyState& c = bodies[child_[j]];
     const Quat q_r = p.orientation.conjugate() * c.orientation;
     Quat q_d;
-    Vec3 omega_r, omega_d;
+    Vec3 omega_r, omega_d = Vec3::Zero();
     if (character_frame_[j]) {
       q_d = p.orientation.conjugate() * h * q_target_[j];
-      omega_r = rotate_inv(p.orientation, c.angular_velocity);
-      omega_d = Vec3::Zero();
+      omega_r = rotate_inv(c.orientation, c.angular_velocity);
     } else {
       q_d = q_target_[j];
-      omega_r = rotate_inv(p.orientation, c.angular_velocity - p.angular_velocity);
-      omega_d = omega_d_[j];
+      omega_r = rotate_inv(c.orientation, c.angular_velocity - p.angular_velocity);
+      if (j == swing_hip || j == swing_knee) omega_d = rotate_inv(q_r, omega_d_[j]);  // zero for every other joint
     }
     Quat q_err;
-    tau_[j] = rotate(p.orientation, pd_torque(q_r, q_d, omega_r, omega_d, gains_[j], s_.strength[j], &q_err));
+    tau_[j] = rotate(c.orientation, pd_torque_child(q_r, q_d, omega_r, omega_d, gains_[j], s_.strength[j], &q_err));
     if (trace_) {
       PdTrace& t = trace_->pd[j];
       t.character_frame = character_frame_[j];
       t.q_r = q_r;
       t.q_d = q_d;
-      t.omega_r = omega_r;
-      t.omega_d = omega_d;
+      t.omega_r = character_frame_[j] ? rotate_inv(p.orientation, c.angular_velocity)
+                                      : rotate_inv(p.orientation, c.angular_velocity - p.angular_velocity);
+      t.omega_d = character_frame_[j] ? Vec3::Zero() : omega_d_[j];
       t.q_err = q_err;
       t.kp = gains_[j].kp;
       t.kd = gains_[j].kd;
@@ -985,36 +982,82 @@ void WalkController::compute(const BodyState* bodies, const Contact* contacts, i
       trace_->pd_torque[j] = tau_[j];
     }
   }
+}
 
-  // 9.1: bubbling, except through the stance hip and stance knee
-  const int stance_hip = hip_[st], stance_knee = knee_[st], stance_ankle = ankle_[st];
+// 9.1: bubbling, except through the stance hip and stance knee
+void WalkController::bubble_torques() {
+  const int st = s_.stance;
+  const int stance_hip = hip_[st], stance_knee = knee_[st];
   for (int j = n_joints_ - 1; j >= 0; --j) {
-    if (j == stance_hip || j == stance_knee) continue;
-    if (parent_[j] == root_) continue;
-    tau_[body_parent_joint_[parent_[j]]] += tau_[j];
+    if (j == stance_hip || j == stance_knee || joint_above_[j] < 0) continue;
+    tau_[joint_above_[j]] += tau_[j];
   }
   if (trace_) trace_->after_bubbling = tau_;
+}
 
-  // 9.2: gravity compensation of every body below a non-stance-leg joint (Q10: the stance toes count)
+// 9.2: gravity compensation of every body below a non-stance-leg joint (Q10: the stance toes count). A joint
+// carries sum_b (p_b - joint) x m_b g over the bodies below it = (sum_b m_b p_b - M joint) x g: the sums
+// gather from the leaves up (joints are ordered parents first), then one cross product per joint
+void WalkController::gravity_compensation(const BodyState* bodies) {
+  const int st = s_.stance;
+  const int stance_hip = hip_[st], stance_knee = knee_[st], stance_ankle = ankle_[st];
+  Vec3* moment = below_moment_.data();
+  double* mass = below_mass_.data();
   for (int j = 0; j < n_joints_; ++j) {
-    gravity_[j] = Vec3::Zero();
-    joint_at_[j] = joint_position_from_parent(bodies, j);  // each joint's position once, not once per body below it
-  }
-  for (int j = 0; j < n_joints_; ++j) {
-    if (j == stance_hip || j == stance_knee || j == stance_ankle) continue;
     const int b = child_[j];
-    const Vec3 force(0.0, mass_[b] * kGravity, 0.0);
-    const Vec3& at = bodies[b].position;
-    for (int k = j;;) {
-      gravity_[k] -= (at - joint_at_[k]).cross(force);
-      if (parent_[k] == root_) break;
-      k = body_parent_joint_[parent_[k]];
+    if (j == stance_hip || j == stance_knee || j == stance_ankle) {
+      moment[j].setZero();
+      mass[j] = 0.0;
+    } else {
+      moment[j] = mass_[b] * bodies[b].position;
+      mass[j] = mass_[b];
     }
   }
-  for (int j = 0; j < n_joints_; ++j) tau_[j] += gravity_[j];
+  for (int j = n_joints_ - 1; j >= 0; --j) {
+    const int k = joint_above_[j];
+    if (k < 0) continue;
+    moment[k] += moment[j];
+    mass[k] += mass[j];
+  }
+  for (int j = 0; j < n_joints_; ++j) {
+    const Vec3 r = moment[j] - mass[j] * joint_position_from_parent(bodies, j);
+    const Vec3 g(r.z() * kGravity, 0.0, -r.x() * kGravity);  // -(r x (0, g, 0))
+    gravity_[j] = g;
+    tau_[j] += g;
+  }
   if (trace_) {
     trace_->gravity_terms = gravity_;
     trace_->after_gravity = tau_;
+  }
+}
+
+// 11: rate limit against the torques applied last step
+void WalkController::rate_limit(Vec3* torques_out) {
+  Vec3* applied = s_.applied.data();
+  const Vec3* tau = tau_.data();
+  for (int j = 0; j < n_joints_; ++j) {
+    if (s_.has_applied) {
+      const Vec3 change = tau[j] - applied[j];
+      for (int a = 0; a < 3; ++a) applied[j][a] += clampd(change[a], -kRateLimit, kRateLimit);
+    } else {
+      applied[j] = tau[j];
+    }
+    torques_out[j] = applied[j];
+  }
+  s_.has_applied = true;
+  if (trace_) trace_->applied = s_.applied;
+}
+
+void WalkController::compute(const BodyState* bodies, const Contact* contacts, int n_contacts, Vec3* torques_out) {
+  behaviour_step(bodies);
+  refresh(bodies);
+  read_contacts(bodies, contacts, n_contacts);
+  evaluate_targets();
+  swing_leg_ik(bodies);
+  pd_torques(bodies);
+  bubble_torques();
+  gravity_compensation(bodies);
+  if (trace_) {
     for (int j = 0; j < n_joints_; ++j) trace_->virtual_force_added[j] = Vec3::Zero();
     trace_->virtual_force_applied = has_contacts_;
   }
@@ -1034,15 +1077,7 @@ void WalkController::compute(const BodyState* bodies, const Contact* contacts, i
     trace_->has_previous_applied = s_.has_applied;
   }
 
-  // 11: rate limit against the torques applied last step
-  for (int j = 0; j < n_joints_; ++j) {
-    Vec3 out = tau_[j];
-    if (s_.has_applied) out = s_.applied[j] + clamp_each(tau_[j] - s_.applied[j], kRateLimit);
-    s_.applied[j] = out;
-    torques_out[j] = out;
-  }
-  s_.has_applied = true;
-  if (trace_) trace_->applied = s_.applied;
+  rate_limit(torques_out);
 }
 
 void WalkController::post_step(const BodyState* bodies, const Contact* contacts, int n_contacts, double dt) {

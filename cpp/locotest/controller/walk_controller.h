@@ -8,8 +8,9 @@
 #pragma once
 
 #include <array>
-#include <string>
 #include <cstdint>
+#include <cstring>
+#include <string>
 #include <vector>
 
 #include "locotest/controller/controller_spec.h"
@@ -156,6 +157,24 @@ class WalkController {
     Quat last_rotation = Quat::Identity();
     bool has_last = false;
   };
+  // the last value of a pure function of one angle (most steps ask for the same one again)
+  template <typename T>
+  struct AngleMemo {
+    template <typename F>
+    const T& get(double a, F f) {
+      uint64_t bits;
+      std::memcpy(&bits, &a, sizeof bits);
+      if (!valid || bits != last_bits) {
+        value = f(a);
+        last_bits = bits;
+        valid = true;
+      }
+      return value;
+    }
+    uint64_t last_bits = 0;
+    bool valid = false;
+    T value{};
+  };
   struct Trajectory {
     int joint[2];  // per stance: joint index, or -1 for the root
     TargetFrame frame;
@@ -184,12 +203,22 @@ class WalkController {
   void read_contacts(const BodyState* bodies, const Contact* contacts, int n);
   void evaluate_targets();
   void swing_leg_ik(const BodyState* bodies);
+  void pd_torques(const BodyState* bodies);
+  void bubble_torques();
+  void gravity_compensation(const BodyState* bodies);
+  void rate_limit(Vec3* torques_out);
   Vec3 swing_target(double t, const Vec3& com) const;
   void virtual_force(const BodyState* bodies);
   Vec3 ankle_filter(const BodyState* bodies, const Vec3& tau) const;
   void root_control(const BodyState* bodies);
-  Vec3 joint_position_from_parent(const BodyState* bodies, int j) const;
-  Vec3 joint_position_from_child(const BodyState* bodies, int j) const;
+  Vec3 joint_position_from_parent(const BodyState* bodies, int j) const {
+    const BodyState& p = bodies[parent_[j]];
+    return p.position + rotate(p.orientation, anchor_parent_[j]);
+  }
+  Vec3 joint_position_from_child(const BodyState* bodies, int j) const {
+    const BodyState& c = bodies[child_[j]];
+    return c.position + rotate(c.orientation, anchor_child_[j]);
+  }
 
   // character data, resolved once
   int n_bodies_ = 0, n_joints_ = 0, root_ = 0;
@@ -197,6 +226,7 @@ class WalkController {
   std::vector<double> mass_;
   double total_mass_ = 0.0;
   std::vector<int> parent_, child_, body_parent_joint_;
+  std::vector<int> joint_above_;  // per joint: the joint of its parent body, -1 when the parent is the root
   std::vector<Vec3> anchor_parent_, anchor_child_;
   std::vector<int> foot_side_;  // per body: 0 left foot or its toes, 1 right, -1 other
   int hip_[2], knee_[2], ankle_[2], thigh_[2], shin_[2], foot_[2];
@@ -225,7 +255,10 @@ class WalkController {
   std::vector<Quat> q_target_;
   std::vector<Vec3> omega_d_;
   std::vector<char> character_frame_;
-  std::vector<Vec3> tau_, gravity_, joint_at_;
+  std::vector<Vec3> tau_, gravity_, below_moment_;
+  std::vector<double> below_mass_;
+  AngleMemo<Vec3> leg_plane_normal_;
+  AngleMemo<Quat> desired_heading_q_;
   Quat root_target_ = Quat::Identity();
   double root_strength_ = 1.0;
   double panic_height_ = 0.0;
