@@ -51,8 +51,8 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
     """Rows for one engine: for every (characters, threads), our step and the bare engine's (seconds).
 
     All the worlds are built first and then timed in turns, one slice each per round, for `repeats`
-    rounds: drift on a shared machine then hits every row alike, and each ratio (ours / bare, n / (n x 1),
-    the threaded speed-up) is the median of ratios within a round."""
+    rounds (ours and bare in alternating order): drift on a shared machine then hits every row alike, and
+    each ratio (ours / bare, n / (n x 1), the threaded speed-up) is the median of ratios within a round."""
     worlds = {}
     for n in counts:
         per = steps_per_slice(n, steps)
@@ -72,10 +72,15 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
             bare.step(warmup)
             worlds[n, t] = (ours, bare, per)
     times = {key: ([], []) for key in worlds}
-    for _ in range(repeats):
+    for r in range(repeats):
         for key, (ours, bare, per) in worlds.items():
-            times[key][0].append(_time(ours, per))
-            times[key][1].append(_time(bare, per))
+            # which of the pair goes first alternates, so that neither is always timed just after the other
+            if r % 2 == 0:
+                times[key][0].append(_time(ours, per))
+                times[key][1].append(_time(bare, per))
+            else:
+                times[key][1].append(_time(bare, per))
+                times[key][0].append(_time(ours, per))
     rows = []
     for (n, t), (ours, bare, per) in worlds.items():
         to, tb = np.array(times[n, t][0]), np.array(times[n, t][1])
