@@ -5,10 +5,20 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 DEBS="g++ pkg-config libode-dev libbullet-dev libeigen3-dev nlohmann-json3-dev"
+PY=${PYTHON:-python3}
 missing=""
 for p in $DEBS; do
   dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"
 done
+# a Python that can make a virtual environment: Debian ships venv and ensurepip apart from python3
+if ! command -v "$PY" >/dev/null 2>&1; then
+  missing="$missing python3 python3-venv python3-dev"
+else
+  "$PY" -c "import venv, ensurepip" >/dev/null 2>&1 || missing="$missing python3-venv"
+  # the extension builds against Python.h, which Debian ships in python3-dev
+  "$PY" -c "import os, sys, sysconfig; sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()['include'], 'Python.h')))" \
+    || missing="$missing python3-dev"
+fi
 if [ -n "$missing" ]; then
   echo "locotest: installing Debian packages:$missing"
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
@@ -16,7 +26,6 @@ if [ -n "$missing" ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq $missing
 fi
 
-PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   echo "locotest: creating .venv"
   "$PY" -m venv .venv

@@ -337,41 +337,23 @@ void World::raise_failures() {
   throw SimulationDiverged(poisoned_);
 }
 
-void World::one_step(bool pooled) {
-  if (layout_.shared) {
-    ++steps_;
-    time_ = double(steps_) * dt_;
-    try {
-      for (CharacterSlot& s : chars_) control(s);
-      engines_.front()->step(dt_);
-      for (size_t i = 0; i < chars_.size(); ++i) after_step(chars_[i], int(i), steps_);
-    } catch (const std::exception& e) {
-      poisoned_ = e.what();
-      throw;
-    }
-    for (CharacterSlot& s : chars_)
-      if (!s.error.empty()) s.failed_at = steps_;
-    raise_failures();
-    return;
+void World::shared_step() {
+  ++steps_;
+  time_ = double(steps_) * dt_;
+  try {
+    for (CharacterSlot& s : chars_) control(s);
+    engines_.front()->step(dt_);
+    for (size_t i = 0; i < chars_.size(); ++i) after_step(chars_[i], int(i), steps_);
+  } catch (const std::exception& e) {
+    poisoned_ = e.what();
+    throw;
   }
-  advance(1, pooled, false);
+  for (CharacterSlot& s : chars_)
+    if (!s.error.empty()) s.failed_at = steps_;
+  raise_failures();
 }
 
-long World::advance(long m, bool pooled, bool stop_on_fall) {
-  if (m <= 0) return 0;
-  auto any_fallen = [this] {
-    for (const CharacterSlot& s : chars_)
-      if (s.fall_time >= 0) return true;
-    return false;
-  };
-  if (layout_.shared || (stop_on_fall && chars_.size() > 1)) {
-    // lockstep: the world must stop at the very step the first character falls
-    for (long k = 0; k < m; ++k) {
-      one_step(pooled);
-      if (stop_on_fall && any_fallen()) return k + 1;
-    }
-    return m;
-  }
+long World::advance_block(long m, bool pooled, bool stop_on_fall) {
   block_first_ = steps_;
   block_length_ = m;
   block_stop_on_fall_ = stop_on_fall;
@@ -387,24 +369,47 @@ long World::advance(long m, bool pooled, bool stop_on_fall) {
   return taken;
 }
 
-void World::step(long n, const std::function<void()>& interrupt, long every) {
-  check_usable();
-  if (n < 0) throw std::invalid_argument("step count must be >= 0, got " + std::to_string(n));
+long World::advance(long m, bool pooled, bool stop_on_fall) {
+  if (m <= 0) return 0;
+  if (!layout_.shared && !(stop_on_fall && chars_.size() > 1)) return advance_block(m, pooled, stop_on_fall);
+  // lockstep: a shared world has one engine step for all, and with several characters the world must stop
+  // at the very step the first of them falls
+  for (long k = 0; k < m; ++k) {
+    if (layout_.shared)
+      shared_step();
+    else
+      advance_block(1, pooled, false);
+    if (stop_on_fall)
+      for (const CharacterSlot& s : chars_)
+        if (s.fall_time >= 0) return k + 1;
+  }
+  return m;
+}
+
+long World::advance_in_blocks(long n, bool pooled, bool stop_on_fall, const std::function<void()>& interrupt,
+                              long every) {
   reserve_recordings(n);
   const long block = every > 0 ? every : std::max(1L, n);
   for (long done = 0; done < n;) {
     const long m = std::min(block, n - done);
-    advance(m, /*pooled=*/true, /*stop_on_fall=*/false);
-    done += m;
+    const long taken = advance(m, pooled, stop_on_fall);
+    done += taken;
+    if (taken < m) return done;
     if (interrupt && every > 0) interrupt();
   }
+  return n;
+}
+
+void World::step(long n, const std::function<void()>& interrupt, long every) {
+  check_usable();
+  if (n < 0) throw std::invalid_argument("step count must be >= 0, got " + std::to_string(n));
+  advance_in_blocks(n, /*pooled=*/true, /*stop_on_fall=*/false, interrupt, every);
 }
 
 void World::step_on_this_thread(long n) {
   check_usable();
   if (n < 0) throw std::invalid_argument("step count must be >= 0, got " + std::to_string(n));
-  reserve_recordings(n);
-  advance(n, /*pooled=*/false, /*stop_on_fall=*/false);
+  advance_in_blocks(n, /*pooled=*/false, /*stop_on_fall=*/false, {}, 0);
 }
 
 void step_worlds(const std::vector<World*>& worlds, long n, int threads) {
@@ -434,17 +439,7 @@ void step_worlds(const std::vector<World*>& worlds, long n, int threads) {
 long World::run(double seconds, bool stop_on_fall, const std::function<void()>& interrupt, long every) {
   check_usable();
   if (!std::isfinite(seconds) || seconds < 0) throw std::invalid_argument("run: seconds must be >= 0");
-  const long n = std::lround(seconds / dt_);
-  reserve_recordings(n);
-  const long block = every > 0 ? every : std::max(1L, n);
-  for (long done = 0; done < n;) {
-    const long m = std::min(block, n - done);
-    const long taken = advance(m, /*pooled=*/true, stop_on_fall);
-    done += taken;
-    if (taken < m) return done;
-    if (interrupt && every > 0) interrupt();
-  }
-  return n;
+  return advance_in_blocks(std::lround(seconds / dt_), /*pooled=*/true, stop_on_fall, interrupt, every);
 }
 
 void World::reserve_recordings(long steps) {

@@ -162,12 +162,16 @@ class World {
   double fall_height = 0.35;    ///< a root CM below this height (m) is a fall
 
  private:
-  void one_step(bool pooled = true);
-  /// Steps every character m steps. Characters in engine worlds of their own do not interact, so each
-  /// takes its m steps in a row (its data stays in cache; threads need no barrier per step); the result
-  /// is bit-identical to stepping them in lockstep. Shared worlds step in lockstep.
-  /// With stop_on_fall, stops after the step at which a character has fallen. @returns steps taken
+  /// One step of a shared engine world: every controller, one engine step, every character's bookkeeping.
+  void shared_step();
+  /// Characters in engine worlds of their own take m steps each in a row (their data stays in cache; threads
+  /// need no barrier per step); bit-identical to lockstep. @returns steps taken (fewer only at a fall)
+  long advance_block(long m, bool pooled, bool stop_on_fall);
+  /// m steps of the world: blocks where characters cannot interact, lockstep in a shared world and when
+  /// stop_on_fall must stop several characters at the very step of the first fall. @returns steps taken
   long advance(long m, bool pooled, bool stop_on_fall);
+  /// n steps in blocks of `every` (interrupt after each), recordings reserved first. @returns steps taken
+  long advance_in_blocks(long n, bool pooled, bool stop_on_fall, const std::function<void()>& interrupt, long every);
   /// Character i's steps first+1 .. first+m; stops at its first failure.
   void advance_character(int i, long first, long m);
   /// Throws the failure of the earliest step (ties: the first character), if any, and poisons the world.

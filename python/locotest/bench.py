@@ -75,12 +75,9 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
     for r in range(repeats):
         for key, (ours, bare, per) in worlds.items():
             # which of the pair goes first alternates, so that neither is always timed just after the other
-            if r % 2 == 0:
-                times[key][0].append(_time(ours, per))
-                times[key][1].append(_time(bare, per))
-            else:
-                times[key][1].append(_time(bare, per))
-                times[key][0].append(_time(ours, per))
+            pair = ((ours, times[key][0]), (bare, times[key][1]))
+            for w, out in (pair if r % 2 == 0 else pair[::-1]):
+                out.append(_time(w, per))
     rows = []
     for (n, t), (ours, bare, per) in worlds.items():
         to, tb = np.array(times[n, t][0]), np.array(times[n, t][1])

@@ -125,7 +125,7 @@ WalkController::WalkController(const CharacterModel& model, const ControllerSpec
     mass_[b] = model.bodies[b].mass;
     total_mass_ += mass_[b];
   }
-  body_parent_joint_.assign(n_bodies_, -1);
+  std::vector<int> body_parent_joint(size_t(n_bodies_), -1);  // per body: the joint it is the child of
   parent_.resize(n_joints_);
   child_.resize(n_joints_);
   anchor_parent_.resize(n_joints_);
@@ -134,21 +134,21 @@ WalkController::WalkController(const CharacterModel& model, const ControllerSpec
     const Joint& jt = model.joints[j];
     if (jt.parent < 0 || jt.parent >= n_bodies_ || jt.child < 0 || jt.child >= n_bodies_)
       fail("joint '" + jt.name + "' has a body index out of range");
-    if (jt.child == root_ || body_parent_joint_[jt.child] >= 0)
+    if (jt.child == root_ || body_parent_joint[jt.child] >= 0)
       fail("body '" + model.bodies[jt.child].name + "' is the child of more than one joint (or the root)");
     parent_[j] = jt.parent;
     child_[j] = jt.child;
     anchor_parent_[j] = jt.anchor_parent;
     anchor_child_[j] = jt.anchor_child;
-    body_parent_joint_[jt.child] = j;
+    body_parent_joint[jt.child] = j;
   }
   for (int b = 0; b < n_bodies_; ++b)
-    if (b != root_ && body_parent_joint_[b] < 0)
+    if (b != root_ && body_parent_joint[b] < 0)
       fail("body '" + model.bodies[b].name + "' is not attached by any joint");
   // bubbling and gravity compensation walk towards the root through lower joint indices
   joint_above_.resize(n_joints_);
   for (int j = 0; j < n_joints_; ++j) {
-    const int up = body_parent_joint_[parent_[j]];
+    const int up = body_parent_joint[parent_[j]];
     joint_above_[j] = parent_[j] == root_ ? -1 : up;
     if (up >= j)
       fail("joint '" + model.joints[j].name + "' comes before its parent joint; joints must be ordered parent first");
@@ -187,7 +187,7 @@ WalkController::WalkController(const CharacterModel& model, const ControllerSpec
   // a foot is the ankle's child or any body below it (the toes), 3.7
   foot_side_.assign(n_bodies_, -1);
   for (int b = 0; b < n_bodies_; ++b)
-    for (int walk = b; walk != root_; walk = parent_[body_parent_joint_[walk]]) {
+    for (int walk = b; walk != root_; walk = parent_[body_parent_joint[walk]]) {
       if (walk == foot_[0]) foot_side_[b] = 0;
       if (walk == foot_[1]) foot_side_[b] = 1;
       if (foot_side_[b] >= 0) break;

@@ -225,7 +225,7 @@ class WalkController {
   std::string style_name_;
   std::vector<double> mass_;
   double total_mass_ = 0.0;
-  std::vector<int> parent_, child_, body_parent_joint_;
+  std::vector<int> parent_, child_;
   std::vector<int> joint_above_;  // per joint: the joint of its parent body, -1 when the parent is the root
   std::vector<Vec3> anchor_parent_, anchor_child_;
   std::vector<int> foot_side_;  // per body: 0 left foot or its toes, 1 right, -1 other
