@@ -153,6 +153,43 @@ void expose_controller(py::module_& m) {
       py::arg("q_r"), py::arg("q_d"), py::arg("omega_r"), py::arg("omega_d"), py::arg("kp"), py::arg("kd"),
       py::arg("torque_limit"), py::arg("scale") = V3{1, 1, 1}, py::arg("strength") = 1.0,
       "Joint torque in the parent frame (joint convention).");
+  m.def(
+      "_pd_batch",
+      [](const std::vector<Q4>& parent, const std::vector<Q4>& child, const std::vector<Q4>& q_d,
+         const std::vector<V3>& omega_world, const std::vector<V3>& omega_d_child, const std::vector<double>& kp,
+         const std::vector<double>& kd, const std::vector<double>& torque_limit, const std::vector<V3>& scale,
+         const std::vector<double>& strength) {
+        const size_t n = parent.size();
+        for (size_t k : {child.size(), q_d.size(), omega_world.size(), omega_d_child.size(), kp.size(), kd.size(),
+                         torque_limit.size(), scale.size(), strength.size()})
+          if (k != n) throw std::invalid_argument("_pd_batch: every argument needs one entry per joint");
+        std::vector<PdGains> gains(n);
+        for (size_t j = 0; j < n; ++j) gains[j] = PdGains{kp[j], kd[j], torque_limit[j], to_vec(scale[j])};
+        JointBatch batch(gains, std::vector<Vec3>(n, Vec3::Zero()));
+        for (size_t j = 0; j < n; ++j) {
+          JointPair& b = batch.pair(int(j));
+          const int l = int(j & 1);
+          const Quat qp = to_quat(parent[j]), qc = to_quat(child[j]), qd = to_quat(q_d[j]);
+          b.pw[l] = qp.w(), b.px[l] = qp.x(), b.py[l] = qp.y(), b.pz[l] = qp.z();
+          b.cw[l] = qc.w(), b.cx[l] = qc.x(), b.cy[l] = qc.y(), b.cz[l] = qc.z();
+          b.dw[l] = qd.w(), b.dx[l] = qd.x(), b.dy[l] = qd.y(), b.dz[l] = qd.z();
+          b.ox[l] = omega_world[j][0], b.oy[l] = omega_world[j][1], b.oz[l] = omega_world[j][2];
+          b.odx[l] = omega_d_child[j][0], b.ody[l] = omega_d_child[j][1], b.odz[l] = omega_d_child[j][2];
+          b.strength[l] = strength[j];
+        }
+        batch.pd();
+        std::vector<V3> out(n);
+        for (size_t j = 0; j < n; ++j) {
+          const JointPair& b = batch.pair(int(j));
+          const int l = int(j & 1);
+          out[j] = V3{b.tx[l], b.ty[l], b.tz[l]};
+        }
+        return out;
+      },
+      py::arg("parent"), py::arg("child"), py::arg("q_d"), py::arg("omega_world"), py::arg("omega_d_child"),
+      py::arg("kp"), py::arg("kd"), py::arg("torque_limit"), py::arg("scale"), py::arg("strength"),
+      "The controller's batched PD law over joints: world torques from world orientations (wxyz), the desired\n"
+      "child-in-parent rotation, the world relative angular velocity and the desired one in the child frame.");
 
   // controller files
   m.def("_load_controller", [](const std::string& path) { return summary(load_controller(path)); }, py::arg("path"));

@@ -2,6 +2,7 @@
 which the original's own routines reproduce to the printed digits."""
 import math
 
+import numpy as np
 import pytest
 
 from locotest import _core
@@ -150,3 +151,45 @@ def test_two_link_ik_reaches_the_target(target):
     assert tuple(h + t for h, t in zip(hip, _rotate(q_hip, thigh))) == pytest.approx(knee, abs=1e-12)
     end = tuple(k + s for k, s in zip(knee, _rotate(_mul(q_hip, q_knee), shin)))
     assert end == pytest.approx(target, abs=1e-12)
+
+
+def _conj(q):
+    return (q[0], -q[1], -q[2], -q[3])
+
+
+def _unit_quat(rng):
+    q = rng.normal(size=4)
+    return tuple(q / np.linalg.norm(q))
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 16])
+def test_batched_pd_law_is_the_joint_law(n):
+    # the controller runs the PD law on joints in SSE2 pairs: each joint must get what the one-joint law gives
+    # (parent-frame law, rotated to the world), at error sizes on both sides of the series/asin switch, with
+    # clamping, strengths, desired velocities and an odd joint left alone in its pair
+    rng = np.random.default_rng(n)
+    parent, child, q_d, omega, omega_d, kp, kd, limit, scale, strength = ([] for _ in range(10))
+    for j in range(n):
+        qp = _unit_quat(rng)
+        angle = [1e-12, 1e-4, 0.05, 0.0999, 0.1001, 0.5, 2.0, 3.1][j % 8]
+        axis = rng.normal(size=3)
+        q_r = _q(angle, tuple(axis / np.linalg.norm(axis)))
+        parent.append(qp)
+        child.append(_mul(qp, q_r))
+        q_d.append(_unit_quat(rng) if j % 3 else (1.0, 0.0, 0.0, 0.0))
+        omega.append(tuple(rng.normal(size=3)))
+        omega_d.append(tuple(rng.normal(size=3)) if j % 2 else (0.0, 0.0, 0.0))
+        kp.append(float(rng.uniform(10, 500)))
+        kd.append(float(rng.uniform(1, 50)))
+        limit.append(float(rng.choice([5.0, 1e4])))
+        scale.append(tuple(rng.uniform(0.2, 1.0, size=3)))
+        strength.append(float(rng.uniform(0, 1)))
+    batched = _core._pd_batch(parent, child, q_d, omega, omega_d, kp, kd, limit, scale, strength)
+    for j in range(n):
+        q_r = _mul(_conj(parent[j]), child[j])
+        omega_r_parent = _rotate(_conj(parent[j]), omega[j])
+        omega_d_parent = _rotate(q_r, omega_d[j])
+        tau_parent = _core._pd_torque(q_r, q_d[j], omega_r_parent, omega_d_parent, kp=kp[j], kd=kd[j],
+                                      torque_limit=limit[j], scale=scale[j], strength=strength[j])
+        expected = _rotate(parent[j], tau_parent)
+        assert batched[j] == pytest.approx(expected, rel=1e-10, abs=1e-9 * (1 + max(map(abs, expected))))

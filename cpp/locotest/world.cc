@@ -175,6 +175,7 @@ void World::set_state(int c, const std::vector<BodyState>& bodies) {
   if (bodies.size() != s.model.bodies.size()) throw std::invalid_argument("expected one state per body");
   s.engine->set_bodies(s.engine_id, bodies.data());
   s.engine->read_bodies(s.engine_id, s.state.data());
+  s.state_seen = false;
 }
 
 void World::push(int c, int body, const Vec3& force, const Vec3& torque, double duration) {
@@ -238,7 +239,7 @@ void World::control(CharacterSlot& s) {
       std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
     }
   } else if (s.controller) {
-    s.controller->compute(s.state.data(), prev.data(), int(prev.size()), s.torques.data());
+    s.controller->compute(s.state.data(), prev.data(), int(prev.size()), s.torques.data(), s.state_seen);
   } else {
     std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
   }
@@ -271,6 +272,7 @@ void World::control(CharacterSlot& s) {
 void World::after_step(CharacterSlot& s, int index, long step) {
   const double t = double(step) * dt_;  // the time at the end of this step
   s.engine->read_bodies(s.engine_id, s.state.data());
+  s.state_seen = false;
   for (size_t b = 0; b < s.state.size(); ++b) {
     const BodyState& st = s.state[b];
     const bool finite = st.position.allFinite() && st.orientation.coeffs().allFinite() && st.velocity.allFinite() &&
@@ -285,7 +287,10 @@ void World::after_step(CharacterSlot& s, int index, long step) {
     }
   }
   const std::vector<Contact>& now = s.engine->contacts(s.engine_id);
-  if (s.controller) s.controller->post_step(s.state.data(), now.data(), int(now.size()), dt_);
+  if (s.controller) {
+    s.controller->post_step(s.state.data(), now.data(), int(now.size()), dt_);
+    s.state_seen = true;
+  }
   if (s.fall_time < 0) {
     bool fell = s.state[s.model.root].position.y() < fall_height;
     for (const Contact& ct : now)

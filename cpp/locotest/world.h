@@ -59,6 +59,7 @@ struct CharacterSlot {
   long failed_at = 0;           // the step (world step count) at which error or failure arose
   long block_steps = 0;         // steps this character took in the last block
   std::vector<BodyState> state;  // mirror of the engine's bodies after the last step
+  bool state_seen = false;       // the controller's post_step saw `state` as it is now
   std::vector<Vec3> torques;     // joint torques applied in the last step
   std::vector<Vec3> extra_torques;  // constant user joint torques, added every step
   bool has_extra_torques = false;

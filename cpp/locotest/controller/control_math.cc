@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace locotest {
 namespace {
@@ -17,8 +20,9 @@ double angle_between(const Vec3& a, const Vec3& b) {
 
 // 2 asin(l) / l, the rotation angle per unit of |vec(q)|: the Maclaurin series of asin(l) / l for small l
 // (every joint that tracks its target; through l^12 the error is below one ulp for l < 0.05), asin beyond
+constexpr double kSeriesBelow = 0.05;
 double angle_per_sine(double l) {
-  if (l < 0.05) {
+  if (l < kSeriesBelow) {
     const double x = l * l;
     return 2.0 * (1.0 + x * (1.0 / 6 + x * (3.0 / 40 + x * (5.0 / 112 + x * (35.0 / 1152 + x * (63.0 / 2816 +
                                                                                                x * (231.0 / 13312)))))));
@@ -46,6 +50,153 @@ Vec3 pd_torque_child(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, cons
     tc[i] = clampd(g.scale[i] * (strength * tc[i]), -lim, lim);
   }
   return tc;
+}
+
+JointBatch::JointBatch(const std::vector<PdGains>& gains, const std::vector<Vec3>& anchors)
+    : n_(int(gains.size())), pairs_((gains.size() + 1) / 2) {
+  for (JointPair& p : pairs_) p = JointPair{};  // an unused lane holds zeros: zero torques, never read
+  for (int j = 0; j < n_; ++j) {
+    const PdGains& g = gains[size_t(j)];
+    JointPair& p = pair(j);
+    const int l = j & 1;
+    p.kp[l] = g.kp;
+    p.kd[l] = g.kd;
+    p.sx[l] = g.scale.x(), p.sy[l] = g.scale.y(), p.sz[l] = g.scale.z();
+    p.lx[l] = g.scale.x() * g.torque_limit;
+    p.ly[l] = g.scale.y() * g.torque_limit;
+    p.lz[l] = g.scale.z() * g.torque_limit;
+    const Vec3& a = anchors[size_t(j)];
+    p.ax[l] = a.x(), p.ay[l] = a.y(), p.az[l] = a.z();
+  }
+}
+
+namespace {
+
+// Two doubles, one per lane of a JointPair: SSE2 where the compiler targets it (every x86-64), else two scalars.
+// Each lane sees the same IEEE operations either way, so both give the same bits.
+#if defined(__SSE2__)
+struct V2 {
+  __m128d v;
+};
+inline V2 load(const double* p) { return {_mm_loadu_pd(p)}; }
+inline void store(double* p, V2 a) { _mm_storeu_pd(p, a.v); }
+inline V2 splat(double x) { return {_mm_set1_pd(x)}; }
+inline V2 operator+(V2 a, V2 b) { return {_mm_add_pd(a.v, b.v)}; }
+inline V2 operator-(V2 a, V2 b) { return {_mm_sub_pd(a.v, b.v)}; }
+inline V2 operator*(V2 a, V2 b) { return {_mm_mul_pd(a.v, b.v)}; }
+inline V2 operator-(V2 a) { return {_mm_xor_pd(a.v, _mm_set1_pd(-0.0))}; }
+// clampd(x, lo, hi) = min(max(x, lo), hi): maxpd(lo, x) is x < lo ? lo : x, minpd(hi, y) is hi < y ? hi : y
+inline V2 clamp(V2 x, V2 lo, V2 hi) { return {_mm_min_pd(hi.v, _mm_max_pd(lo.v, x.v))}; }
+inline V2 make(double a, double b) { return {_mm_set_pd(b, a)}; }
+inline double lane(V2 a, int i) {
+  double d[2];
+  _mm_storeu_pd(d, a.v);
+  return d[i];
+}
+inline V2 vsqrt(V2 a) { return {_mm_sqrt_pd(a.v)}; }
+// std::min(x, 1.0) is 1.0 < x ? 1.0 : x, as minpd(1, x)
+inline V2 min_one(V2 x) { return {_mm_min_pd(_mm_set1_pd(1.0), x.v)}; }
+inline bool any_at_least(V2 x, double t) { return _mm_movemask_pd(_mm_cmpge_pd(x.v, _mm_set1_pd(t))) != 0; }
+// x < 0 ? -1 : 1 per lane
+inline V2 sign_of(V2 x) {
+  const __m128d neg = _mm_cmplt_pd(x.v, _mm_setzero_pd());
+  return {_mm_or_pd(_mm_and_pd(neg, _mm_set1_pd(-0.0)), _mm_set1_pd(1.0))};
+}
+// x where c >= t, else +0
+inline V2 keep_where_at_least(V2 x, V2 c, double t) { return {_mm_and_pd(_mm_cmpge_pd(c.v, _mm_set1_pd(t)), x.v)}; }
+#else
+struct V2 {
+  double a, b;
+};
+inline V2 load(const double* p) { return {p[0], p[1]}; }
+inline void store(double* p, V2 x) { p[0] = x.a, p[1] = x.b; }
+inline V2 splat(double x) { return {x, x}; }
+inline V2 operator+(V2 x, V2 y) { return {x.a + y.a, x.b + y.b}; }
+inline V2 operator-(V2 x, V2 y) { return {x.a - y.a, x.b - y.b}; }
+inline V2 operator*(V2 x, V2 y) { return {x.a * y.a, x.b * y.b}; }
+inline V2 operator-(V2 x) { return {-x.a, -x.b}; }
+inline V2 clamp(V2 x, V2 lo, V2 hi) { return {clampd(x.a, lo.a, hi.a), clampd(x.b, lo.b, hi.b)}; }
+inline V2 make(double a, double b) { return {a, b}; }
+inline double lane(V2 x, int i) { return i == 0 ? x.a : x.b; }
+inline V2 vsqrt(V2 x) { return {std::sqrt(x.a), std::sqrt(x.b)}; }
+inline V2 min_one(V2 x) { return {std::min(x.a, 1.0), std::min(x.b, 1.0)}; }
+inline bool any_at_least(V2 x, double t) { return x.a >= t || x.b >= t; }
+inline V2 sign_of(V2 x) { return {x.a < 0.0 ? -1.0 : 1.0, x.b < 0.0 ? -1.0 : 1.0}; }
+inline V2 keep_where_at_least(V2 x, V2 c, double t) { return {c.a >= t ? x.a : 0.0, c.b >= t ? x.b : 0.0}; }
+#endif
+
+// The law for both lanes of a pair: q_r = q_p* q_c, q_e = q_r* q_d (Hamilton products written out), the
+// proportional factor, then the child-frame torque kd (omega_r - omega_d) - factor vec(q_e), scaled, clamped
+// and turned to the world
+inline void pd_law(JointPair& p) {
+  const V2 aw = load(p.pw), ax = -load(p.px), ay = -load(p.py), az = -load(p.pz);
+  const V2 qw = load(p.cw), qx = load(p.cx), qy = load(p.cy), qz = load(p.cz);
+  const V2 rw = aw * qw - ax * qx - ay * qy - az * qz;
+  const V2 rx = aw * qx + ax * qw + ay * qz - az * qy;
+  const V2 ry = aw * qy - ax * qz + ay * qw + az * qx;
+  const V2 rz = aw * qz + ax * qy - ay * qx + az * qw;
+  store(p.rw, rw), store(p.rx, rx), store(p.ry, ry), store(p.rz, rz);
+  const V2 uw = load(p.dw), ux = load(p.dx), uy = load(p.dy), uz = load(p.dz);
+  const V2 ew = rw * uw + rx * ux + ry * uy + rz * uz;
+  const V2 ex = rw * ux - rx * uw - ry * uz + rz * uy;
+  const V2 ey = rw * uy + rx * uz - ry * uw - rz * ux;
+  const V2 ez = rw * uz - rx * uy + ry * ux - rz * uw;
+  store(p.ew, ew), store(p.ex, ex), store(p.ey, ey), store(p.ez, ez);
+
+  // kp, the short way round (sgn(0) = +1), 2 asin(l) / l of l = min(|vec(q_e)|, 1); zero below 1e-10
+  const V2 len = vsqrt(ex * ex + ey * ey + ez * ez);
+  const V2 l = min_one(len);
+  V2 per_sine;
+  if (any_at_least(l, kSeriesBelow)) {
+    per_sine = make(angle_per_sine(lane(l, 0)), angle_per_sine(lane(l, 1)));
+  } else {
+    const V2 x = l * l;
+    per_sine = splat(2.0) * (splat(1.0) + x * (splat(1.0 / 6) + x * (splat(3.0 / 40) + x * (splat(5.0 / 112) +
+               x * (splat(35.0 / 1152) + x * (splat(63.0 / 2816) + x * splat(231.0 / 13312)))))));
+  }
+  const V2 f = keep_where_at_least(load(p.kp) * sign_of(ew) * per_sine, len, 1e-10);
+
+  const V2 two = splat(2.0);
+  // omega_r = q_c* omega q_c
+  const V2 vx = load(p.ox), vy = load(p.oy), vz = load(p.oz);
+  V2 tx = two * (qz * vy - qy * vz), ty = two * (qx * vz - qz * vx), tz = two * (qy * vx - qx * vy);
+  const V2 wx = vx + qw * tx + (qz * ty - qy * tz);
+  const V2 wy = vy + qw * ty + (qx * tz - qz * tx);
+  const V2 wz = vz + qw * tz + (qy * tx - qx * ty);
+  const V2 kd = load(p.kd), s = load(p.strength);
+  const V2 lx = load(p.lx), ly = load(p.ly), lz = load(p.lz);
+  const V2 t0 = clamp(load(p.sx) * (s * (kd * (wx - load(p.odx)) - f * ex)), -lx, lx);
+  const V2 t1 = clamp(load(p.sy) * (s * (kd * (wy - load(p.ody)) - f * ey)), -ly, ly);
+  const V2 t2 = clamp(load(p.sz) * (s * (kd * (wz - load(p.odz)) - f * ez)), -lz, lz);
+  // q_c t q_c*
+  tx = two * (qy * t2 - qz * t1), ty = two * (qz * t0 - qx * t2), tz = two * (qx * t1 - qy * t0);
+  store(p.tx, t0 + qw * tx + (qy * tz - qz * ty));
+  store(p.ty, t1 + qw * ty + (qz * tx - qx * tz));
+  store(p.tz, t2 + qw * tz + (qx * ty - qy * tx));
+}
+
+// joint = p_parent + q_parent a q_parent* (x and z only), then (M_x - m joint_x, ., M_z - m joint_z) gives
+// -(r x (0, g, 0)) = (r_z g, 0, -r_x g)
+inline void gravity_torque(JointPair& p) {
+  const V2 qw = load(p.pw), qx = load(p.px), qy = load(p.py), qz = load(p.pz);
+  const V2 ax = load(p.ax), ay = load(p.ay), az = load(p.az);
+  const V2 two = splat(2.0);
+  const V2 ux = two * (qy * az - qz * ay), uy = two * (qz * ax - qx * az), uz = two * (qx * ay - qy * ax);
+  const V2 jx = load(p.ppx) + (ax + qw * ux + (qy * uz - qz * uy));
+  const V2 jz = load(p.ppz) + (az + qw * uz + (qx * uy - qy * ux));
+  const V2 m = load(p.m), g = splat(kGravity);
+  store(p.gx, (load(p.mz) - m * jz) * g);
+  store(p.gz, -((load(p.mx) - m * jx) * g));
+}
+
+}  // namespace
+
+void JointBatch::pd() {
+  for (JointPair& p : pairs_) pd_law(p);
+}
+
+void JointBatch::gravity() {
+  for (JointPair& p : pairs_) gravity_torque(p);
 }
 
 Vec3 pd_torque(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, const Vec3& omega_d, const PdGains& g,

@@ -2,6 +2,8 @@
 // inverted-pendulum step. WalkController composes them; tests check them against reference values.
 #pragma once
 
+#include <vector>
+
 #include "locotest/controller/controller_spec.h"
 #include "locotest/core/math.h"
 
@@ -30,6 +32,47 @@ Vec3 pd_torque(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, const Vec3
 /// controller's form: two rotations fewer than going through the parent frame.
 Vec3 pd_torque_child(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, const Vec3& omega_d,
                      const PdGains& gains, double strength, Quat* q_err_out = nullptr);
+
+/// Per-joint work of the controller over all joints at once: the PD law (pd_torque_child) and the gravity
+/// compensation torque. Joints go in pairs, each field holding the two joints of a pair side by side, so that
+/// the compiler runs a pair per SSE2 instruction. The caller writes the inputs of each joint (lane j % 2 of
+/// pair(j)), pd() and gravity() the outputs; gains and anchors are set once. Unlike pd_torque_child, pd()
+/// takes the two world orientations and the world relative velocity, and returns the world torque.
+struct JointPair {
+  // PD inputs: parent and child orientation, desired child-in-parent rotation q_d, relative angular velocity
+  // (world frame), desired relative angular velocity (child frame), strength
+  double pw[2], px[2], py[2], pz[2], cw[2], cx[2], cy[2], cz[2], dw[2], dx[2], dy[2], dz[2];
+  double ox[2], oy[2], oz[2], odx[2], ody[2], odz[2], strength[2];
+  // PD outputs: q_r = q_p* q_c, the error rotation q_r* q_d, the torque (world frame)
+  double rw[2], rx[2], ry[2], rz[2], ew[2], ex[2], ey[2], ez[2], tx[2], ty[2], tz[2];
+  // gains, set once: kp, kd, per-axis scale and scaled limit
+  double kp[2], kd[2], sx[2], sy[2], sz[2], lx[2], ly[2], lz[2];
+  // gravity inputs: the parent's position, x and z (its orientation is pw..pz), the joint's anchor in the parent
+  // (set once), and sum m_b p_b (x, z) and sum m_b over the bodies the joint carries
+  double ppx[2], ppz[2], ax[2], ay[2], az[2], mx[2], mz[2], m[2];
+  // gravity output: the torque's x and z (its y is 0)
+  double gx[2], gz[2];
+};
+
+class JointBatch {
+ public:
+  JointBatch() = default;
+  /// @param anchors each joint's position in its parent's frame
+  JointBatch(const std::vector<PdGains>& gains, const std::vector<Vec3>& anchors);
+  int size() const { return n_; }
+  /// The pair of joint j; its lane is j % 2.
+  JointPair& pair(int j) { return pairs_[size_t(j >> 1)]; }
+  const JointPair& pair(int j) const { return pairs_[size_t(j >> 1)]; }
+  /// Every joint's q_r, error rotation and world torque from the PD inputs.
+  void pd();
+  /// Every joint's gravity torque (sum m_b p_b - M joint) x (0, -g, 0) from the gravity inputs and the
+  /// parent orientations.
+  void gravity();
+
+ private:
+  int n_ = 0;
+  std::vector<JointPair> pairs_;
+};
 
 /// The shortest rotation taking the direction of a onto that of b (identity when either is zero or they are
 /// parallel; for antiparallel vectors, the angle-axis form with a zero axis, as the original builds it).

@@ -253,13 +253,22 @@ WalkController::WalkController(const CharacterModel& model, const ControllerSpec
   defaults_ = spec.defaults;
   file_state_duration_ = spec.state_duration;
 
+  joints_ = JointBatch(gains_, anchor_parent_);
   q_target_.assign(n_joints_, Quat::Identity());
   omega_d_.assign(n_joints_, Vec3::Zero());
   character_frame_.assign(n_joints_, 0);
   tau_.assign(n_joints_, Vec3::Zero());
   gravity_.assign(n_joints_, Vec3::Zero());
-  below_moment_.assign(n_joints_, Vec3::Zero());
-  below_mass_.assign(n_joints_, 0.0);
+  // per stance: the mass each joint's child adds to the sums (none for the stance hip, knee and ankle), and
+  // the mass each joint carries, summed from the leaves up as gravity_compensation sums the moments
+  for (int st = 0; st < 2; ++st) {
+    below_weight_[st].assign(n_joints_, 0.0);
+    below_mass_[st].assign(n_joints_, 0.0);
+    for (int j = 0; j < n_joints_; ++j)
+      if (j != hip_[st] && j != knee_[st] && j != ankle_[st]) below_weight_[st][j] = below_mass_[st][j] = mass_[child_[j]];
+    for (int j = n_joints_ - 1; j >= 0; --j)
+      if (joint_above_[j] >= 0) below_mass_[st][joint_above_[j]] += below_mass_[st][j];
+  }
   s_ = initial_state();
 }
 
@@ -285,6 +294,7 @@ void WalkController::reset(const BodyState* bodies) {
   std::fill(offsets_.begin(), offsets_.end(), 0.0);
 
   refresh(bodies);
+  refreshed_ = true;
   request_heading(s_.requests.heading);
   transition_plan(bodies);
 }
@@ -345,6 +355,7 @@ void WalkController::set_state(const WalkControllerState& s) {
   if (!(s.state_duration > 0))
     throw std::invalid_argument("WalkController::set_state: state_duration must be > 0");
   s_ = s;
+  refreshed_ = false;  // its H, COM, d and v are not those of any bodies seen here
 }
 
 void WalkController::set_trace(WalkControllerTrace* trace) {
@@ -944,7 +955,8 @@ void WalkController::root_control(const BodyState* bodies) {
 }
 
 // 7: PD torque of every joint, world frame. The law runs in the child frame (CONTROLLER.md 7.2 clamps there):
-// q_p q_r = q_c, so the parent-frame velocities and torque need never be formed
+// q_p q_r = q_c, so the parent-frame velocities and torque need never be formed. The joints go through the law
+// together (JointBatch): gather, one pass over all joints, scatter
 void WalkController::pd_torques(const BodyState* bodies) {
   const int st = s_.stance;
   const int swing_hip = hip_[1 - st], swing_knee = knee_[1 - st];
@@ -952,28 +964,54 @@ void WalkController::pd_torques(const BodyState* bodies) {
   for (int j = 0; j < n_joints_; ++j) {
     const BodyState& p = bodies[parent_[j]];
     const BodyState& c = bodies[child_[j]];
-    const Quat q_r = p.orientation.conjugate() * c.orientation;
+    JointPair& b = joints_.pair(j);
+    const int l = j & 1;
+    b.pw[l] = p.orientation.w(), b.px[l] = p.orientation.x(), b.py[l] = p.orientation.y(), b.pz[l] = p.orientation.z();
+    b.ppx[l] = p.position.x(), b.ppz[l] = p.position.z();
+    b.cw[l] = c.orientation.w(), b.cx[l] = c.orientation.x(), b.cy[l] = c.orientation.y(), b.cz[l] = c.orientation.z();
     Quat q_d;
-    Vec3 omega_r, omega_d = Vec3::Zero();
+    Vec3 omega;
     if (character_frame_[j]) {
       q_d = p.orientation.conjugate() * h * q_target_[j];
-      omega_r = rotate_inv(c.orientation, c.angular_velocity);
+      omega = c.angular_velocity;
     } else {
       q_d = q_target_[j];
-      omega_r = rotate_inv(c.orientation, c.angular_velocity - p.angular_velocity);
-      if (j == swing_hip || j == swing_knee) omega_d = rotate_inv(q_r, omega_d_[j]);  // zero for every other joint
+      omega = c.angular_velocity - p.angular_velocity;
     }
-    Quat q_err;
-    tau_[j] = rotate(c.orientation, pd_torque_child(q_r, q_d, omega_r, omega_d, gains_[j], s_.strength[j], &q_err));
-    if (trace_) {
+    b.dw[l] = q_d.w(), b.dx[l] = q_d.x(), b.dy[l] = q_d.y(), b.dz[l] = q_d.z();
+    b.ox[l] = omega.x(), b.oy[l] = omega.y(), b.oz[l] = omega.z();
+    b.odx[l] = b.ody[l] = b.odz[l] = 0.0;
+    b.strength[l] = s_.strength[j];
+  }
+  // the swing hip and knee are the only joints with a desired velocity (parent frame, from the IK)
+  for (int j : {swing_hip, swing_knee}) {
+    if (character_frame_[j]) continue;
+    const Quat q_r = bodies[parent_[j]].orientation.conjugate() * bodies[child_[j]].orientation;
+    const Vec3 w = rotate_inv(q_r, omega_d_[j]);
+    JointPair& b = joints_.pair(j);
+    const int l = j & 1;
+    b.odx[l] = w.x(), b.ody[l] = w.y(), b.odz[l] = w.z();
+  }
+  joints_.pd();
+  for (int j = 0; j < n_joints_; ++j) {
+    const JointPair& b = joints_.pair(j);
+    const int l = j & 1;
+    tau_[j] = Vec3(b.tx[l], b.ty[l], b.tz[l]);
+  }
+  if (trace_) {
+    for (int j = 0; j < n_joints_; ++j) {
+      const BodyState& p = bodies[parent_[j]];
+      const BodyState& c = bodies[child_[j]];
+      const JointPair& b = joints_.pair(j);
+      const int l = j & 1;
       PdTrace& t = trace_->pd[j];
       t.character_frame = character_frame_[j];
-      t.q_r = q_r;
-      t.q_d = q_d;
+      t.q_r = Quat(b.rw[l], b.rx[l], b.ry[l], b.rz[l]);
+      t.q_d = Quat(b.dw[l], b.dx[l], b.dy[l], b.dz[l]);
       t.omega_r = character_frame_[j] ? rotate_inv(p.orientation, c.angular_velocity)
                                       : rotate_inv(p.orientation, c.angular_velocity - p.angular_velocity);
       t.omega_d = character_frame_[j] ? Vec3::Zero() : omega_d_[j];
-      t.q_err = q_err;
+      t.q_err = Quat(b.ew[l], b.ex[l], b.ey[l], b.ez[l]);
       t.kp = gains_[j].kp;
       t.kd = gains_[j].kd;
       t.torque_limit = gains_[j].torque_limit;
@@ -1000,28 +1038,32 @@ void WalkController::bubble_torques() {
 // gather from the leaves up (joints are ordered parents first), then one cross product per joint
 void WalkController::gravity_compensation(const BodyState* bodies) {
   const int st = s_.stance;
-  const int stance_hip = hip_[st], stance_knee = knee_[st], stance_ankle = ankle_[st];
-  Vec3* moment = below_moment_.data();
-  double* mass = below_mass_.data();
+  const double* weight = below_weight_[st].data();
+  const double* mass = below_mass_[st].data();
+  // the sums of m_b p_b, x and z only (the torque does not depend on y), straight into the batch, whose
+  // parent orientations and positions are there since pd_torques
   for (int j = 0; j < n_joints_; ++j) {
-    const int b = child_[j];
-    if (j == stance_hip || j == stance_knee || j == stance_ankle) {
-      moment[j].setZero();
-      mass[j] = 0.0;
-    } else {
-      moment[j] = mass_[b] * bodies[b].position;
-      mass[j] = mass_[b];
-    }
+    JointPair& b = joints_.pair(j);
+    const int l = j & 1;
+    const Vec3& p = bodies[child_[j]].position;
+    const bool carried = weight[j] != 0.0;
+    b.mx[l] = carried ? weight[j] * p.x() : 0.0;
+    b.mz[l] = carried ? weight[j] * p.z() : 0.0;
+    b.m[l] = mass[j];
   }
   for (int j = n_joints_ - 1; j >= 0; --j) {
     const int k = joint_above_[j];
     if (k < 0) continue;
-    moment[k] += moment[j];
-    mass[k] += mass[j];
+    JointPair& below = joints_.pair(j);
+    JointPair& above = joints_.pair(k);
+    above.mx[k & 1] += below.mx[j & 1];
+    above.mz[k & 1] += below.mz[j & 1];
   }
+  joints_.gravity();
   for (int j = 0; j < n_joints_; ++j) {
-    const Vec3 r = moment[j] - mass[j] * joint_position_from_parent(bodies, j);
-    const Vec3 g(r.z() * kGravity, 0.0, -r.x() * kGravity);  // -(r x (0, g, 0))
+    const JointPair& b = joints_.pair(j);
+    const int l = j & 1;
+    const Vec3 g(b.gx[l], 0.0, b.gz[l]);
     gravity_[j] = g;
     tau_[j] += g;
   }
@@ -1048,9 +1090,10 @@ void WalkController::rate_limit(Vec3* torques_out) {
   if (trace_) trace_->applied = s_.applied;
 }
 
-void WalkController::compute(const BodyState* bodies, const Contact* contacts, int n_contacts, Vec3* torques_out) {
+void WalkController::compute(const BodyState* bodies, const Contact* contacts, int n_contacts, Vec3* torques_out,
+                             bool same_bodies) {
   behaviour_step(bodies);
-  refresh(bodies);
+  if (!(same_bodies && refreshed_)) refresh(bodies);  // the same bodies give the same H, COM, d and v
   read_contacts(bodies, contacts, n_contacts);
   evaluate_targets();
   swing_leg_ik(bodies);
@@ -1098,6 +1141,7 @@ void WalkController::post_step(const BodyState* bodies, const Contact* contacts,
     ++s_.cycle;
   }
   refresh(bodies);
+  refreshed_ = true;
   if (transition) transition_plan(bodies);
 }
 

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "locotest/controller/control_math.h"
 #include "locotest/controller/controller_spec.h"
 #include "locotest/controller/controller_trace.h"
 #include "locotest/core/character_model.h"
@@ -90,7 +91,10 @@ class WalkController {
   /// @param bodies n_bodies() body states
   /// @param contacts the contacts of the PREVIOUS physics step (empty before the first)
   /// @param torques_out n_joints() world torques; the engine applies +tau to the parent, -tau to the child
-  void compute(const BodyState* bodies, const Contact* contacts, int n_contacts, Vec3* torques_out);
+  /// @param same_bodies true when `bodies` hold exactly what the last post_step (or reset) was given: H, the
+  ///        COM, d and v it refreshed then stand, unless set_state replaced them since
+  void compute(const BodyState* bodies, const Contact* contacts, int n_contacts, Vec3* torques_out,
+               bool same_bodies = false);
 
   /// After the physics step: phase += dt / T, transition test with the new contacts, refresh of H, d, v,
   /// and the behaviour's transition plan on a stance change. Does not allocate.
@@ -252,11 +256,12 @@ class WalkController {
   WalkControllerState s_;
 
   // per-step scratch, preallocated
+  JointBatch joints_;  // per-joint lanes of the PD law and gravity compensation
   std::vector<Quat> q_target_;
   std::vector<Vec3> omega_d_;
   std::vector<char> character_frame_;
-  std::vector<Vec3> tau_, gravity_, below_moment_;
-  std::vector<double> below_mass_;
+  std::vector<Vec3> tau_, gravity_;
+  std::vector<double> below_weight_[2], below_mass_[2];  // per stance (gravity_compensation)
   AngleMemo<Vec3> leg_plane_normal_;
   AngleMemo<Quat> desired_heading_q_;
   Quat root_target_ = Quat::Identity();
@@ -267,6 +272,7 @@ class WalkController {
   double weight_ratio_ = -1.0;
   Vec3 root_feedforward_ = Vec3::Zero();
   bool has_contacts_ = false;
+  bool refreshed_ = false;  // H, COM, d and v are those of the bodies the last post_step or reset saw
 
   WalkControllerTrace* trace_ = nullptr;
 };
