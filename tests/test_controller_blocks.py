@@ -193,3 +193,15 @@ def test_batched_pd_law_is_the_joint_law(n):
                                       torque_limit=limit[j], scale=scale[j], strength=strength[j])
         expected = _rotate(parent[j], tau_parent)
         assert batched[j] == pytest.approx(expected, rel=1e-10, abs=1e-9 * (1 + max(map(abs, expected))))
+
+
+def test_two_link_ik_folds_the_knee_for_a_target_at_the_hip():
+    # a target 3 cm from the hip cannot be reached with a 0.40 m thigh and a 0.45 m shin: the knee lies on the
+    # hip-target line, the two links are antiparallel and the knee turns by pi about its axis (the angle-axis
+    # branch, as the original builds it)
+    q_hip, q_knee, knee = _core._two_link_ik(hip=(0.0, 0.0, 0.0), target=(0.0, -0.03, 0.0), normal=(-1.0, 0.0, 0.0),
+                                             thigh=(0.0, -0.4, 0.0), shin=(0.0, -0.45, 0.0),
+                                             knee_axis=(-1.0, 0.0, 0.0))
+    assert q_knee == pytest.approx((math.cos(math.pi / 2), -1.0, 0.0, 0.0), abs=1e-12)
+    assert knee[0] == pytest.approx(0.0, abs=1e-12) and knee[2] == pytest.approx(0.0, abs=1e-12)
+    assert all(math.isfinite(x) for x in q_hip)

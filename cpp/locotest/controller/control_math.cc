@@ -84,7 +84,13 @@ inline V2 splat(double x) { return {_mm_set1_pd(x)}; }
 inline V2 operator+(V2 a, V2 b) { return {_mm_add_pd(a.v, b.v)}; }
 inline V2 operator-(V2 a, V2 b) { return {_mm_sub_pd(a.v, b.v)}; }
 inline V2 operator*(V2 a, V2 b) { return {_mm_mul_pd(a.v, b.v)}; }
+inline V2 operator/(V2 a, V2 b) { return {_mm_div_pd(a.v, b.v)}; }
 inline V2 operator-(V2 a) { return {_mm_xor_pd(a.v, _mm_set1_pd(-0.0))}; }
+// std::min(a, b) is b < a ? b : a, as minpd(b, a); std::max(a, b) is a < b ? b : a, as maxpd(b, a)
+inline V2 vmin(V2 a, V2 b) { return {_mm_min_pd(b.v, a.v)}; }
+inline V2 vmax(V2 a, V2 b) { return {_mm_max_pd(b.v, a.v)}; }
+// x where c > 0 (a NaN c is not), else +0
+inline V2 keep_where_positive(V2 x, V2 c) { return {_mm_and_pd(_mm_cmpgt_pd(c.v, _mm_setzero_pd()), x.v)}; }
 // clampd(x, lo, hi) = min(max(x, lo), hi): maxpd(lo, x) is x < lo ? lo : x, minpd(hi, y) is hi < y ? hi : y
 inline V2 clamp(V2 x, V2 lo, V2 hi) { return {_mm_min_pd(hi.v, _mm_max_pd(lo.v, x.v))}; }
 inline V2 make(double a, double b) { return {_mm_set_pd(b, a)}; }
@@ -114,7 +120,11 @@ inline V2 splat(double x) { return {x, x}; }
 inline V2 operator+(V2 x, V2 y) { return {x.a + y.a, x.b + y.b}; }
 inline V2 operator-(V2 x, V2 y) { return {x.a - y.a, x.b - y.b}; }
 inline V2 operator*(V2 x, V2 y) { return {x.a * y.a, x.b * y.b}; }
+inline V2 operator/(V2 x, V2 y) { return {x.a / y.a, x.b / y.b}; }
 inline V2 operator-(V2 x) { return {-x.a, -x.b}; }
+inline V2 vmin(V2 x, V2 y) { return {std::min(x.a, y.a), std::min(x.b, y.b)}; }
+inline V2 vmax(V2 x, V2 y) { return {std::max(x.a, y.a), std::max(x.b, y.b)}; }
+inline V2 keep_where_positive(V2 x, V2 c) { return {c.a > 0.0 ? x.a : 0.0, c.b > 0.0 ? x.b : 0.0}; }
 inline V2 clamp(V2 x, V2 lo, V2 hi) { return {clampd(x.a, lo.a, hi.a), clampd(x.b, lo.b, hi.b)}; }
 inline V2 make(double a, double b) { return {a, b}; }
 inline double lane(V2 x, int i) { return i == 0 ? x.a : x.b; }
@@ -124,6 +134,34 @@ inline bool any_at_least(V2 x, double t) { return x.a >= t || x.b >= t; }
 inline V2 sign_of(V2 x) { return {x.a < 0.0 ? -1.0 : 1.0, x.b < 0.0 ? -1.0 : 1.0}; }
 inline V2 keep_where_at_least(V2 x, V2 c, double t) { return {c.a >= t ? x.a : 0.0, c.b >= t ? x.b : 0.0}; }
 #endif
+inline V2 with_lane(V2 x, int i, double value) { return i == 0 ? make(value, lane(x, 1)) : make(lane(x, 0), value); }
+
+// three-vectors of two lanes
+struct V3x2 {
+  V2 x, y, z;
+};
+inline V3x2 splat3(const Vec3& v) { return {splat(v.x()), splat(v.y()), splat(v.z())}; }
+inline V3x2 operator+(const V3x2& a, const V3x2& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+inline V3x2 operator-(const V3x2& a, const V3x2& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+inline V3x2 operator*(V2 s, const V3x2& a) { return {s * a.x, s * a.y, s * a.z}; }
+inline V2 dot(const V3x2& a, const V3x2& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline V3x2 cross(const V3x2& a, const V3x2& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+inline Vec3 lane3(const V3x2& a, int i) { return Vec3(lane(a.x, i), lane(a.y, i), lane(a.z, i)); }
+// v / |v|, or zero where |v| is zero
+inline V3x2 unit_or_zero2(const V3x2& v) {
+  const V2 n = vsqrt(dot(v, v));
+  return {keep_where_positive(v.x / n, n), keep_where_positive(v.y / n, n), keep_where_positive(v.z / n, n)};
+}
+struct Q2 {
+  V2 w, x, y, z;
+};
+inline void set_lane(Q2* q, int i, const Quat& v) {
+  q->w = with_lane(q->w, i, v.w()), q->x = with_lane(q->x, i, v.x());
+  q->y = with_lane(q->y, i, v.y()), q->z = with_lane(q->z, i, v.z());
+}
+inline Quat lane4(const Q2& q, int i) { return Quat(lane(q.w, i), lane(q.x, i), lane(q.y, i), lane(q.z, i)); }
 
 // The law for both lanes of a pair: q_r = q_p* q_c, q_e = q_r* q_d (Hamilton products written out), the
 // proportional factor, then the child-frame torque kd (omega_r - omega_d) - factor vec(q_e), scaled, clamped
@@ -191,6 +229,16 @@ inline void gravity_torque(JointPair& p) {
 
 }  // namespace
 
+void rate_limit_toward(double* applied, const double* target, int n, double limit) {
+  const V2 hi = splat(limit), lo = splat(-limit);
+  int k = 0;
+  for (; k + 2 <= n; k += 2) {
+    const V2 a = load(applied + k);
+    store(applied + k, a + clamp(load(target + k) - a, lo, hi));
+  }
+  for (; k < n; ++k) applied[k] += clampd(target[k] - applied[k], -limit, limit);
+}
+
 void JointBatch::pd() {
   for (JointPair& p : pairs_) pd_law(p);
 }
@@ -205,50 +253,83 @@ Vec3 pd_torque(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, const Vec3
                                      q_err_out));
 }
 
-Quat rotation_between(const Vec3& a, const Vec3& b) {
-  // (|a||b| + a.b, a x b) is the half-angle rotation unnormalised: no acos, no sine and cosine
-  const Vec3 axis = a.cross(b);
-  const double w = std::sqrt(a.squaredNorm() * b.squaredNorm()) + a.dot(b);
-  const double n = std::sqrt(w * w + axis.squaredNorm());
-  if (!(n > 0.0) || axis.squaredNorm() == 0.0) {
-    // parallel, antiparallel or a zero vector: the angle-axis form, whose axis is then zero
-    return axis_angle(angle_between(a, b), Vec3::Zero());
+namespace {
+
+// rotation_between on two lanes: (|a||b| + a.b, a x b) normalised is the half-angle rotation, with no acos and
+// no sine or cosine; a lane whose vectors are parallel, antiparallel or zero takes the angle-axis form, whose
+// axis is then zero
+Q2 rotation_between2(const V3x2& a, const V3x2& b) {
+  const V3x2 axis = cross(a, b);
+  const V2 axis2 = dot(axis, axis);
+  const V2 w = vsqrt(dot(a, a) * dot(b, b)) + dot(a, b);
+  const V2 n = vsqrt(w * w + axis2);
+  Q2 q{w / n, axis.x / n, axis.y / n, axis.z / n};
+  for (int i = 0; i < 2; ++i)
+    if (!(lane(n, i) > 0.0) || lane(axis2, i) == 0.0)
+      set_lane(&q, i, axis_angle(angle_between(lane3(a, i), lane3(b, i)), Vec3::Zero()));
+  return q;
+}
+
+}  // namespace
+
+Quat rotation_between(const Vec3& a, const Vec3& b) { return lane4(rotation_between2(splat3(a), splat3(b)), 0); }
+
+void two_link_ik2(const Vec3& hip_, const Vec3 target_[2], const Vec3& normal_, const Vec3& thigh_, const Vec3& shin_,
+                  const Vec3& knee_axis_, Quat q_hip[2], Quat q_knee[2], Vec3 knee_out[2]) {
+  const V3x2 hip = splat3(hip_), normal = splat3(normal_), thigh = splat3(thigh_), knee_axis = splat3(knee_axis_);
+  const V3x2 target{make(target_[0].x(), target_[1].x()), make(target_[0].y(), target_[1].y()),
+                    make(target_[0].z(), target_[1].z())};
+  const V3x2 l = target - hip;
+  const V3x2 n = unit_or_zero2(cross(l, cross(normal, l)));
+  const double r1 = thigh_.norm(), r2 = shin_.norm();
+  const V2 r = vmin(vsqrt(dot(l, l)), splat(kIkReach * (r1 + r2)));
+  const V2 alpha = (splat(r1 * r1 - r2 * r2) + r * r) / (splat(2.0) * r);
+  const V2 beta = vsqrt(vmax(splat(0.0), splat(r1 * r1) - alpha * alpha));
+  const V3x2 e1 = unit_or_zero2(l);
+  const V3x2 e2 = unit_or_zero2(cross(e1, n));
+  const V3x2 knee = hip + alpha * e1 - beta * e2;
+
+  // thigh: first turn the knee axis onto the plane normal, then swing the thigh onto hip->knee
+  const Q2 q1 = rotation_between2(knee_axis, n);
+  // thigh_now = q1 thigh q1*
+  const V3x2 qv{q1.x, q1.y, q1.z};
+  const V3x2 uv = splat(2.0) * cross(qv, thigh);
+  const V3x2 thigh_now = thigh + q1.w * uv + cross(qv, uv);
+  const V3x2 hip_to_knee = knee - hip;
+  const Q2 q2 = rotation_between2(thigh_now, hip_to_knee);
+  const Q2 qh{q2.w * q1.w - q2.x * q1.x - q2.y * q1.y - q2.z * q1.z, q2.w * q1.x + q2.x * q1.w + q2.y * q1.z - q2.z * q1.y,
+              q2.w * q1.y - q2.x * q1.z + q2.y * q1.w + q2.z * q1.x, q2.w * q1.z + q2.x * q1.y - q2.y * q1.x + q2.z * q1.w};
+
+  // knee: the angle between the two links, signed by the plane normal, about the knee axis
+  const V3x2 knee_to_target = target - knee;
+  const V3x2 bend = cross(hip_to_knee, knee_to_target);
+  const V2 sine = vsqrt(dot(bend, bend));
+  const V2 w = vsqrt(dot(hip_to_knee, hip_to_knee) * dot(knee_to_target, knee_to_target)) +
+               dot(hip_to_knee, knee_to_target);
+  const V2 len = vsqrt(w * w + sine * sine);
+  const V2 bend_n = dot(bend, n);
+  for (int i = 0; i < 2; ++i) {
+    q_hip[i] = lane4(qh, i);
+    if (knee_out) knee_out[i] = lane3(knee, i);
+    const double li = lane(len, i), si = lane(sine, i);
+    if (!(li > 0.0) || si == 0.0) {
+      q_knee[i] = axis_angle(angle_between(lane3(hip_to_knee, i), lane3(knee_to_target, i)), knee_axis_);
+    } else {
+      const double s = (lane(bend_n, i) < 0.0 ? -si : si) / li;
+      q_knee[i] = Quat(lane(w, i) / li, s * knee_axis_.x(), s * knee_axis_.y(), s * knee_axis_.z());
+    }
   }
-  return Quat(w / n, axis.x() / n, axis.y() / n, axis.z() / n);
 }
 
 void two_link_ik(const Vec3& hip, const Vec3& target, const Vec3& normal, const Vec3& thigh, const Vec3& shin,
                  const Vec3& knee_axis, Quat* q_hip, Quat* q_knee, Vec3* knee_out) {
-  const Vec3 l = target - hip;
-  const Vec3 n = unit_or_zero(l.cross(normal.cross(l)));
-  const double r1 = thigh.norm(), r2 = shin.norm();
-  const double r = std::min(l.norm(), kIkReach * (r1 + r2));
-  const double alpha = (r1 * r1 - r2 * r2 + r * r) / (2.0 * r);
-  const double beta = std::sqrt(std::max(0.0, r1 * r1 - alpha * alpha));
-  const Vec3 e1 = unit_or_zero(l);
-  const Vec3 e2 = unit_or_zero(e1.cross(n));
-  const Vec3 knee = hip + alpha * e1 - beta * e2;
-  if (knee_out) *knee_out = knee;
-
-  // thigh: first turn the knee axis onto the plane normal, then swing the thigh onto hip->knee
-  const Quat q1 = rotation_between(knee_axis, n);
-  const Vec3 thigh_now = rotate(q1, thigh);
-  const Vec3 hip_to_knee = knee - hip;
-  *q_hip = rotation_between(thigh_now, hip_to_knee) * q1;
-
-  // knee: the angle between the two links, signed by the plane normal, about the knee axis
-  const Vec3 knee_to_target = target - knee;
-  const Vec3 bend = hip_to_knee.cross(knee_to_target);
-  const double sine = bend.norm();
-  const double w = std::sqrt(hip_to_knee.squaredNorm() * knee_to_target.squaredNorm()) +
-                   hip_to_knee.dot(knee_to_target);
-  const double len = std::sqrt(w * w + sine * sine);
-  if (!(len > 0.0) || sine == 0.0) {
-    *q_knee = axis_angle(angle_between(hip_to_knee, knee_to_target), knee_axis);
-  } else {
-    const double s = (bend.dot(n) < 0.0 ? -sine : sine) / len;
-    *q_knee = Quat(w / len, s * knee_axis.x(), s * knee_axis.y(), s * knee_axis.z());
-  }
+  const Vec3 targets[2] = {target, target};
+  Quat qh[2], qk[2];
+  Vec3 knees[2];
+  two_link_ik2(hip, targets, normal, thigh, shin, knee_axis, qh, qk, knees);
+  *q_hip = qh[0];
+  *q_knee = qk[0];
+  if (knee_out) *knee_out = knees[0];
 }
 
 Vec3 ip_step(const Vec3& v, double h) {

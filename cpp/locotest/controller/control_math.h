@@ -74,6 +74,9 @@ class JointBatch {
   std::vector<JointPair> pairs_;
 };
 
+/// applied[k] += clamp(target[k] - applied[k], -limit, limit) for k < n (the rate limit, CONTROLLER.md 11).
+void rate_limit_toward(double* applied, const double* target, int n, double limit);
+
 /// The shortest rotation taking the direction of a onto that of b (identity when either is zero or they are
 /// parallel; for antiparallel vectors, the angle-axis form with a zero axis, as the original builds it).
 Quat rotation_between(const Vec3& a, const Vec3& b);
@@ -86,6 +89,10 @@ Quat rotation_between(const Vec3& a, const Vec3& b);
 /// @param knee_out if not null, receives the knee position
 void two_link_ik(const Vec3& hip, const Vec3& target, const Vec3& normal, const Vec3& thigh, const Vec3& shin,
                  const Vec3& knee_axis, Quat* q_hip, Quat* q_knee, Vec3* knee_out = nullptr);
+/// two_link_ik for two targets at once (the controller's now and look-ahead), one per SSE2 lane; each lane gets
+/// exactly what two_link_ik gives for its target. @param knee_out if not null, receives both knee positions
+void two_link_ik2(const Vec3& hip, const Vec3 target[2], const Vec3& normal, const Vec3& thigh, const Vec3& shin,
+                  const Vec3& knee_axis, Quat q_hip[2], Quat q_knee[2], Vec3 knee_out[2] = nullptr);
 
 /// Inverted-pendulum step (CONTROLLER.md 8.1): where, relative to the COM in the character frame,
 /// a step would bring the pendulum of height h and velocity v (character frame) to rest. y is 0.

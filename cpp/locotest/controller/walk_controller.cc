@@ -228,14 +228,18 @@ WalkController::WalkController(const CharacterModel& model, const ControllerSpec
     tr.n = int(t.components.size());
     for (const TrajectoryComponent& c : t.components) {
       Component comp;
-      comp.axis = c.axis;
-      comp.feedback = c.feedback.value_or(LinearFeedback());
+      ComponentRotation rot;
+      rot.axis = c.axis;
+      rot.feedback = c.feedback.value_or(LinearFeedback());
       comp.d_scale = span(c.d_scale);
       comp.v_scale = span(c.v_scale);
       comp.base = span(c.base);
       comp.reverse_on = c.reverse_on;
       comp.has_feedback = c.feedback.has_value();
+      comp.is_constant = comp.base.n <= 1 && comp.d_scale.empty() && comp.v_scale.empty() && !comp.has_feedback;
+      comp.constant = comp.base.n == 1 ? knots_[size_t(comp.base.first)].value : 0.0;
       components_.push_back(comp);
+      rotations_.push_back(rot);
     }
     offsets_.resize(components_.size(), 0.0);
     const int k = int(trajectories_.size());
@@ -681,6 +685,7 @@ void WalkController::evaluate_targets() {
   root_target_ = Quat::Identity();
   root_strength_ = 1.0;
   bool swing_hip_has_trajectory = false;
+  const int swing_hip = hip_[1 - st];
   const Knot* knots = knots_.data();
   const ReverseOn reversed_by = st == 0 ? ReverseOn::kLeft : ReverseOn::kRight;
   for (Trajectory& tr : trajectories_) {
@@ -688,18 +693,23 @@ void WalkController::evaluate_targets() {
     // the last product is the answer, bit for bit
     bool same = tr.has_last_target;
     Component* comps = components_.data() + tr.first;
+    ComponentRotation* rots = rotations_.data() + tr.first;
     const double* offsets = offsets_.data() + tr.first;
     const int n = tr.n;
     for (int i = 0; i < n; ++i) {
       Component& comp = comps[i];
-      double scale = 1.0;
-      if (!comp.d_scale.empty()) scale *= linear_interp(knots + comp.d_scale.first, comp.d_scale.n, d.z());
-      if (!comp.v_scale.empty()) scale *= linear_interp(knots + comp.v_scale.first, comp.v_scale.n, v.z());
       double theta = offsets[i];
-      if (!comp.base.empty()) theta += catmull_rom(knots + comp.base.first, comp.base.n, phase) * scale;
+      if (comp.is_constant) {
+        if (!comp.base.empty()) theta += comp.constant;  // the one knot's value, times a scale of 1
+      } else {
+        double scale = 1.0;
+        if (!comp.d_scale.empty()) scale *= linear_interp(knots + comp.d_scale.first, comp.d_scale.n, d.z());
+        if (!comp.v_scale.empty()) scale *= linear_interp(knots + comp.v_scale.first, comp.v_scale.n, v.z());
+        if (!comp.base.empty()) theta += catmull_rom(knots + comp.base.first, comp.base.n, phase) * scale;
+      }
       if (comp.reverse_on == reversed_by) theta = -theta;
       if (comp.has_feedback) {
-        const LinearFeedback& f = comp.feedback;
+        const LinearFeedback& f = rots[i].feedback;
         theta += f.cd * clampd(d.dot(f.projection_axis), f.d_min, f.d_max) +
                  f.cv * clampd(v.dot(f.projection_axis), f.v_min, f.v_max);
       }
@@ -708,13 +718,13 @@ void WalkController::evaluate_targets() {
       if (!comp.has_last || bits != comp.last_theta_bits) {
         comp.has_last = true;
         comp.last_theta_bits = bits;
-        comp.last_rotation = axis_angle(theta, comp.axis);
+        rots[i].last_rotation = axis_angle(theta, rots[i].axis);
         same = false;
       }
     }
     if (!same) {
-      Quat q = n > 0 ? comps[0].last_rotation : Quat::Identity();
-      for (int i = 1; i < n; ++i) q = comps[i].last_rotation * q;
+      Quat q = n > 0 ? rots[0].last_rotation : Quat::Identity();
+      for (int i = 1; i < n; ++i) q = rots[i].last_rotation * q;
       tr.last_target = q;
       tr.has_last_target = true;
     }
@@ -728,7 +738,7 @@ void WalkController::evaluate_targets() {
       q_target_[j] = q;
       character_frame_[j] = tr.frame == TargetFrame::kCharacter;
       s_.strength[j] = strength;
-      if (j == hip_[1 - st]) swing_hip_has_trajectory = true;
+      if (j == swing_hip) swing_hip_has_trajectory = true;
     }
   }
   if (trace_) {
@@ -782,9 +792,10 @@ void WalkController::swing_leg_ik(const BodyState* bodies) {
   const Vec3 thigh = anchor_parent_[knee] - anchor_child_[hip];
   const Vec3 shin = anchor_parent_[ankle] - anchor_child_[knee];
 
-  Quat q_hip, q_knee, q_hip_next, q_knee_next;
-  two_link_ik(hip_anchor, p, normal, thigh, shin, kKneeAxisInThigh, &q_hip, &q_knee);
-  two_link_ik(hip_anchor, p_future, normal, thigh, shin, kKneeAxisInThigh, &q_hip_next, &q_knee_next);
+  const Vec3 targets[2] = {p, p_future};
+  Quat q_hips[2], q_knees[2];
+  two_link_ik2(hip_anchor, targets, normal, thigh, shin, kKneeAxisInThigh, q_hips, q_knees);
+  const Quat &q_hip = q_hips[0], &q_knee = q_knees[0], &q_hip_next = q_hips[1], &q_knee_next = q_knees[1];
   const Vec3 omega_hip = clamp_each(2.0 * (q_hip_next * q_hip.conjugate()).vec() / kLookAhead -
                                         rotate_inv(pelvis.orientation, pelvis.angular_velocity),
                                     kIkOmegaClamp);
@@ -1075,17 +1086,11 @@ void WalkController::gravity_compensation(const BodyState* bodies) {
 
 // 11: rate limit against the torques applied last step
 void WalkController::rate_limit(Vec3* torques_out) {
-  Vec3* applied = s_.applied.data();
-  const Vec3* tau = tau_.data();
-  for (int j = 0; j < n_joints_; ++j) {
-    if (s_.has_applied) {
-      const Vec3 change = tau[j] - applied[j];
-      for (int a = 0; a < 3; ++a) applied[j][a] += clampd(change[a], -kRateLimit, kRateLimit);
-    } else {
-      applied[j] = tau[j];
-    }
-    torques_out[j] = applied[j];
-  }
+  if (s_.has_applied)
+    rate_limit_toward(s_.applied.data()->data(), tau_.data()->data(), 3 * n_joints_, kRateLimit);
+  else
+    std::copy(tau_.begin(), tau_.end(), s_.applied.begin());
+  std::copy(s_.applied.begin(), s_.applied.end(), torques_out);
   s_.has_applied = true;
   if (trace_) trace_->applied = s_.applied;
 }

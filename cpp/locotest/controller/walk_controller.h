@@ -150,16 +150,22 @@ class WalkController {
     int first = 0, n = 0;  // knots_[first, first + n)
     bool empty() const { return n == 0; }
   };
+  // A component is split in two: what every step reads (48 bytes, so that the step loop reads few cache
+  // lines) and what it reads only when the angle changed or has feedback (ComponentRotation, same index).
   struct Component {
+    KnotSpan base, d_scale, v_scale;
+    double constant = 0.0;  // with is_constant: the angle is the offset plus this
+    // the last angle's bits: most curves are a single knot, so the angle repeats step after step
+    uint64_t last_theta_bits = 0;
+    ReverseOn reverse_on = ReverseOn::kNever;
+    bool has_feedback = false;
+    bool is_constant = false;  // no scale, no feedback, at most one knot
+    bool has_last = false;
+  };
+  struct ComponentRotation {
     Vec3 axis;
     LinearFeedback feedback;
-    KnotSpan base, d_scale, v_scale;
-    ReverseOn reverse_on;
-    bool has_feedback;
-    // the last angle and its rotation: most curves are a single knot, so the angle repeats step after step
-    uint64_t last_theta_bits = 0;
-    Quat last_rotation = Quat::Identity();
-    bool has_last = false;
+    Quat last_rotation = Quat::Identity();  // the rotation by the last angle
   };
   // the last value of a pure function of one angle (most steps ask for the same one again)
   template <typename T>
@@ -243,6 +249,7 @@ class WalkController {
   std::vector<PdGains> gains_;
   std::vector<Trajectory> trajectories_;
   std::vector<Component> components_;
+  std::vector<ComponentRotation> rotations_;  // per component
   std::vector<Knot> knots_;
   std::vector<double> offsets_;  // per component, written by the behaviour layer
   int root_traj_ = -1, stance_knee_traj_ = -1;
