@@ -166,24 +166,12 @@ void expose_controller(py::module_& m) {
         std::vector<PdGains> gains(n);
         for (size_t j = 0; j < n; ++j) gains[j] = PdGains{kp[j], kd[j], torque_limit[j], to_vec(scale[j])};
         JointBatch batch(gains, std::vector<Vec3>(n, Vec3::Zero()));
-        for (size_t j = 0; j < n; ++j) {
-          JointPair& b = batch.pair(int(j));
-          const int l = int(j & 1);
-          const Quat qp = to_quat(parent[j]), qc = to_quat(child[j]), qd = to_quat(q_d[j]);
-          b.pw[l] = qp.w(), b.px[l] = qp.x(), b.py[l] = qp.y(), b.pz[l] = qp.z();
-          b.cw[l] = qc.w(), b.cx[l] = qc.x(), b.cy[l] = qc.y(), b.cz[l] = qc.z();
-          b.dw[l] = qd.w(), b.dx[l] = qd.x(), b.dy[l] = qd.y(), b.dz[l] = qd.z();
-          b.ox[l] = omega_world[j][0], b.oy[l] = omega_world[j][1], b.oz[l] = omega_world[j][2];
-          b.odx[l] = omega_d_child[j][0], b.ody[l] = omega_d_child[j][1], b.odz[l] = omega_d_child[j][2];
-          b.strength[l] = strength[j];
-        }
+        for (size_t j = 0; j < n; ++j)
+          batch.set_pd_inputs(int(j), to_quat(parent[j]), to_quat(child[j]), to_quat(q_d[j]), to_vec(omega_world[j]),
+                              to_vec(omega_d_child[j]), strength[j]);
         batch.pd();
         std::vector<V3> out(n);
-        for (size_t j = 0; j < n; ++j) {
-          const JointPair& b = batch.pair(int(j));
-          const int l = int(j & 1);
-          out[j] = V3{b.tx[l], b.ty[l], b.tz[l]};
-        }
+        for (size_t j = 0; j < n; ++j) out[j] = from_vec(batch.pd_torque(int(j)));
         return out;
       },
       py::arg("parent"), py::arg("child"), py::arg("q_d"), py::arg("omega_world"), py::arg("omega_d_child"),

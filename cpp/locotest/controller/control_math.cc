@@ -162,27 +162,48 @@ inline void set_lane(Q2* q, int i, const Quat& v) {
   q->y = with_lane(q->y, i, v.y()), q->z = with_lane(q->z, i, v.z());
 }
 inline Quat lane4(const Q2& q, int i) { return Quat(lane(q.w, i), lane(q.x, i), lane(q.y, i), lane(q.z, i)); }
+inline Q2 load4(const double* w, const double* x, const double* y, const double* z) {
+  return {load(w), load(x), load(y), load(z)};
+}
+inline V3x2 load3(const double* x, const double* y, const double* z) { return {load(x), load(y), load(z)}; }
+inline void store4(const Q2& q, double* w, double* x, double* y, double* z) {
+  store(w, q.w), store(x, q.x), store(y, q.y), store(z, q.z);
+}
+// the Hamilton product a b, and a* b written out (no negation: a* b has the signs of a's vector part flipped)
+inline Q2 mul(const Q2& a, const Q2& b) {
+  return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z, a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+          a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x, a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
+}
+inline Q2 conj_mul(const Q2& a, const Q2& b) {
+  return {a.w * b.w + a.x * b.x + a.y * b.y + a.z * b.z, a.w * b.x - a.x * b.w - a.y * b.z + a.z * b.y,
+          a.w * b.y + a.x * b.z - a.y * b.w - a.z * b.x, a.w * b.z - a.x * b.y + a.y * b.x - a.z * b.w};
+}
+// q v q* as Eigen's _transformVector: u = 2 vec(q) x v, v + w u + vec(q) x u
+inline V3x2 rotate(const Q2& q, const V3x2& v) {
+  const V3x2 qv{q.x, q.y, q.z};
+  const V3x2 u = splat(2.0) * cross(qv, v);
+  return v + q.w * u + cross(qv, u);
+}
+// q* v q: the same with vec(q) negated, its cross products written with the operands swapped
+inline V3x2 rotate_inv(const Q2& q, const V3x2& v) {
+  const V3x2 qv{q.x, q.y, q.z};
+  const V3x2 u = splat(2.0) * cross(v, qv);
+  return v + q.w * u + cross(u, qv);
+}
 
 // The law for both lanes of a pair: q_r = q_p* q_c, q_e = q_r* q_d (Hamilton products written out), the
 // proportional factor, then the child-frame torque kd (omega_r - omega_d) - factor vec(q_e), scaled, clamped
 // and turned to the world
 inline void pd_law(JointPair& p) {
-  const V2 aw = load(p.pw), ax = -load(p.px), ay = -load(p.py), az = -load(p.pz);
-  const V2 qw = load(p.cw), qx = load(p.cx), qy = load(p.cy), qz = load(p.cz);
-  const V2 rw = aw * qw - ax * qx - ay * qy - az * qz;
-  const V2 rx = aw * qx + ax * qw + ay * qz - az * qy;
-  const V2 ry = aw * qy - ax * qz + ay * qw + az * qx;
-  const V2 rz = aw * qz + ax * qy - ay * qx + az * qw;
-  store(p.rw, rw), store(p.rx, rx), store(p.ry, ry), store(p.rz, rz);
-  const V2 uw = load(p.dw), ux = load(p.dx), uy = load(p.dy), uz = load(p.dz);
-  const V2 ew = rw * uw + rx * ux + ry * uy + rz * uz;
-  const V2 ex = rw * ux - rx * uw - ry * uz + rz * uy;
-  const V2 ey = rw * uy + rx * uz - ry * uw - rz * ux;
-  const V2 ez = rw * uz - rx * uy + ry * ux - rz * uw;
-  store(p.ew, ew), store(p.ex, ex), store(p.ey, ey), store(p.ez, ez);
+  const Q2 parent = load4(p.pw, p.px, p.py, p.pz), child = load4(p.cw, p.cx, p.cy, p.cz);
+  const Q2 r = conj_mul(parent, child);
+  store4(r, p.rw, p.rx, p.ry, p.rz);
+  const Q2 e = conj_mul(r, load4(p.dw, p.dx, p.dy, p.dz));
+  store4(e, p.ew, p.ex, p.ey, p.ez);
 
   // kp, the short way round (sgn(0) = +1), 2 asin(l) / l of l = min(|vec(q_e)|, 1); zero below 1e-10
-  const V2 len = vsqrt(ex * ex + ey * ey + ez * ez);
+  const V3x2 ev{e.x, e.y, e.z};
+  const V2 len = vsqrt(dot(ev, ev));
   const V2 l = min_one(len);
   V2 per_sine;
   if (any_at_least(l, kSeriesBelow)) {
@@ -192,36 +213,24 @@ inline void pd_law(JointPair& p) {
     per_sine = splat(2.0) * (splat(1.0) + x * (splat(1.0 / 6) + x * (splat(3.0 / 40) + x * (splat(5.0 / 112) +
                x * (splat(35.0 / 1152) + x * (splat(63.0 / 2816) + x * splat(231.0 / 13312)))))));
   }
-  const V2 f = keep_where_at_least(load(p.kp) * sign_of(ew) * per_sine, len, 1e-10);
+  const V2 f = keep_where_at_least(load(p.kp) * sign_of(e.w) * per_sine, len, 1e-10);
 
-  const V2 two = splat(2.0);
-  // omega_r = q_c* omega q_c
-  const V2 vx = load(p.ox), vy = load(p.oy), vz = load(p.oz);
-  V2 tx = two * (qz * vy - qy * vz), ty = two * (qx * vz - qz * vx), tz = two * (qy * vx - qx * vy);
-  const V2 wx = vx + qw * tx + (qz * ty - qy * tz);
-  const V2 wy = vy + qw * ty + (qx * tz - qz * tx);
-  const V2 wz = vz + qw * tz + (qy * tx - qx * ty);
+  const V3x2 w = rotate_inv(child, load3(p.ox, p.oy, p.oz));  // omega_r in the child frame
+  const V3x2 wd = load3(p.odx, p.ody, p.odz);
   const V2 kd = load(p.kd), s = load(p.strength);
   const V2 lx = load(p.lx), ly = load(p.ly), lz = load(p.lz);
-  const V2 t0 = clamp(load(p.sx) * (s * (kd * (wx - load(p.odx)) - f * ex)), -lx, lx);
-  const V2 t1 = clamp(load(p.sy) * (s * (kd * (wy - load(p.ody)) - f * ey)), -ly, ly);
-  const V2 t2 = clamp(load(p.sz) * (s * (kd * (wz - load(p.odz)) - f * ez)), -lz, lz);
-  // q_c t q_c*
-  tx = two * (qy * t2 - qz * t1), ty = two * (qz * t0 - qx * t2), tz = two * (qx * t1 - qy * t0);
-  store(p.tx, t0 + qw * tx + (qy * tz - qz * ty));
-  store(p.ty, t1 + qw * ty + (qz * tx - qx * tz));
-  store(p.tz, t2 + qw * tz + (qx * ty - qy * tx));
+  const V3x2 t{clamp(load(p.sx) * (s * (kd * (w.x - wd.x) - f * e.x)), -lx, lx),
+               clamp(load(p.sy) * (s * (kd * (w.y - wd.y) - f * e.y)), -ly, ly),
+               clamp(load(p.sz) * (s * (kd * (w.z - wd.z) - f * e.z)), -lz, lz)};
+  const V3x2 world = rotate(child, t);
+  store(p.tx, world.x), store(p.ty, world.y), store(p.tz, world.z);
 }
 
 // joint = p_parent + q_parent a q_parent* (x and z only), then (M_x - m joint_x, ., M_z - m joint_z) gives
 // -(r x (0, g, 0)) = (r_z g, 0, -r_x g)
-inline void gravity_torque(JointPair& p) {
-  const V2 qw = load(p.pw), qx = load(p.px), qy = load(p.py), qz = load(p.pz);
-  const V2 ax = load(p.ax), ay = load(p.ay), az = load(p.az);
-  const V2 two = splat(2.0);
-  const V2 ux = two * (qy * az - qz * ay), uy = two * (qz * ax - qx * az), uz = two * (qx * ay - qy * ax);
-  const V2 jx = load(p.ppx) + (ax + qw * ux + (qy * uz - qz * uy));
-  const V2 jz = load(p.ppz) + (az + qw * uz + (qx * uy - qy * ux));
+inline void gravity_law(JointPair& p) {
+  const V3x2 at = rotate(load4(p.pw, p.px, p.py, p.pz), load3(p.ax, p.ay, p.az));  // y is not needed
+  const V2 jx = load(p.ppx) + at.x, jz = load(p.ppz) + at.z;
   const V2 m = load(p.m), g = splat(kGravity);
   store(p.gx, (load(p.mz) - m * jz) * g);
   store(p.gz, -((load(p.mx) - m * jx) * g));
@@ -244,7 +253,7 @@ void JointBatch::pd() {
 }
 
 void JointBatch::gravity() {
-  for (JointPair& p : pairs_) gravity_torque(p);
+  for (JointPair& p : pairs_) gravity_law(p);
 }
 
 Vec3 pd_torque(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, const Vec3& omega_d, const PdGains& g,
@@ -291,14 +300,8 @@ void two_link_ik2(const Vec3& hip_, const Vec3 target_[2], const Vec3& normal_, 
 
   // thigh: first turn the knee axis onto the plane normal, then swing the thigh onto hip->knee
   const Q2 q1 = rotation_between2(knee_axis, n);
-  // thigh_now = q1 thigh q1*
-  const V3x2 qv{q1.x, q1.y, q1.z};
-  const V3x2 uv = splat(2.0) * cross(qv, thigh);
-  const V3x2 thigh_now = thigh + q1.w * uv + cross(qv, uv);
   const V3x2 hip_to_knee = knee - hip;
-  const Q2 q2 = rotation_between2(thigh_now, hip_to_knee);
-  const Q2 qh{q2.w * q1.w - q2.x * q1.x - q2.y * q1.y - q2.z * q1.z, q2.w * q1.x + q2.x * q1.w + q2.y * q1.z - q2.z * q1.y,
-              q2.w * q1.y - q2.x * q1.z + q2.y * q1.w + q2.z * q1.x, q2.w * q1.z + q2.x * q1.y - q2.y * q1.x + q2.z * q1.w};
+  const Q2 qh = mul(rotation_between2(rotate(q1, thigh), hip_to_knee), q1);
 
   // knee: the angle between the two links, signed by the plane normal, about the knee axis
   const V3x2 knee_to_target = target - knee;

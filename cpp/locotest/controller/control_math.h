@@ -63,6 +63,38 @@ class JointBatch {
   /// The pair of joint j; its lane is j % 2.
   JointPair& pair(int j) { return pairs_[size_t(j >> 1)]; }
   const JointPair& pair(int j) const { return pairs_[size_t(j >> 1)]; }
+  /// The PD inputs of joint j: world orientations of parent and child, the desired child-in-parent rotation,
+  /// the relative angular velocity (world frame), the desired one (child frame) and the strength.
+  void set_pd_inputs(int j, const Quat& parent, const Quat& child, const Quat& q_d, const Vec3& omega,
+                     const Vec3& omega_d, double strength) {
+    JointPair& b = pair(j);
+    const int l = j & 1;
+    b.pw[l] = parent.w(), b.px[l] = parent.x(), b.py[l] = parent.y(), b.pz[l] = parent.z();
+    b.cw[l] = child.w(), b.cx[l] = child.x(), b.cy[l] = child.y(), b.cz[l] = child.z();
+    b.dw[l] = q_d.w(), b.dx[l] = q_d.x(), b.dy[l] = q_d.y(), b.dz[l] = q_d.z();
+    b.ox[l] = omega.x(), b.oy[l] = omega.y(), b.oz[l] = omega.z();
+    set_desired_velocity(j, omega_d);
+    b.strength[l] = strength;
+  }
+  void set_desired_velocity(int j, const Vec3& omega_d) {
+    JointPair& b = pair(j);
+    const int l = j & 1;
+    b.odx[l] = omega_d.x(), b.ody[l] = omega_d.y(), b.odz[l] = omega_d.z();
+  }
+  /// The gravity inputs of joint j besides the parent orientation: the parent's position (x and z are used),
+  /// sum m_b p_b (x, z) and sum m_b over the bodies it carries.
+  void set_gravity_inputs(int j, const Vec3& parent_position, double moment_x, double moment_z, double mass) {
+    JointPair& b = pair(j);
+    const int l = j & 1;
+    b.ppx[l] = parent_position.x(), b.ppz[l] = parent_position.z();
+    b.mx[l] = moment_x, b.mz[l] = moment_z, b.m[l] = mass;
+  }
+  /// Outputs of joint j: pd()'s world torque, q_r, error rotation and the q_d it was given; gravity()'s torque.
+  Vec3 pd_torque(int j) const { return Vec3(pair(j).tx[j & 1], pair(j).ty[j & 1], pair(j).tz[j & 1]); }
+  Quat q_r(int j) const { return Quat(pair(j).rw[j & 1], pair(j).rx[j & 1], pair(j).ry[j & 1], pair(j).rz[j & 1]); }
+  Quat q_err(int j) const { return Quat(pair(j).ew[j & 1], pair(j).ex[j & 1], pair(j).ey[j & 1], pair(j).ez[j & 1]); }
+  Quat q_d(int j) const { return Quat(pair(j).dw[j & 1], pair(j).dx[j & 1], pair(j).dy[j & 1], pair(j).dz[j & 1]); }
+  Vec3 gravity_torque(int j) const { return Vec3(pair(j).gx[j & 1], 0.0, pair(j).gz[j & 1]); }
   /// Every joint's q_r, error rotation and world torque from the PD inputs.
   void pd();
   /// Every joint's gravity torque (sum m_b p_b - M joint) x (0, -g, 0) from the gravity inputs and the

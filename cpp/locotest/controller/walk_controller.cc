@@ -975,54 +975,33 @@ void WalkController::pd_torques(const BodyState* bodies) {
   for (int j = 0; j < n_joints_; ++j) {
     const BodyState& p = bodies[parent_[j]];
     const BodyState& c = bodies[child_[j]];
-    JointPair& b = joints_.pair(j);
-    const int l = j & 1;
-    b.pw[l] = p.orientation.w(), b.px[l] = p.orientation.x(), b.py[l] = p.orientation.y(), b.pz[l] = p.orientation.z();
-    b.ppx[l] = p.position.x(), b.ppz[l] = p.position.z();
-    b.cw[l] = c.orientation.w(), b.cx[l] = c.orientation.x(), b.cy[l] = c.orientation.y(), b.cz[l] = c.orientation.z();
-    Quat q_d;
-    Vec3 omega;
-    if (character_frame_[j]) {
-      q_d = p.orientation.conjugate() * h * q_target_[j];
-      omega = c.angular_velocity;
-    } else {
-      q_d = q_target_[j];
-      omega = c.angular_velocity - p.angular_velocity;
-    }
-    b.dw[l] = q_d.w(), b.dx[l] = q_d.x(), b.dy[l] = q_d.y(), b.dz[l] = q_d.z();
-    b.ox[l] = omega.x(), b.oy[l] = omega.y(), b.oz[l] = omega.z();
-    b.odx[l] = b.ody[l] = b.odz[l] = 0.0;
-    b.strength[l] = s_.strength[j];
+    if (character_frame_[j])
+      joints_.set_pd_inputs(j, p.orientation, c.orientation, p.orientation.conjugate() * h * q_target_[j],
+                            c.angular_velocity, Vec3::Zero(), s_.strength[j]);
+    else
+      joints_.set_pd_inputs(j, p.orientation, c.orientation, q_target_[j], c.angular_velocity - p.angular_velocity,
+                            Vec3::Zero(), s_.strength[j]);
   }
   // the swing hip and knee are the only joints with a desired velocity (parent frame, from the IK)
   for (int j : {swing_hip, swing_knee}) {
     if (character_frame_[j]) continue;
     const Quat q_r = bodies[parent_[j]].orientation.conjugate() * bodies[child_[j]].orientation;
-    const Vec3 w = rotate_inv(q_r, omega_d_[j]);
-    JointPair& b = joints_.pair(j);
-    const int l = j & 1;
-    b.odx[l] = w.x(), b.ody[l] = w.y(), b.odz[l] = w.z();
+    joints_.set_desired_velocity(j, rotate_inv(q_r, omega_d_[j]));
   }
   joints_.pd();
-  for (int j = 0; j < n_joints_; ++j) {
-    const JointPair& b = joints_.pair(j);
-    const int l = j & 1;
-    tau_[j] = Vec3(b.tx[l], b.ty[l], b.tz[l]);
-  }
+  for (int j = 0; j < n_joints_; ++j) tau_[j] = joints_.pd_torque(j);
   if (trace_) {
     for (int j = 0; j < n_joints_; ++j) {
       const BodyState& p = bodies[parent_[j]];
       const BodyState& c = bodies[child_[j]];
-      const JointPair& b = joints_.pair(j);
-      const int l = j & 1;
       PdTrace& t = trace_->pd[j];
       t.character_frame = character_frame_[j];
-      t.q_r = Quat(b.rw[l], b.rx[l], b.ry[l], b.rz[l]);
-      t.q_d = Quat(b.dw[l], b.dx[l], b.dy[l], b.dz[l]);
+      t.q_r = joints_.q_r(j);
+      t.q_d = joints_.q_d(j);
       t.omega_r = character_frame_[j] ? rotate_inv(p.orientation, c.angular_velocity)
                                       : rotate_inv(p.orientation, c.angular_velocity - p.angular_velocity);
       t.omega_d = character_frame_[j] ? Vec3::Zero() : omega_d_[j];
-      t.q_err = Quat(b.ew[l], b.ex[l], b.ey[l], b.ez[l]);
+      t.q_err = joints_.q_err(j);
       t.kp = gains_[j].kp;
       t.kd = gains_[j].kd;
       t.torque_limit = gains_[j].torque_limit;
@@ -1052,15 +1031,12 @@ void WalkController::gravity_compensation(const BodyState* bodies) {
   const double* weight = below_weight_[st].data();
   const double* mass = below_mass_[st].data();
   // the sums of m_b p_b, x and z only (the torque does not depend on y), straight into the batch, whose
-  // parent orientations and positions are there since pd_torques
+  // parent orientations are there since pd_torques
   for (int j = 0; j < n_joints_; ++j) {
-    JointPair& b = joints_.pair(j);
-    const int l = j & 1;
     const Vec3& p = bodies[child_[j]].position;
     const bool carried = weight[j] != 0.0;
-    b.mx[l] = carried ? weight[j] * p.x() : 0.0;
-    b.mz[l] = carried ? weight[j] * p.z() : 0.0;
-    b.m[l] = mass[j];
+    joints_.set_gravity_inputs(j, bodies[parent_[j]].position, carried ? weight[j] * p.x() : 0.0,
+                               carried ? weight[j] * p.z() : 0.0, mass[j]);
   }
   for (int j = n_joints_ - 1; j >= 0; --j) {
     const int k = joint_above_[j];
@@ -1072,9 +1048,7 @@ void WalkController::gravity_compensation(const BodyState* bodies) {
   }
   joints_.gravity();
   for (int j = 0; j < n_joints_; ++j) {
-    const JointPair& b = joints_.pair(j);
-    const int l = j & 1;
-    const Vec3 g(b.gx[l], 0.0, b.gz[l]);
+    const Vec3 g = joints_.gravity_torque(j);
     gravity_[j] = g;
     tau_[j] += g;
   }
