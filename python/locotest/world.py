@@ -302,6 +302,13 @@ class World:
             return names.index(body)
         return _check_int(body, "body")
 
+    def root_body(self, character: int) -> int:
+        """Index of the character's root body (the one no joint has as its child) in its body arrays.
+
+        The root is the body the file names as ``root``; it is not necessarily the first one listed."""
+        children = {child for _, child in self._core.joint_parents_children(_check_int(character, "character"))}
+        return next(b for b in range(len(self.body_names(character))) if b not in children)
+
     def __getattr__(self, name: str):
         # state accessors and settings of the core (body_positions, joint_angles, max_speed, ...)
         if name.startswith("_"):

@@ -95,6 +95,7 @@ struct CharacterBodies {
   std::vector<std::unique_ptr<btTypedConstraint>> joints;
   std::vector<std::pair<int, int>> joint_bodies;  // (parent, child) per joint
   int joint_dof = 0;                              // degrees of freedom the joints leave
+  int root = 0;                                   // the model's root body (not necessarily body 0)
   std::unique_ptr<btFixedConstraint> root_fix;
   std::vector<Contact> contacts;
   // Bullet keeps a rotation matrix; the quaternion last handed out per body keeps the sign continuous, as an
@@ -265,6 +266,7 @@ class BulletEngine final : public Engine {
     const int id = int(chars_.size());
     chars_.emplace_back();
     CharacterBodies& cb = chars_.back();
+    cb.root = m.root;
     size_t n_shapes = 0;
     for (size_t i = 0; i < m.bodies.size(); ++i) {
       const Body& b = m.bodies[i];
@@ -309,7 +311,7 @@ class BulletEngine final : public Engine {
   void fix_root(int ch, bool fixed) override {
     CharacterBodies& cb = at(ch);
     if (fixed && !cb.root_fix) {
-      btRigidBody& root = *cb.bodies[0];
+      btRigidBody& root = *cb.bodies[size_t(cb.root)];
       cb.root_fix = std::make_unique<btFixedConstraint>(root, *anchor_, btTransform::getIdentity(),
                                                         root.getCenterOfMassTransform());
       world_->addConstraint(cb.root_fix.get(), true);
@@ -335,7 +337,8 @@ class BulletEngine final : public Engine {
       b.setInterpolationLinearVelocity(bt(s.velocity));
       b.setInterpolationAngularVelocity(bt(s.angular_velocity));
     }
-    if (cb.root_fix) cb.root_fix->setFrames(btTransform::getIdentity(), cb.bodies[0]->getCenterOfMassTransform());
+    if (cb.root_fix)
+      cb.root_fix->setFrames(btTransform::getIdentity(), cb.bodies[size_t(cb.root)]->getCenterOfMassTransform());
   }
 
   bool read_mass_properties(int ch, double* mass, Vec3* inertia) const override {

@@ -105,6 +105,7 @@ struct CharacterBodies {
   std::vector<dBodyID> bodies;
   std::vector<std::pair<int, int>> joint_bodies;  // (parent, child) per joint
   std::vector<dJointID> joints;                   // the joint proper (not its limit motor), per joint
+  int root = 0;                                   // the model's root body (not necessarily body 0)
   dJointID root_fix = nullptr;
   std::vector<Contact> contacts;
 };
@@ -193,6 +194,7 @@ class OdeEngine final : public Engine {
     const int id = int(chars_.size());
     chars_.emplace_back();
     CharacterBodies& cb = chars_.back();
+    cb.root = m.root;
     size_t n_geoms = 0;
     for (size_t i = 0; i < m.bodies.size(); ++i) {
       const Body& b = m.bodies[i];
@@ -285,7 +287,7 @@ class OdeEngine final : public Engine {
     CharacterBodies& cb = at(ch);
     if (fixed && !cb.root_fix) {
       cb.root_fix = dJointCreateFixed(world_, nullptr);
-      dJointAttach(cb.root_fix, cb.bodies[0], nullptr);
+      dJointAttach(cb.root_fix, cb.bodies[size_t(cb.root)], nullptr);
       dJointSetFixed(cb.root_fix);
     } else if (!fixed && cb.root_fix) {
       dJointDestroy(cb.root_fix);
