@@ -101,6 +101,10 @@ class RunResult:
         return bool(self.fell)
 
 
+# the core World's settings that a user may change, kept across a reset
+_SETTINGS = ("max_speed", "fall_height")
+
+
 def _check_int(value, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise TypeError(f"{what} must be an integer, got {type(value).__name__}")
@@ -215,8 +219,12 @@ class World:
     def reset(self) -> None:
         """Back to time 0: a fresh engine world with the same characters, controllers and start poses.
 
-        Recordings taken before the reset stay readable only through their own arrays copies."""
+        Recordings taken before the reset stay readable only through their own arrays copies. The world's
+        settings (``max_speed``, ``fall_height``) are kept."""
+        settings = {name: getattr(self._core, name) for name in _SETTINGS}
         self._new_core()
+        for name, value in settings.items():
+            setattr(self._core, name, value)
         for s in self._spawns:
             self._spawn(s)
 
@@ -316,7 +324,7 @@ class World:
         return getattr(self._core, name)
 
     def __setattr__(self, name: str, value):
-        if name in ("max_speed", "fall_height"):
+        if name in _SETTINGS:
             setattr(self._core, name, value)
         else:
             object.__setattr__(self, name, value)
