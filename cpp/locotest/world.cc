@@ -3,6 +3,7 @@
 #include <cmath>
 #include <algorithm>
 #include <thread>
+#include <utility>
 #include <cstring>
 
 #include "locotest/controller/walk_controller.h"
@@ -50,10 +51,13 @@ World::~World() = default;
 
 const CharacterSlot& World::character(int c) const {
   if (c < 0 || size_t(c) >= chars_.size())
-    throw std::out_of_range("character handle " + std::to_string(c) + " out of range (world has " +
-                            std::to_string(chars_.size()) + ")");
+    throw std::out_of_range("character handle " + std::to_string(c) + " is out of range: " +
+                            (chars_.empty() ? std::string("the world has no characters")
+                                            : "valid handles are 0.." + std::to_string(chars_.size() - 1)));
   return chars_[c];
 }
+
+CharacterSlot& World::slot(int c) { return const_cast<CharacterSlot&>(std::as_const(*this).character(c)); }
 
 void World::check_usable() const {
   if (!poisoned_.empty()) throw std::runtime_error("this World is unusable after an earlier failure: " + poisoned_);
@@ -151,10 +155,10 @@ void World::hold_pose(int c, double frequency, double damping_ratio, const std::
   s.hold = true;
 }
 
-void World::release_pose(int c) { chars_.at(size_t(c)).hold = false; }
+void World::release_pose(int c) { slot(c).hold = false; }
 
 void World::set_joint_torques(int c, const std::vector<Vec3>& tau) {
-  CharacterSlot& s = chars_.at(size_t(c));
+  CharacterSlot& s = slot(c);
   if (tau.empty()) {
     s.has_extra_torques = false;
     std::fill(s.extra_torques.begin(), s.extra_torques.end(), Vec3::Zero());
@@ -171,7 +175,7 @@ void World::set_joint_torques(int c, const std::vector<Vec3>& tau) {
 
 void World::set_state(int c, const std::vector<BodyState>& bodies) {
   check_usable();
-  CharacterSlot& s = chars_.at(size_t(c));
+  CharacterSlot& s = slot(c);
   if (bodies.size() != s.model.bodies.size()) throw std::invalid_argument("expected one state per body");
   s.engine->set_bodies(s.engine_id, bodies.data());
   s.engine->read_bodies(s.engine_id, s.state.data());
@@ -179,7 +183,7 @@ void World::set_state(int c, const std::vector<BodyState>& bodies) {
 }
 
 void World::push(int c, int body, const Vec3& force, const Vec3& torque, double duration) {
-  CharacterSlot& s = chars_.at(size_t(c));
+  CharacterSlot& s = slot(c);
   if (body < 0 || size_t(body) >= s.model.bodies.size()) throw std::out_of_range("push: body index out of range");
   if (!force.allFinite() || !torque.allFinite()) throw std::invalid_argument("push: force must be finite");
   if (!std::isfinite(duration) || duration <= 0) throw std::invalid_argument("push: duration must be > 0 seconds");

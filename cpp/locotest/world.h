@@ -114,6 +114,7 @@ class World {
   void set_controller(int c, const ControllerSpec& spec);
   WalkController* controller(int c);
   size_t n_characters() const { return chars_.size(); }
+  /// @throws std::out_of_range naming the handle and the valid range when `c` is not a character of this world
   const CharacterSlot& character(int c) const;
 
   void fix_root(int c, bool fixed);
@@ -163,6 +164,7 @@ class World {
   double fall_height = 0.35;    ///< a root CM below this height (m) is a fall
 
  private:
+  CharacterSlot& slot(int c);  // character(c), to change
   /// One step of a shared engine world: every controller, one engine step, every character's bookkeeping.
   void shared_step();
   /// Characters in engine worlds of their own take m steps each in a row (their data stays in cache; threads
