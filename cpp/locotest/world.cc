@@ -177,6 +177,14 @@ void World::set_state(int c, const std::vector<BodyState>& bodies) {
   check_usable();
   CharacterSlot& s = slot(c);
   if (bodies.size() != s.model.bodies.size()) throw std::invalid_argument("expected one state per body");
+  // every engine gets the same check; some would take a NaN and fail only at the next step
+  for (size_t i = 0; i < bodies.size(); ++i) {
+    const BodyState& b = bodies[i];
+    if (!b.position.allFinite() || !b.orientation.coeffs().allFinite() || !b.velocity.allFinite() ||
+        !b.angular_velocity.allFinite())
+      throw std::invalid_argument("set_state: the state of body " + std::to_string(i) + " ('" + s.model.bodies[i].name +
+                                  "') is not finite (or its quaternion is zero)");
+  }
   s.engine->set_bodies(s.engine_id, bodies.data());
   s.engine->read_bodies(s.engine_id, s.state.data());
   s.state_seen = false;

@@ -45,3 +45,45 @@ def test_a_bad_character_handle_names_the_handle_and_the_valid_range(engine, cal
 def test_a_world_without_characters_says_so(engine):
     with pytest.raises(IndexError, match="character handle 0 .*no characters"):
         locotest.World(engine=engine).body_states(0)
+
+
+@pytest.mark.parametrize("states,match", [
+    (np.zeros((16, 12)), r"shape \(n_bodies, 13\)"),
+    (np.zeros((15, 13)), "one state per body"),
+], ids=["columns", "rows"])
+def test_a_state_of_the_wrong_shape_is_refused(engine, states, match):
+    w = locotest.World(engine=engine)
+    c = w.add_character("instant")
+    with pytest.raises(ValueError, match=match):
+        w.set_state(c, states)
+
+
+def test_a_non_finite_state_is_refused_and_the_character_kept(engine):
+    w = locotest.World(engine=engine)
+    c = w.add_character("instant")
+    s = w.body_states(c)
+    bad = s.copy()
+    bad[3, 8] = math.nan
+    with pytest.raises(ValueError, match="finite"):
+        w.set_state(c, bad)
+    w.set_state(c, s)
+    w.step(10)
+    assert np.all(np.isfinite(w.body_states(c)))
+
+
+@pytest.mark.parametrize("torques,match", [(np.zeros((14, 3)), "one torque per joint"),
+                                           (np.zeros((15, 2)), r"shape \(n_joints, 3\)"),
+                                           (np.full((15, 3), math.inf), "finite")],
+                         ids=["rows", "columns", "infinite"])
+def test_bad_joint_torques_are_refused(engine, torques, match):
+    w = locotest.World(engine=engine)
+    c = w.add_character("instant")
+    with pytest.raises(ValueError, match=match):
+        w.set_joint_torques(c, torques)
+
+
+def test_a_push_on_an_unknown_body_lists_the_bodies(engine):
+    w = locotest.World(engine=engine)
+    c = w.add_character("instant")
+    with pytest.raises(ValueError, match="unknown body 'tail'.*pelvis"):
+        w.push(c, "tail", force=(1, 0, 0))
