@@ -31,3 +31,44 @@ def subtree(w: locotest.World, c: int, body: int) -> set[int]:
         out.add(b)
         todo += [child for parent, child in pairs if parent == b]
     return out
+
+
+def box_character(tmp_path: Path, name: str = "instant", body: str = "lFoot") -> str:
+    """A one-body character: ``body`` of ``name`` alone, resting on the ground; returns its path."""
+    d = description(name)
+    b = dict(next(b for b in d["bodies"] if b["name"] == body), name="box")
+    half = b["shapes"][0]["size"][1] / 2
+    b["position"] = [0.0, half, 0.0]
+    one = dict(d, name="box", root="box", root_position=[0.0, half, 0.0], height=2 * half, bodies=[b], joints=[])
+    one.pop("start_state", None)
+    path = tmp_path / "box.json"
+    path.write_text(json.dumps(one))
+    return str(path)
+
+
+def anchor(w: locotest.World, c: int, name: str, joint: str):
+    """World position of a joint's anchor, from its parent body and the character file (any pose)."""
+    from helpers import quat_to_matrix
+
+    j = w.joint_names(c).index(joint)
+    parent, _ = w.joint_parents_children(c)[j]
+    spec = next(x for x in description(name)["joints"] if x["name"] == joint)
+    R = quat_to_matrix(w.body_orientations(c)[[parent]])[0]
+    return w.body_positions(c)[parent] + R @ spec["anchor_parent"]
+
+
+def angular_momentum(w: locotest.World, c: int, bodies, point):
+    """Angular momentum (kg m^2 / s) of ``bodies`` about a world point."""
+    import numpy as np
+    from helpers import quat_to_matrix
+
+    bodies = sorted(bodies)
+    m, inertia = w.body_masses(c)[bodies], w.body_inertias(c)[bodies]
+    R = quat_to_matrix(w.body_orientations(c)[bodies])
+    x, v = w.body_positions(c)[bodies], w.body_linear_velocities(c)[bodies]
+    om = w.body_angular_velocities(c)[bodies]
+    own = np.einsum("nij,nj,nkj,nk->ni", R, inertia, R, om)  # R diag(I) R^T omega
+    return (own + m[:, None] * np.cross(x - point, v)).sum(axis=0)
+
+
+FEET = ("lFoot", "rFoot", "lToes", "rToes")
