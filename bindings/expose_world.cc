@@ -8,9 +8,6 @@
 #include "locotest/controller/walk_controller.h"
 #include "locotest/core/joint_coordinates.h"
 #include "locotest/world.h"
-#ifdef LOCOTEST_HAVE_ODE
-#include "locotest/engines/ode/ode_engine.h"
-#endif
 
 namespace py = pybind11;
 
@@ -86,35 +83,6 @@ void check_signals() {
 }  // namespace
 
 void expose_world(py::module_& m) {
-  m.def("engines", [] { return EngineRegistry::builtin().names(); },
-        "Engine names this build can create, e.g. ['ode', 'ode-quick'].");
-  m.def("engines_not_built", &engines_not_built, "Engines this source knows but this build left out, with why.");
-  m.def("build_info", [] {
-    py::dict d;
-    d["version"] = LOCOTEST_VERSION;
-    d["source_hash"] = LOCOTEST_SOURCE_HASH;
-    d["build_type"] = LOCOTEST_BUILD_TYPE;
-    d["cxx_flags"] = LOCOTEST_CXX_FLAGS;
-    d["compiler"] = __VERSION__;
-#ifdef LOCOTEST_ODE_VERSION
-    d["ode"] = LOCOTEST_ODE_VERSION;
-#endif
-#ifdef LOCOTEST_BULLET_VERSION
-    d["bullet"] = LOCOTEST_BULLET_VERSION;
-#endif
-#ifdef LOCOTEST_MUJOCO_VERSION
-    d["mujoco"] = LOCOTEST_MUJOCO_VERSION;
-#endif
-    d["engines"] = EngineRegistry::builtin().names();
-    return d;
-  }, "Versions, precisions and compile flags of this build, as a dict.");
-
-#ifdef LOCOTEST_HAVE_ODE
-  m.def("ode_quickstep_rng", &ode_quickstep_rng,
-        "How ode-quick worlds draw quickstep's random row order: 'per-thread streams' (they step in parallel) "
-        "or 'serialised: <why>'.");
-#endif
-
   m.def("character_summary", [](const std::string& path) {
     const CharacterModel cm = load_character(path);
     py::dict d;

@@ -37,21 +37,7 @@ def test_options_are_applied_and_reported():
     assert o["friction"] == 1.0 and o["erp"] == 0.2
 
 
-@pytest.mark.parametrize("key,value,match", [
-    ("iterations", 2.5, "option 'iterations' expects an integer"),
-    ("iterations", 0, "option 'iterations' expects an integer in 1..100000"),
-    ("split_impulse", 1, "option 'split_impulse' expects a bool"),
-    ("gyroscopic", "sometimes", "option 'gyroscopic' got 'sometimes'"),
-    ("gyroscopic", 3, "option 'gyroscopic' expects one of"),
-    ("erp", "high", "option 'erp' expects a number"),
-    ("erp", 0.0, "option 'erp' expects a value in"),
-    ("cfm", -1.0, "option 'cfm' expects a value >= 0"),
-    ("gravity", math.nan, "option 'gravity' expects a finite number"),
-    ("plane_contact_points", 0, "option 'plane_contact_points' expects an integer in 1..16"),
-])
-def test_bad_option_values_are_named(key, value, match):
-    with pytest.raises(ValueError, match=match):
-        locotest.World(engine="bullet", **{key: value})
+# single option values are checked against their declarations for every engine (tests/engine_conformance)
 
 
 # -- joints: the zero pose, the reachable rotations and the stops are ODE's ---------------------------------

@@ -41,12 +41,7 @@ def test_options_are_applied_and_reported():
 
 
 @pytest.mark.parametrize("options,pattern", [
-    (dict(integrator="verlet"), r"option 'integrator' got 'verlet'; expected one of: euler, implicit, implicitfast, rk4"),
-    (dict(solver=3), r"option 'solver' expects one of: newton, cg, pgs"),
-    (dict(iterations=2.5), r"option 'iterations' expects an integer"),
-    (dict(contact_mass="heavy"), r"option 'contact_mass' expects a number"),
-    (dict(contact_mass=0.0), r"option 'contact_mass' expects a value > 0"),
-    (dict(contact_dmax=1.0), r"expect values in \[0.0001, 0.9999\]"),
+    # single values are checked against their declarations for every engine (tests/engine_conformance)
     (dict(contact_timeconst=0.01), r"go together"),
 ])
 def test_bad_option_values(options, pattern):
@@ -154,8 +149,9 @@ def test_controller_torques_act_on_the_bodies():
 
 
 def test_a_blow_up_is_reported_and_poisons_the_engine():
-    w = locotest.World(engine="mujoco", gravity=-1e300)
-    w.add_character("instant")
+    w = locotest.World(engine="mujoco")
+    c = w.add_character("instant")
+    w.set_joint_torques(c, np.full((w.joint_angles(c).shape[0], 3), 1e12))
     with pytest.raises(locotest.SimulationDivergedError):
         w.step(10)
     with pytest.raises(RuntimeError, match="unusable"):

@@ -38,7 +38,7 @@ def test_unknown_option_lists_accepted(engine):
 
 
 def test_ill_typed_option():
-    with pytest.raises(ValueError, match="option 'erp' expects a number"):
+    with pytest.raises(ValueError, match=r"option 'erp' of engine 'ode' got 'high'; expected a finite number in \(0, 1\]"):
         locotest.World(engine="ode", erp="high")
 
 

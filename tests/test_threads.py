@@ -109,7 +109,7 @@ w = locotest.World("ode-quick", threads=2)
 for i in range(4):
     w.add_character("instant", controller="normal", offset=(3.0 * i, 0.0, 0.0))
 w.step(1200)
-print(hex(w.state_hash()), _core.ode_quickstep_rng())
+print(hex(w.state_hash()), locotest.engine_info("ode-quick")["details"]["quickstep_rng"])
 """
 
 

@@ -56,7 +56,11 @@ def main(argv=None) -> int:
                for e, walks in got.items() for n, h in walks.items() if stored["engines"].get(e, {}).get(n) != h]
         for e, n, old, new in bad:
             print(f"{e} {n}: stored {old}, now {new}")
-        print("hashes match" if not bad else f"{len(bad)} hashes differ")
+        compared = sum(len(w) for w in got.values())
+        if not compared:
+            print("no walk compared: no engine given")
+            return 1
+        print(f"hashes match ({compared} walks on {', '.join(got)})" if not bad else f"{len(bad)} hashes differ")
         return 1 if bad else 0
     stored.setdefault("engines", {}).update(got)
     stored["walks"] = {name: {"character": ch, "style": st, "seconds": s, "push": pu}

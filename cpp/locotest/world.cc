@@ -40,8 +40,11 @@ World::World(const std::string& engine, double dt, const OptionMap& options, con
   if (dt > 0.1) throw std::invalid_argument("dt must be at most 0.1 s, got " + std::to_string(dt));
   if (layout.threads < 0) throw std::invalid_argument("threads must be >= 0 (0 = every core)");
   // the first engine validates the options now, and serves the first character
-  engines_.push_back(EngineRegistry::builtin().create(engine, options));
+  description_ = EngineRegistry::global().find(engine);
+  engines_.push_back(description_->create(options));
   int threads = layout.threads > 0 ? layout.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  // an engine that may not step on several threads at once (one written in Python) steps on the caller's
+  if (!description_->concurrent) threads = 1;
   if (threads > 1 && !layout.shared) pool_ = std::make_unique<StepPool>(threads);
   step_task_ = [this](int i) { advance_character(i, block_first_, block_length_); };
 }
@@ -83,7 +86,7 @@ int World::add_character(const CharacterModel& model, const std::optional<Vec3>&
   if (layout_.shared || !first_engine_used_) {
     slot.engine = engines_.front().get();
   } else {
-    engines_.push_back(EngineRegistry::builtin().create(engine_name_, engine_options_));
+    engines_.push_back(description_->create(engine_options_));
     slot.engine = engines_.back().get();
   }
   first_engine_used_ = true;
@@ -421,21 +424,27 @@ void step_worlds(const std::vector<World*>& worlds, long n, int threads) {
   if (n < 0) throw std::invalid_argument("step count must be >= 0, got " + std::to_string(n));
   for (World* w : worlds)
     if (!w) throw std::invalid_argument("step_worlds: null world");
+  // worlds of an engine that may not step concurrently (one written in Python) all step on this thread
+  std::vector<size_t> parallel, serial;
+  for (size_t i = 0; i < worlds.size(); ++i)
+    (worlds[i]->engine_description().concurrent ? parallel : serial).push_back(i);
   const int hw = int(std::max(1u, std::thread::hardware_concurrency()));
-  const int t = std::max(1, std::min(int(worlds.size()), threads > 0 ? threads : hw));
+  const int t = std::max(1, std::min(int(parallel.size()), threads > 0 ? threads : hw));
   std::vector<std::exception_ptr> errors(worlds.size());
-  auto work = [&](int k) {
-    for (size_t i = size_t(k); i < worlds.size(); i += size_t(t)) {
-      try {
-        worlds[i]->step_on_this_thread(n);
-      } catch (...) {
-        errors[i] = std::current_exception();
-      }
+  auto step_one = [&](size_t i) {
+    try {
+      worlds[i]->step_on_this_thread(n);
+    } catch (...) {
+      errors[i] = std::current_exception();
     }
+  };
+  auto work = [&](int k) {
+    for (size_t j = size_t(k); j < parallel.size(); j += size_t(t)) step_one(parallel[j]);
   };
   std::vector<std::thread> pool;
   for (int k = 1; k < t; ++k) pool.emplace_back(work, k);
   work(0);
+  for (size_t i : serial) step_one(i);
   for (auto& th : pool) th.join();
   for (auto& e : errors)
     if (e) std::rethrow_exception(e);

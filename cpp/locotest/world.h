@@ -11,6 +11,7 @@
 #include "locotest/core/character_model.h"
 #include "locotest/core/joint_coordinates.h"
 #include "locotest/engine/engine.h"
+#include "locotest/engine/registry.h"
 #include "locotest/step_pool.h"
 
 namespace locotest {
@@ -99,6 +100,7 @@ class World {
 
   const std::string& engine_name() const { return engine_name_; }
   const EngineInfo& engine_info() const { return engines_.front()->info(); }
+  const EngineDescription& engine_description() const { return *description_; }
   OptionMap options() const { return engines_.front()->options(); }
   bool shared() const { return layout_.shared; }
   int threads() const { return pool_ ? pool_->threads() : 1; }
@@ -183,6 +185,7 @@ class World {
   void reserve_recordings(long steps);
 
   std::string engine_name_;
+  std::shared_ptr<const EngineDescription> description_;  // kept: the engine may be unregistered meanwhile
   double dt_;
   OptionMap engine_options_;
   WorldLayout layout_;

@@ -95,12 +95,14 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
     return rows
 
 
-# the engine calls a step makes, counted with everything below them (collision, solver, integration);
-# the small state getters and setters of the adapters are left in "rest"
-ENGINE_ENTRY_POINTS = (r"\?\?\?:dWorldStep ", r"\?\?\?:dWorldQuickStep ", r"\?\?\?:dSpaceCollide ",
-                       r"\?\?\?:dJointGroupEmpty ", r"\?\?\?:dCollide ", r"\?\?\?:dJointCreateContact ",
-                       r"btDiscreteDynamicsWorld::stepSimulation\(", r"\?\?\?:mj_step ", r"\?\?\?:mj_contactForce ",
-                       r"\?\?\?:mj_kinematics ")
+# the engine calls a step makes, counted with everything below them (collision, solver, integration), as
+# each engine declares them (engine_info()["profile_entry_points"]); the small state getters and setters of
+# the adapters are left in "rest"
+def engine_entry_points(engines) -> tuple[str, ...]:
+    names = sorted({f for e in engines for f in _core.engine_info(e)["profile_entry_points"]})
+    # callgrind prints a C function as "???:name " and a C++ method as "Class::name(args)"
+    return tuple(rf"\?\?\?:{re.escape(n)} " if "::" not in n else rf"{re.escape(n)}\(" for n in names)
+
 
 _CG_SCRIPT = """
 import locotest
@@ -128,6 +130,7 @@ def callgrind(engine: str, character: str = "bipv3", steps: int = 2000, warmup: 
                               check=True, capture_output=True, text=True).stdout
     total = None
     parts = {"engine": 0, "controller": 0}
+    entry_points = engine_entry_points([engine])
     for line in text.splitlines():
         m = re.match(r"\s*([\d,]+)\s+(?:\([^)]*\)\s+)?(.*)$", line)
         if not m:
@@ -135,7 +138,7 @@ def callgrind(engine: str, character: str = "bipv3", steps: int = 2000, warmup: 
         ir, name = int(m.group(1).replace(",", "")), m.group(2)
         if "PROGRAM TOTALS" in name:
             total = ir
-        elif any(re.search(p, name) for p in ENGINE_ENTRY_POINTS):
+        elif any(re.search(p, name) for p in entry_points):
             parts["engine"] += ir
         elif "WalkController::compute(" in name or "WalkController::post_step(" in name:
             parts["controller"] += ir
@@ -301,7 +304,7 @@ def main(a) -> dict:
     result = dict(build=build_info(), cores=cores, character=a.character, steps=a.steps, repeats=a.repeats,
                   rows=rows)
     if "ode-quick" in engines:
-        result["ode_quickstep_rng"] = _core.ode_quickstep_rng()
+        result["ode_quickstep_rng"] = _core.engine_info("ode-quick")["details"]["quickstep_rng"]
         print(f"ode-quick quickstep RNG: {result['ode_quickstep_rng']}")
     if getattr(a, "callgrind", False):
         result["callgrind"] = {}

@@ -2,15 +2,14 @@
 #pragma once
 
 #include <functional>
-#include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
-#include <variant>
 #include <vector>
 
 #include "locotest/core/character_model.h"
 #include "locotest/core/contact.h"
+#include "locotest/engine/options.h"
 
 namespace locotest {
 
@@ -19,10 +18,6 @@ class SimulationDiverged : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
-
-/// An engine option value: a number, an integer, a flag or a word.
-using OptionValue = std::variant<double, long, bool, std::string>;
-using OptionMap = std::map<std::string, OptionValue>;
 
 struct EngineInfo {
   std::string name;       ///< registry key, e.g. "ode-quick"
@@ -74,35 +69,7 @@ class Engine {
   }
 };
 
+/// Makes one engine world with these options (checked against the engine's declared options).
 using EngineFactory = std::function<std::unique_ptr<Engine>(const OptionMap& options)>;
-
-/// Engines by name. Registration is explicit (register_builtin_engines), never by static initialisers.
-class EngineRegistry {
- public:
-  void add(const std::string& name, EngineFactory f) { factories_[name] = std::move(f); }
-  bool has(const std::string& name) const { return factories_.count(name) > 0; }
-  std::vector<std::string> names() const;
-  /// @throws std::invalid_argument for an unknown name, listing the available ones.
-  std::unique_ptr<Engine> create(const std::string& name, const OptionMap& options) const;
-
-  static const EngineRegistry& builtin();
-
- private:
-  std::map<std::string, EngineFactory> factories_;
-};
-
-void register_builtin_engines(EngineRegistry& r);
-/// Engines this source knows about but this build left out, with the reason.
-std::vector<std::string> engines_not_built();
-
-/// Reads an option with a default; a value of the wrong type is an invalid_argument naming it.
-double option_number(const OptionMap& o, const std::string& key, double fallback);
-long option_integer(const OptionMap& o, const std::string& key, long fallback);
-bool option_flag(const OptionMap& o, const std::string& key, bool fallback);
-/// A word option that must be one of `allowed`; the error lists them.
-std::string option_word(const OptionMap& o, const std::string& key, const std::string& fallback,
-                        const std::vector<std::string>& allowed);
-/// Fails on options that are not keys of `defaults` (the engine's options() before any is set), listing them.
-void check_option_names(const std::string& engine, const OptionMap& o, const OptionMap& defaults);
 
 }  // namespace locotest

@@ -1,5 +1,7 @@
-// The one place where engines are registered by name.
-#include "locotest/engine/engine.h"
+// The one place where the adapters compiled into this build are registered by name. CMake defines
+// LOCOTEST_HAVE_<ENGINE> for each adapter target it builds (cpp/locotest/engines/<name>/CMakeLists.txt) and
+// LOCOTEST_ENGINES_NOT_BUILT for the ones it left out.
+#include "locotest/engine/registry.h"
 
 #ifdef LOCOTEST_HAVE_ODE
 #include "locotest/engines/ode/ode_engine.h"
@@ -11,32 +13,29 @@
 #include "locotest/engines/mujoco/mujoco_engine.h"
 #endif
 
+#include <sstream>
+
 namespace locotest {
 
 void register_builtin_engines(EngineRegistry& r) {
 #ifdef LOCOTEST_HAVE_ODE
-  r.add("ode", [](const OptionMap& o) { return make_ode_engine(o, /*quick=*/false); });
-  r.add("ode-quick", [](const OptionMap& o) { return make_ode_engine(o, /*quick=*/true); });
+  r.add(describe_ode_engine(/*quick=*/false));
+  r.add(describe_ode_engine(/*quick=*/true));
 #endif
 #ifdef LOCOTEST_HAVE_BULLET
-  r.add("bullet", [](const OptionMap& o) { return make_bullet_engine(o); });
+  r.add(describe_bullet_engine());
 #endif
 #ifdef LOCOTEST_HAVE_MUJOCO
-  r.add("mujoco", [](const OptionMap& o) { return make_mujoco_engine(o); });
+  r.add(describe_mujoco_engine());
 #endif
+  (void)r;
 }
 
 std::vector<std::string> engines_not_built() {
   std::vector<std::string> out;
-#ifndef LOCOTEST_HAVE_ODE
-  out.push_back("ode, ode-quick (configure with libode-dev)");
-#endif
-#ifndef LOCOTEST_HAVE_BULLET
-  out.push_back("bullet (adapter not in this build)");
-#endif
-#ifndef LOCOTEST_HAVE_MUJOCO
-  out.push_back("mujoco (adapter not in this build)");
-#endif
+  std::stringstream list(LOCOTEST_ENGINES_NOT_BUILT);  // "name (why);name (why)"
+  for (std::string item; std::getline(list, item, ';');)
+    if (!item.empty()) out.push_back(item);
   return out;
 }
 

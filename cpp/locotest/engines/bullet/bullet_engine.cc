@@ -12,27 +12,68 @@ namespace {
 
 static_assert(sizeof(btScalar) == sizeof(double), "locotest needs a double-precision Bullet (pkg-config bullet-float64)");
 
-// Every figure below is a default an option can change. Where it differs from Bullet's own default, the
-// comment says why; docs/engines.md (## bullet) has the same list.
+// Every figure is a default an option can change (bullet_options). Where it differs from Bullet's own default,
+// the doc says why; docs/engines.md (## bullet) is generated from the same table.
 struct BulletSettings {
-  double gravity = -9.8;
-  long iterations = 50;  ///< Bullet: 10. PGS needs more sweeps to approach the exact LCP the original solved
-  double erp = 0.2;      ///< joints and hard stops, as ODE's world ERP
-  double cfm = 0.0;      ///< Bullet's global CFM (relative to each row's effective mass)
-  double contact_erp = -1;  ///< < 0: each character body's soft ERP, as the original
-  double contact_cfm = -1;  ///< < 0: each character body's soft CFM (ODE units), as the original
-  double friction = -1;     ///< < 0: min(body, ground), as the original
-  double restitution = -1;  ///< < 0: min(body, ground), as the original
-  double bounce_velocity = 1e-5;  ///< Bullet: 0.2 m/s. The original bounces above 1e-5 m/s
-  double linear_slop = 0.001;     ///< Bullet: 0. Plays ODE's contact surface layer (1 mm)
-  bool split_impulse = false;     ///< Bullet: on. Off keeps the contact a spring-damper as in ODE
-  double warmstarting_factor = 0.85;
-  bool two_friction_directions = true;  ///< Bullet: one, along the slip. Two fixed ones: ODE's pyramid
-  double ball_stop_erp = -1;  ///< < 0: the character's stop ERP (0.2)
-  double ball_stop_cfm = -1;  ///< < 0: the character's stop CFM (0.1, ODE units: 4000 N m/rad at 0.5 ms)
-  std::string gyroscopic = "explicit";  ///< Bullet: implicit_body. ODE adds the explicit term
-  long plane_contact_points = 4;  ///< Bullet: 1 new point per step. ODE gives a box all its corners at once
+  double gravity;
+  long iterations;
+  double erp, cfm, contact_erp, contact_cfm, friction, restitution, bounce_velocity, linear_slop;
+  bool split_impulse;
+  double warmstarting_factor;
+  bool two_friction_directions;
+  double ball_stop_erp, ball_stop_cfm;
+  std::string gyroscopic;
+  long plane_contact_points;
 };
+
+OptionTable<BulletSettings> bullet_option_table() {
+  using S = BulletSettings;
+  OptionTable<S> t;
+  t.number("gravity", &S::gravity, -9.8, Bounds::closed(-1000, 1000), "vertical gravity (m/s^2), the original's")
+      .integer("iterations", &S::iterations, 50L, Bounds::closed(1, 100000),
+               "solver sweeps (Bullet: 10); PGS needs more to approach the exact LCP the original solved")
+      .number("erp", &S::erp, 0.2, Bounds::open_closed(0, 1), "joints and hard stops, as ODE's world ERP")
+      .number("cfm", &S::cfm, 0.0, Bounds::closed(0, 1), "Bullet's global CFM (relative to each row's effective mass)")
+      .number("contact_erp", &S::contact_erp, -1, Bounds::closed(-1, 1),
+              "contact ERP; < 0: each character body's soft ERP, as the original")
+      .number("contact_cfm", &S::contact_cfm, -1, Bounds::closed(-1, 1),
+              "contact CFM (ODE units); < 0: each character body's soft CFM, as the original")
+      .number("friction", &S::friction, -1, Bounds::closed(-1, 1e6), "Coulomb friction; < 0: min(body, ground), as the original")
+      .number("restitution", &S::restitution, -1, Bounds::closed(-1, 1),
+              "restitution; < 0: min(body, ground), as the original")
+      .number("bounce_velocity", &S::bounce_velocity, 1e-5, Bounds::closed(0, 1e6),
+              "smallest approach speed (m/s) that bounces (Bullet: 0.2; the original: 1e-5)")
+      .number("linear_slop", &S::linear_slop, 0.001, Bounds::closed_open(0, 0.1),
+              "allowed penetration (m) (Bullet: 0); plays ODE's contact surface layer")
+      .flag("split_impulse", &S::split_impulse, false,
+            "split position correction from velocity (Bullet: on); off keeps the contact a spring-damper as in ODE")
+      .number("warmstarting_factor", &S::warmstarting_factor, 0.85, Bounds::closed(0, 1),
+              "share of the last step's impulses the solver starts from")
+      .flag("two_friction_directions", &S::two_friction_directions, true,
+            "two fixed friction directions, ODE's pyramid (Bullet: one, along the slip)")
+      .number("ball_stop_erp", &S::ball_stop_erp, -1, Bounds::closed(-1, 1),
+              "ERP of ball-joint stops; < 0: the character's (0.2)")
+      .number("ball_stop_cfm", &S::ball_stop_cfm, -1, Bounds::closed(-1, 1e6),
+              "CFM of ball-joint stops (ODE units); < 0: the character's (0.1, 4000 N m/rad at 0.5 ms)")
+      .word("gyroscopic", &S::gyroscopic, "explicit", {"explicit", "implicit_body", "implicit_world", "none"},
+            "gyroscopic term (Bullet: implicit_body); ODE adds the explicit term")
+      .integer("plane_contact_points", &S::plane_contact_points, 4L, Bounds::closed(1, 16),
+               "contact points probed for a box on the plane per step (Bullet: 1); ODE gives all corners at once");
+  return t;
+}
+
+std::string bullet_library() {
+#ifdef LOCOTEST_BULLET_VERSION
+  return std::string("Bullet ") + LOCOTEST_BULLET_VERSION;
+#else
+  return "Bullet unknown";
+#endif
+}
+
+const OptionTable<BulletSettings>& bullet_options() {
+  static const OptionTable<BulletSettings> t = bullet_option_table();
+  return t;
+}
 
 btVector3 bt(const Vec3& v) { return btVector3(v.x(), v.y(), v.z()); }
 
@@ -146,54 +187,10 @@ constexpr int kGroundGroup = btBroadphaseProxy::StaticFilter;
 class BulletEngine final : public Engine {
  public:
   explicit BulletEngine(const OptionMap& o) {
-    check_option_names("bullet", o, options());  // s_ still holds the defaults
-    s_.gravity = option_number(o, "gravity", s_.gravity);
-    s_.iterations = option_integer(o, "iterations", s_.iterations);
-    s_.erp = option_number(o, "erp", s_.erp);
-    s_.cfm = option_number(o, "cfm", s_.cfm);
-    s_.contact_erp = option_number(o, "contact_erp", s_.contact_erp);
-    s_.contact_cfm = option_number(o, "contact_cfm", s_.contact_cfm);
-    s_.friction = option_number(o, "friction", s_.friction);
-    s_.restitution = option_number(o, "restitution", s_.restitution);
-    s_.bounce_velocity = option_number(o, "bounce_velocity", s_.bounce_velocity);
-    s_.linear_slop = option_number(o, "linear_slop", s_.linear_slop);
-    s_.split_impulse = option_flag(o, "split_impulse", s_.split_impulse);
-    s_.warmstarting_factor = option_number(o, "warmstarting_factor", s_.warmstarting_factor);
-    s_.two_friction_directions = option_flag(o, "two_friction_directions", s_.two_friction_directions);
-    s_.ball_stop_erp = option_number(o, "ball_stop_erp", s_.ball_stop_erp);
-    s_.ball_stop_cfm = option_number(o, "ball_stop_cfm", s_.ball_stop_cfm);
-    s_.gyroscopic = option_word(o, "gyroscopic", s_.gyroscopic, {"explicit", "implicit_body", "implicit_world", "none"});
-    s_.plane_contact_points = option_integer(o, "plane_contact_points", s_.plane_contact_points);
-    auto finite = [](double v) { return std::isfinite(v); };
-    if (!finite(s_.gravity)) throw std::invalid_argument("option 'gravity' expects a finite number");
-    if (s_.iterations < 1 || s_.iterations > 100000)
-      throw std::invalid_argument("option 'iterations' expects an integer in 1..100000");
-    if (!(s_.erp > 0 && s_.erp <= 1)) throw std::invalid_argument("option 'erp' expects a value in (0, 1]");
-    if (!(s_.cfm >= 0 && finite(s_.cfm))) throw std::invalid_argument("option 'cfm' expects a value >= 0");
-    if (!(s_.contact_erp <= 1 && finite(s_.contact_erp)))
-      throw std::invalid_argument("option 'contact_erp' expects a value in [0, 1], or < 0 for the bodies' own");
-    if (!finite(s_.contact_cfm)) throw std::invalid_argument("option 'contact_cfm' expects a finite number");
-    if (!finite(s_.friction)) throw std::invalid_argument("option 'friction' expects a finite number");
-    if (!(s_.restitution <= 1 && finite(s_.restitution)))
-      throw std::invalid_argument("option 'restitution' expects a value <= 1, or < 0 for min(body, ground)");
-    if (!(s_.bounce_velocity >= 0 && finite(s_.bounce_velocity)))
-      throw std::invalid_argument("option 'bounce_velocity' expects a value >= 0");
-    if (!(s_.linear_slop >= 0 && s_.linear_slop < 0.1))
-      throw std::invalid_argument("option 'linear_slop' expects a value in [0, 0.1) m");
-    if (!(s_.warmstarting_factor >= 0 && s_.warmstarting_factor <= 1))
-      throw std::invalid_argument("option 'warmstarting_factor' expects a value in [0, 1]");
-    if (!(s_.ball_stop_erp <= 1 && finite(s_.ball_stop_erp)))
-      throw std::invalid_argument("option 'ball_stop_erp' expects a value in [0, 1], or < 0 for the character's");
-    if (!finite(s_.ball_stop_cfm)) throw std::invalid_argument("option 'ball_stop_cfm' expects a finite number");
-    if (s_.plane_contact_points < 1 || s_.plane_contact_points > 16)
-      throw std::invalid_argument("option 'plane_contact_points' expects an integer in 1..16");
+    s_ = bullet_options().parse("bullet", o);
 
     info_.name = "bullet";
-#ifdef LOCOTEST_BULLET_VERSION
-    info_.library = std::string("Bullet ") + LOCOTEST_BULLET_VERSION;
-#else
-    info_.library = "Bullet unknown";
-#endif
+    info_.library = bullet_library();
     info_.solver = "btSequentialImpulseConstraintSolver";
     info_.precision = "double";
 
@@ -239,25 +236,8 @@ class BulletEngine final : public Engine {
 
   const EngineInfo& info() const override { return info_; }
 
-  OptionMap options() const override {
-    return {{"gravity", s_.gravity},
-            {"iterations", s_.iterations},
-            {"erp", s_.erp},
-            {"cfm", s_.cfm},
-            {"contact_erp", s_.contact_erp},
-            {"contact_cfm", s_.contact_cfm},
-            {"friction", s_.friction},
-            {"restitution", s_.restitution},
-            {"bounce_velocity", s_.bounce_velocity},
-            {"linear_slop", s_.linear_slop},
-            {"split_impulse", s_.split_impulse},
-            {"warmstarting_factor", s_.warmstarting_factor},
-            {"two_friction_directions", s_.two_friction_directions},
-            {"ball_stop_erp", s_.ball_stop_erp},
-            {"ball_stop_cfm", s_.ball_stop_cfm},
-            {"gyroscopic", s_.gyroscopic},
-            {"plane_contact_points", s_.plane_contact_points}};
-  }
+  OptionMap options() const override { return bullet_options().values(s_); }
+
 
   int add_character(const CharacterModel& m, const std::vector<BodyState>& pose) override {
     if (pose.size() != m.bodies.size()) throw std::invalid_argument("pose must hold one state per body");
@@ -646,8 +626,15 @@ void TunedWorld::performDiscreteCollisionDetection() {
 
 }  // namespace
 
-std::unique_ptr<Engine> make_bullet_engine(const OptionMap& options) {
-  return std::make_unique<BulletEngine>(options);
+EngineDescription describe_bullet_engine() {
+  EngineDescription d;
+  d.name = "bullet";
+  d.library = bullet_library();
+  d.solver = "btSequentialImpulseConstraintSolver";
+  d.options = bullet_options().specs();
+  d.profile_entry_points = {"btDiscreteDynamicsWorld::stepSimulation"};
+  d.create = [](const OptionMap& o) -> std::unique_ptr<Engine> { return std::make_unique<BulletEngine>(o); };
+  return d;
 }
 
 }  // namespace locotest

@@ -92,40 +92,72 @@ void call_make_data(void* a) {
 // ---- settings -----------------------------------------------------------------------------------------
 // every figure is a default an option can change; docs/engines.md (## mujoco) gives the reasons
 struct MjSettings {
-  double gravity = -9.8;
-  // semi-implicit Euler is the integrator of ODE's dWorldStep; nothing here has joint damping for
-  // implicitfast to treat implicitly
-  std::string integrator = "euler";
-  // Newton with a tight tolerance gets close to ODE's exact LCP
-  std::string solver = "newton";
-  // ODE's approximation-1 friction is a pyramid with the limit proportional to the normal force
-  std::string cone = "pyramidal";
-  long iterations = 100;
-  long ls_iterations = 50;
-  double tolerance = 1e-10;
-  double friction = -1;  ///< < 0: min(body, ground) as the original
-  // ODE's per-contact spring k = ERP/(dt CFM), c = (1-ERP)/CFM is mass-independent; MuJoCo's contact
-  // reference is per unit of effective mass: this mass turns one into the other
-  double contact_mass = 5.0;
-  double contact_timeconst = 0;  ///< > 0: one solref for every contact instead of the ODE-derived ones
-  double contact_dampratio = 0;
-  double contact_dmin = 0.99, contact_dmax = 0.99, contact_width = 0.001, contact_midpoint = 0.5,
-         contact_power = 2.0;
-  // hinge and universal stops are hard in ODE (ERP 0.2, CFM 1e-10): the stiffest safe reference
-  double limit_timeconst = 0.001, limit_dampratio = 1.0;
-  double limit_dmin = 0.99, limit_dmax = 0.99, limit_width = 0.001;
-  // a MuJoCo ball joint has no gimbal lock; "hinges" is the three-hinge Cardan chain (singular at phi1 = +-pi/2,
-  // which the hips' Q2 stop of 1.9 rad lets a falling figure reach)
-  std::string ball_joint = "ball";
-  // which of the two Cardan triples of a rotation the soft stops read: "principal" (|phi1| <= pi/2, exactly
-  // ODE's Euler-motor angles) or "nearest" (the one closer to the stops: no kick across the singularity)
-  std::string cardan_branch = "nearest";
-  // "gradient": stop torques along the gradient of each Cardan angle (a conservative spring); "motor": along
-  // the axes themselves, as ODE's Euler-motor rows (not a gradient once the axes are skewed: pumps energy)
-  std::string stop_axes = "gradient";
-  // rotor inertia on every ball-joint and hinge dof; only the "hinges" chain needs it, near its singularity
-  double armature = 0.0;
+  double gravity;
+  std::string integrator, solver, cone;
+  long iterations, ls_iterations;
+  double tolerance, friction, contact_mass, contact_timeconst, contact_dampratio;
+  double contact_dmin, contact_dmax, contact_width, contact_midpoint, contact_power;
+  double limit_timeconst, limit_dampratio, limit_dmin, limit_dmax, limit_width;
+  std::string ball_joint, cardan_branch, stop_axes;
+  double armature;
 };
+
+OptionTable<MjSettings> mujoco_option_table() {
+  using S = MjSettings;
+  const Bounds imp = Bounds::closed(mjMINIMP, mjMAXIMP);
+  OptionTable<S> t;
+  t.number("gravity", &S::gravity, -9.8, Bounds::closed(-1000, 1000), "vertical gravity (m/s^2), the original's")
+      .word("integrator", &S::integrator, "euler", {"euler", "implicit", "implicitfast", "rk4"},
+            "semi-implicit Euler is ODE's dWorldStep integrator; nothing has joint damping for implicitfast to treat")
+      .word("solver", &S::solver, "newton", {"newton", "cg", "pgs"},
+            "Newton with a tight tolerance gets close to ODE's exact LCP")
+      .word("cone", &S::cone, "pyramidal", {"pyramidal", "elliptic"},
+            "friction cone; ODE's approximation-1 friction is a pyramid")
+      .integer("iterations", &S::iterations, 100L, Bounds::closed(1, 100000), "solver iterations")
+      .integer("ls_iterations", &S::ls_iterations, 50L, Bounds::closed(1, 100000), "line-search iterations")
+      .number("tolerance", &S::tolerance, 1e-10, Bounds::closed(0, 1), "solver tolerance (early termination)")
+      .number("friction", &S::friction, -1, Bounds::closed(-1, 1e6), "Coulomb friction; < 0: min(body, ground), as the original")
+      .number("contact_mass", &S::contact_mass, 5.0, Bounds::closed_open(1e-6, 1e6),
+              "kg: turns ODE's mass-independent contact spring into MuJoCo's reference per unit effective mass")
+      .number("contact_timeconst", &S::contact_timeconst, 0, Bounds::closed(0, 1e3),
+              "> 0 (with contact_dampratio): one solref for every contact instead of the ODE-derived ones")
+      .number("contact_dampratio", &S::contact_dampratio, 0, Bounds::closed(0, 1e3),
+              "> 0 (with contact_timeconst): damping ratio of that solref")
+      .number("contact_dmin", &S::contact_dmin, 0.99, imp, "contact impedance at zero penetration")
+      .number("contact_dmax", &S::contact_dmax, 0.99, imp, "contact impedance at contact_width")
+      .number("contact_width", &S::contact_width, 0.001, Bounds::closed(0, 1), "penetration (m) over which impedance moves")
+      .number("contact_midpoint", &S::contact_midpoint, 0.5, Bounds{0, 1, true, true}, "impedance curve midpoint")
+      .number("contact_power", &S::contact_power, 2.0, Bounds::closed(1, 100), "impedance curve power")
+      .number("limit_timeconst", &S::limit_timeconst, 0.001, Bounds::above(0),
+              "hinge and universal stops are hard in ODE (ERP 0.2, CFM 1e-10): the stiffest safe reference")
+      .number("limit_dampratio", &S::limit_dampratio, 1.0, Bounds::above(0), "damping ratio of hard stops")
+      .number("limit_dmin", &S::limit_dmin, 0.99, imp, "stop impedance at zero violation")
+      .number("limit_dmax", &S::limit_dmax, 0.99, imp, "stop impedance at limit_width")
+      .number("limit_width", &S::limit_width, 0.001, Bounds::closed(0, 1), "violation over which impedance moves")
+      .word("ball_joint", &S::ball_joint, "ball", {"ball", "hinges"},
+            "a MuJoCo ball joint has no gimbal lock; 'hinges' is the three-hinge Cardan chain (singular at "
+            "phi1 = +-pi/2)")
+      .word("cardan_branch", &S::cardan_branch, "nearest", {"nearest", "principal"},
+            "Cardan triple the soft stops read: 'principal' (ODE's Euler-motor angles) or 'nearest' to the stops")
+      .word("stop_axes", &S::stop_axes, "gradient", {"gradient", "motor"},
+            "soft-stop torques along each Cardan angle's gradient (conservative) or the motor axes (ODE's rows)")
+      .number("armature", &S::armature, 0.0, Bounds::closed(0, 1e3),
+              "rotor inertia on every ball-joint and hinge dof; only the 'hinges' chain needs it");
+  return t;
+}
+
+const OptionTable<MjSettings>& mujoco_options() {
+  static const OptionTable<MjSettings> t = mujoco_option_table();
+  return t;
+}
+
+std::string mujoco_library() {
+#ifdef LOCOTEST_MUJOCO_VERSION
+  return std::string("MuJoCo ") + LOCOTEST_MUJOCO_VERSION;
+#else
+  return std::string("MuJoCo ") + mj_versionString();
+#endif
+}
 
 void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
@@ -218,59 +250,12 @@ void chain_layout(const Joint& j, const CharacterQuirks& q, int* n, Vec3 axes[3]
 class MujocoEngine final : public Engine {
  public:
   explicit MujocoEngine(const OptionMap& o) {
-    check_option_names("mujoco", o, options());  // s_ still holds the defaults
-    s_.gravity = option_number(o, "gravity", s_.gravity);
-    s_.integrator = option_word(o, "integrator", s_.integrator, {"euler", "implicit", "implicitfast", "rk4"});
-    s_.solver = option_word(o, "solver", s_.solver, {"newton", "cg", "pgs"});
-    s_.cone = option_word(o, "cone", s_.cone, {"pyramidal", "elliptic"});
-    s_.iterations = option_integer(o, "iterations", s_.iterations);
-    s_.ls_iterations = option_integer(o, "ls_iterations", s_.ls_iterations);
-    s_.tolerance = option_number(o, "tolerance", s_.tolerance);
-    s_.friction = option_number(o, "friction", s_.friction);
-    s_.contact_mass = option_number(o, "contact_mass", s_.contact_mass);
-    s_.contact_timeconst = option_number(o, "contact_timeconst", s_.contact_timeconst);
-    s_.contact_dampratio = option_number(o, "contact_dampratio", s_.contact_dampratio);
-    s_.contact_dmin = option_number(o, "contact_dmin", s_.contact_dmin);
-    s_.contact_dmax = option_number(o, "contact_dmax", s_.contact_dmax);
-    s_.contact_width = option_number(o, "contact_width", s_.contact_width);
-    s_.contact_midpoint = option_number(o, "contact_midpoint", s_.contact_midpoint);
-    s_.contact_power = option_number(o, "contact_power", s_.contact_power);
-    s_.limit_timeconst = option_number(o, "limit_timeconst", s_.limit_timeconst);
-    s_.limit_dampratio = option_number(o, "limit_dampratio", s_.limit_dampratio);
-    s_.limit_dmin = option_number(o, "limit_dmin", s_.limit_dmin);
-    s_.limit_dmax = option_number(o, "limit_dmax", s_.limit_dmax);
-    s_.limit_width = option_number(o, "limit_width", s_.limit_width);
-    s_.ball_joint = option_word(o, "ball_joint", s_.ball_joint, {"ball", "hinges"});
-    s_.cardan_branch = option_word(o, "cardan_branch", s_.cardan_branch, {"nearest", "principal"});
-    s_.stop_axes = option_word(o, "stop_axes", s_.stop_axes, {"gradient", "motor"});
-    s_.armature = option_number(o, "armature", s_.armature);
-    require(std::isfinite(s_.gravity), "option 'gravity' expects a finite number");
-    require(s_.iterations >= 1, "option 'iterations' expects an integer >= 1");
-    require(s_.ls_iterations >= 1, "option 'ls_iterations' expects an integer >= 1");
-    require(s_.tolerance >= 0 && std::isfinite(s_.tolerance), "option 'tolerance' expects a value >= 0");
-    require(std::isfinite(s_.friction), "option 'friction' expects a finite number (< 0: per-body rule)");
-    require(s_.contact_mass > 0 && std::isfinite(s_.contact_mass), "option 'contact_mass' expects a value > 0 (kg)");
-    require(s_.contact_timeconst >= 0 && s_.contact_dampratio >= 0,
-            "options 'contact_timeconst' and 'contact_dampratio' expect values >= 0 (0: derived from ODE softness)");
+    s_ = mujoco_options().parse("mujoco", o);
     require((s_.contact_timeconst > 0) == (s_.contact_dampratio > 0),
             "options 'contact_timeconst' and 'contact_dampratio' go together: set both (> 0) or neither");
-    auto imp_ok = [](double v) { return v >= mjMINIMP && v <= mjMAXIMP; };
-    require(imp_ok(s_.contact_dmin) && imp_ok(s_.contact_dmax) && imp_ok(s_.limit_dmin) && imp_ok(s_.limit_dmax),
-            "options 'contact_dmin', 'contact_dmax', 'limit_dmin', 'limit_dmax' expect values in [0.0001, 0.9999]");
-    require(s_.contact_width >= 0 && s_.limit_width >= 0, "options 'contact_width', 'limit_width' expect values >= 0");
-    require(s_.contact_midpoint > 0 && s_.contact_midpoint < 1, "option 'contact_midpoint' expects a value in (0, 1)");
-    require(s_.contact_power >= 1, "option 'contact_power' expects a value >= 1");
-    require(s_.limit_timeconst > 0 && s_.limit_dampratio > 0,
-            "options 'limit_timeconst' and 'limit_dampratio' expect values > 0");
-    require(s_.armature >= 0 && std::isfinite(s_.armature), "option 'armature' expects a value >= 0");
-
     install_handlers();
     info_.name = "mujoco";
-#ifdef LOCOTEST_MUJOCO_VERSION
-    info_.library = std::string("MuJoCo ") + LOCOTEST_MUJOCO_VERSION;
-#else
-    info_.library = std::string("MuJoCo ") + mj_versionString();
-#endif
+    info_.library = mujoco_library();
     const char* solver = s_.solver == "newton" ? "Newton" : s_.solver == "cg" ? "CG" : "PGS";
     info_.solver = std::string(solver) + ", " + s_.cone + " cone, " + s_.integrator +
                    (s_.ball_joint == "ball" ? "" : ", ball joints as hinge chains");
@@ -281,33 +266,8 @@ class MujocoEngine final : public Engine {
 
   const EngineInfo& info() const override { return info_; }
 
-  OptionMap options() const override {
-    return {{"gravity", s_.gravity},
-            {"integrator", s_.integrator},
-            {"solver", s_.solver},
-            {"cone", s_.cone},
-            {"iterations", s_.iterations},
-            {"ls_iterations", s_.ls_iterations},
-            {"tolerance", s_.tolerance},
-            {"friction", s_.friction},
-            {"contact_mass", s_.contact_mass},
-            {"contact_timeconst", s_.contact_timeconst},
-            {"contact_dampratio", s_.contact_dampratio},
-            {"contact_dmin", s_.contact_dmin},
-            {"contact_dmax", s_.contact_dmax},
-            {"contact_width", s_.contact_width},
-            {"contact_midpoint", s_.contact_midpoint},
-            {"contact_power", s_.contact_power},
-            {"limit_timeconst", s_.limit_timeconst},
-            {"limit_dampratio", s_.limit_dampratio},
-            {"limit_dmin", s_.limit_dmin},
-            {"limit_dmax", s_.limit_dmax},
-            {"limit_width", s_.limit_width},
-            {"ball_joint", s_.ball_joint},
-            {"cardan_branch", s_.cardan_branch},
-            {"stop_axes", s_.stop_axes},
-            {"armature", s_.armature}};
-  }
+  OptionMap options() const override { return mujoco_options().values(s_); }
+
 
   int add_character(const CharacterModel& model, const std::vector<BodyState>& pose) override {
     check_usable();
@@ -1024,6 +984,15 @@ class MujocoEngine final : public Engine {
 
 }  // namespace
 
-std::unique_ptr<Engine> make_mujoco_engine(const OptionMap& options) { return std::make_unique<MujocoEngine>(options); }
+EngineDescription describe_mujoco_engine() {
+  EngineDescription d;
+  d.name = "mujoco";
+  d.library = mujoco_library();
+  d.solver = "Newton, pyramidal cone, Euler (by default)";
+  d.options = mujoco_options().specs();
+  d.profile_entry_points = {"mj_step", "mj_contactForce", "mj_kinematics"};
+  d.create = [](const OptionMap& o) -> std::unique_ptr<Engine> { return std::make_unique<MujocoEngine>(o); };
+  return d;
+}
 
 }  // namespace locotest

@@ -66,6 +66,14 @@ RngHook& rng_hook() {
   return *h;
 }
 
+std::string ode_version() {
+#ifdef LOCOTEST_ODE_VERSION
+  return LOCOTEST_ODE_VERSION;
+#else
+  return "unknown";
+#endif
+}
+
 void init_ode_once() {
   static std::once_flag once;
   std::call_once(once, [] {
@@ -77,23 +85,47 @@ void init_ode_once() {
   init_ode_thread();
 }
 
-// the original's ODE world (CONTROLLER.md 4): every figure below is a default an option can change
+// the original's ODE world (CONTROLLER.md 4): every figure is a default an option can change (ode_options)
 struct OdeSettings {
-  double gravity = -9.8;
-  double erp = 0.2;
-  double cfm = 1e-10;
-  double contact_surface_layer = 0.001;
-  double contact_max_correcting_vel = 1.0;
-  double friction = -1;  ///< < 0: min(body, ground) as the original
-  double bounce_velocity = 1e-5;
-  long max_contacts_per_pair = 4;
-  long quickstep_iterations = 20;
-  /// "ground": test every character geom against the ground directly (the only pairs that can make
-  /// contacts); "hash": ODE's hash space, the original's broad phase. Same contacts, another order.
-  std::string broadphase = "ground";
+  double gravity, erp, cfm, contact_surface_layer, contact_max_correcting_vel, friction, bounce_velocity;
+  long max_contacts_per_pair;
+  std::string broadphase;
+  long quickstep_iterations = 20;  // dWorldQuickStep only (options of ode-quick)
   double quickstep_w = 1.3;
   long seed = 0;
 };
+
+OptionTable<OdeSettings> ode_option_table(bool quick) {
+  using S = OdeSettings;
+  OptionTable<S> t;
+  t.number("gravity", &S::gravity, -9.8, Bounds::closed(-1000, 1000), "vertical gravity (m/s^2), the original's")
+      .number("erp", &S::erp, 0.2, Bounds::open_closed(0, 1), "world error reduction parameter (joint drift)")
+      .number("cfm", &S::cfm, 1e-10, Bounds::closed(0, 1), "world constraint force mixing (joint softness)")
+      .number("contact_surface_layer", &S::contact_surface_layer, 0.001, Bounds::closed(0, 1),
+              "penetration depth (m) allowed before contacts push back")
+      .number("contact_max_correcting_vel", &S::contact_max_correcting_vel, 1.0, Bounds::closed(0, 1e6),
+              "largest velocity (m/s) at which contacts correct penetration")
+      .number("friction", &S::friction, -1, Bounds::closed(-1, 1e6),
+              "Coulomb friction of every contact; < 0: min(body, ground), the original's rule")
+      .number("bounce_velocity", &S::bounce_velocity, 1e-5, Bounds::closed(0, 1e6),
+              "smallest approach speed (m/s) that bounces")
+      .integer("max_contacts_per_pair", &S::max_contacts_per_pair, 4L, Bounds::closed(1, 64),
+               "contact points generated per geom pair")
+      .word("broadphase", &S::broadphase, "ground", {"ground", "hash"},
+            "'ground': each character geom against the ground only; 'hash': ODE's hash space (the original's; "
+            "same contacts, another order)");
+  if (quick)
+    t.integer("iterations", &S::quickstep_iterations, 20L, Bounds::closed(1, 100000), "quickstep (PGS) iterations")
+        .number("sor_w", &S::quickstep_w, 1.3, Bounds::open_closed(0, 2), "quickstep successive over-relaxation factor")
+        .integer("seed", &S::seed, 0L, Bounds::closed(0, 4294967295.0),
+                 "seed of the random constraint-row order of quickstep");
+  return t;
+}
+
+const OptionTable<OdeSettings>& ode_options(bool quick) {
+  static const OptionTable<OdeSettings> step = ode_option_table(false), quickstep = ode_option_table(true);
+  return quick ? quickstep : step;
+}
 
 struct GeomInfo {
   int character = -1;  ///< -1 for static geometry
@@ -117,25 +149,8 @@ struct ContactSlot {
 class OdeEngine final : public Engine {
  public:
   OdeEngine(const OptionMap& o, bool quick) : quick_(quick) {
-    check_option_names(quick ? "ode-quick" : "ode", o, options());  // s_ still holds the defaults
-    s_.gravity = option_number(o, "gravity", s_.gravity);
-    s_.erp = option_number(o, "erp", s_.erp);
-    s_.cfm = option_number(o, "cfm", s_.cfm);
-    s_.contact_surface_layer = option_number(o, "contact_surface_layer", s_.contact_surface_layer);
-    s_.contact_max_correcting_vel = option_number(o, "contact_max_correcting_vel", s_.contact_max_correcting_vel);
-    s_.friction = option_number(o, "friction", s_.friction);
-    s_.bounce_velocity = option_number(o, "bounce_velocity", s_.bounce_velocity);
-    s_.max_contacts_per_pair = option_integer(o, "max_contacts_per_pair", s_.max_contacts_per_pair);
-    s_.quickstep_iterations = option_integer(o, "iterations", s_.quickstep_iterations);
-    s_.quickstep_w = option_number(o, "sor_w", s_.quickstep_w);
-    s_.seed = option_integer(o, "seed", s_.seed);
-    s_.broadphase = option_word(o, "broadphase", s_.broadphase, {"ground", "hash"});
+    s_ = ode_options(quick).parse(quick ? "ode-quick" : "ode", o);
     hash_space_ = s_.broadphase == "hash";
-    if (!(s_.erp > 0 && s_.erp <= 1)) throw std::invalid_argument("option 'erp' expects a value in (0, 1]");
-    if (!(s_.cfm >= 0)) throw std::invalid_argument("option 'cfm' expects a value >= 0");
-    if (s_.max_contacts_per_pair < 1 || s_.max_contacts_per_pair > 64)
-      throw std::invalid_argument("option 'max_contacts_per_pair' expects 1..64");
-    if (s_.quickstep_iterations < 1) throw std::invalid_argument("option 'iterations' expects an integer >= 1");
 
     init_ode_once();
     info_.name = quick ? "ode-quick" : "ode";
@@ -170,23 +185,7 @@ class OdeEngine final : public Engine {
 
   const EngineInfo& info() const override { return info_; }
 
-  OptionMap options() const override {
-    OptionMap o{{"gravity", s_.gravity},
-                {"erp", s_.erp},
-                {"cfm", s_.cfm},
-                {"contact_surface_layer", s_.contact_surface_layer},
-                {"contact_max_correcting_vel", s_.contact_max_correcting_vel},
-                {"friction", s_.friction},
-                {"bounce_velocity", s_.bounce_velocity},
-                {"max_contacts_per_pair", s_.max_contacts_per_pair},
-                {"broadphase", s_.broadphase}};
-    if (quick_) {
-      o["iterations"] = s_.quickstep_iterations;
-      o["sor_w"] = s_.quickstep_w;
-      o["seed"] = s_.seed;
-    }
-    return o;
-  }
+  OptionMap options() const override { return ode_options(quick_).values(s_); }
 
   int add_character(const CharacterModel& m, const std::vector<BodyState>& pose) override {
     if (!ground_) add_ground(m.ground);
@@ -415,14 +414,6 @@ class OdeEngine final : public Engine {
   }
 
  private:
-  static std::string ode_version() {
-#ifdef LOCOTEST_ODE_VERSION
-    return LOCOTEST_ODE_VERSION;
-#else
-    return "unknown";
-#endif
-  }
-
   CharacterBodies& at(int ch) {
     if (ch < 0 || size_t(ch) >= chars_.size()) throw std::out_of_range("character id out of range");
     return chars_[ch];
@@ -516,8 +507,6 @@ class OdeEngine final : public Engine {
   size_t n_slots_ = 0;
 };
 
-}  // namespace
-
 std::string ode_quickstep_rng() {
   init_ode_once();
   RngHook& h = rng_hook();
@@ -525,8 +514,19 @@ std::string ode_quickstep_rng() {
   return h.verified.load() ? "per-thread streams" : "serialised: " + h.why_not;
 }
 
-std::unique_ptr<Engine> make_ode_engine(const OptionMap& options, bool quick) {
-  return std::make_unique<OdeEngine>(options, quick);
+}  // namespace
+
+EngineDescription describe_ode_engine(bool quick) {
+  EngineDescription d;
+  d.name = quick ? "ode-quick" : "ode";
+  d.library = "ODE " + ode_version();
+  d.solver = quick ? "dWorldQuickStep (PGS)" : "dWorldStep (Dantzig LCP)";
+  d.options = ode_options(quick).specs();
+  d.profile_entry_points = {"dWorldStep", "dWorldQuickStep", "dSpaceCollide", "dJointGroupEmpty", "dCollide",
+                            "dJointCreateContact"};
+  d.create = [quick](const OptionMap& o) -> std::unique_ptr<Engine> { return std::make_unique<OdeEngine>(o, quick); };
+  if (quick) d.details = [] { return std::map<std::string, std::string>{{"quickstep_rng", ode_quickstep_rng()}}; };
+  return d;
 }
 
 }  // namespace locotest
