@@ -53,7 +53,12 @@ def test_values_at_the_ends_of_a_range_are_accepted(engine):
         for end, is_open in (("min", "min_open"), ("max", "max_open")):
             if o["type"] in ("number", "integer") and o[end] is not None and not o[is_open]:
                 value = int(o[end]) if o["type"] == "integer" else o[end]
-                assert locotest.World(engine, **{o["name"]: value}).options[o["name"]] == value
+                try:
+                    assert locotest.World(engine, **{o["name"]: value}).options[o["name"]] == value
+                except ValueError as e:
+                    # a rule across options (mujoco's contact_timeconst and contact_dampratio go together)
+                    # may refuse one alone; it must say so, not blame the value's range
+                    assert "go together" in str(e), str(e)
 
 
 def test_unknown_option_lists_the_accepted_ones(engine):
