@@ -120,7 +120,7 @@ void expose_controller(py::module_& m) {
       "Replays one recorded instant of the original controller (golden JSON text) and returns every\n"
       "intermediate quantity as JSON text in the golden file's layout (targets, ik, pd, torque_stages, ...).");
 
-  // building blocks (CONTROLLER.md 18)
+  // building blocks (docs/controller.md#tests)
   using KnotList = std::vector<std::pair<double, double>>;
   m.def("_catmull_rom", [](const KnotList& k, double t) { return catmull_rom(to_knots(k), t); }, py::arg("knots"),
         py::arg("t"));

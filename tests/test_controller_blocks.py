@@ -1,5 +1,5 @@
-"""The controller's building blocks against the reference values of the specification (CONTROLLER.md 18),
-which the original's own routines reproduce to the printed digits."""
+"""The controller's building blocks (docs/controller.md#tests) against reference values computed independently
+from the original's formulas, which the original's own routines reproduce to the printed digits."""
 import math
 
 import numpy as np

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Writes the nine LocoTest walking styles as locotest controller files.
 
-Reads the reference transcription of the cartwheel-3d BipV3 controllers (the JSON whose layout
-CONTROLLER.md 13.3 describes) and writes one file per study style into
+Reads the reference transcription of the cartwheel-3d BipV3 controllers (one JSON: per style its
+`control_params`, `states[].trajectories` and `swing_foot_delta`) and writes one file per study style into
 python/locotest/data/controllers/<name>.json, in the format of docs/controller_format.md.
 Figures are copied unchanged; only the layout changes.
 
@@ -171,7 +171,7 @@ def dump(obj, indent: int = 0) -> str:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("reference", type=Path, help="the reference controllers JSON (layout of CONTROLLER.md 13.3)")
+    ap.add_argument("reference", type=Path, help="the reference controllers JSON (controllers_bipv3.json)")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default: %(default)s)")
     ap.add_argument("--check", action="store_true", help="compare with the files on disk instead of writing")
     args = ap.parse_args()

@@ -20,6 +20,7 @@ double angle_between(const Vec3& a, const Vec3& b) {
 
 // 2 asin(l) / l, the rotation angle per unit of |vec(q)|: the Maclaurin series of asin(l) / l for small l
 // (every joint that tracks its target; through l^12 the error is below one ulp for l < 0.05), asin beyond
+// (docs/controller.md#series-or-asin)
 constexpr double kSeriesBelow = 0.05;
 double angle_per_sine(double l) {
   if (l < kSeriesBelow) {

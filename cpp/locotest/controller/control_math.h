@@ -19,7 +19,7 @@ inline Vec3 unit_or_zero(const Vec3& v) {
 }
 
 /// PD joint torque in the joint's parent frame, joint convention (the child receives the negative),
-/// CONTROLLER.md 7.2: error rotation q_r* q_d taken the short way, strength-scaled, then scaled and
+/// docs/controller.md#pd-law: error rotation q_r* q_d taken the short way, strength-scaled, then scaled and
 /// clamped per axis in the child frame.
 /// @param q_r current child-in-parent rotation; @param q_d desired one
 /// @param omega_r, omega_d current and desired relative angular velocity, parent frame
@@ -106,14 +106,14 @@ class JointBatch {
   std::vector<JointPair> pairs_;
 };
 
-/// applied[k] += clamp(target[k] - applied[k], -limit, limit) for k < n (the rate limit, CONTROLLER.md 11).
+/// applied[k] += clamp(target[k] - applied[k], -limit, limit) for k < n (docs/controller.md#rate-limit).
 void rate_limit_toward(double* applied, const double* target, int n, double limit);
 
 /// The shortest rotation taking the direction of a onto that of b (identity when either is zero or they are
 /// parallel; for antiparallel vectors, the angle-axis form with a zero axis, as the original builds it).
 Quat rotation_between(const Vec3& a, const Vec3& b);
 
-/// Two-link IK (CONTROLLER.md 8.6), all vectors in the frame of the first link's parent.
+/// Two-link IK (docs/controller.md#swing-leg-ik), all vectors in the frame of the first link's parent.
 /// @param hip joint centre of the first link; @param target where the end of the second link should be
 /// @param normal preferred normal of the leg plane; @param thigh, shin link vectors in their own frames
 /// @param knee_axis knee axis in the thigh frame
@@ -126,8 +126,8 @@ void two_link_ik(const Vec3& hip, const Vec3& target, const Vec3& normal, const 
 void two_link_ik2(const Vec3& hip, const Vec3 target[2], const Vec3& normal, const Vec3& thigh, const Vec3& shin,
                   const Vec3& knee_axis, Quat q_hip[2], Quat q_knee[2], Vec3 knee_out[2] = nullptr);
 
-/// Inverted-pendulum step (CONTROLLER.md 8.1): where, relative to the COM in the character frame,
-/// a step would bring the pendulum of height h and velocity v (character frame) to rest. y is 0.
+/// Inverted-pendulum step (docs/controller.md#inverted-pendulum-step): where, relative to the COM in the
+/// character frame, a step would bring the pendulum of height h and velocity v (character frame) to rest. y is 0.
 Vec3 ip_step(const Vec3& v, double h);
 
 }  // namespace locotest

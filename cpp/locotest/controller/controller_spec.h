@@ -55,7 +55,7 @@ struct JointTrajectory {
   std::vector<TrajectoryComponent> components;  ///< q = Q_n ... Q_2 Q_1
 };
 
-/// The behaviour-layer requests a style starts with (CONTROLLER.md 12.1, LocoTest study 13.2).
+/// The behaviour-layer requests a style starts with (docs/controller.md#behaviour-plan; docs/controller_format.md).
 struct StyleDefaults {
   double speed = 0.0;           ///< desired sagittal speed, m/s
   double sideways_speed = 0.0;  ///< desired coronal speed, m/s
@@ -72,8 +72,8 @@ struct ControllerSpec {
   std::string origin;  ///< where the figures come from (provenance, free text)
   StyleDefaults defaults;
   double state_duration = 0.6;           ///< the style's own step duration; the request replaces it at a stance change
-  double stance_hip_damping = 25.0;      ///< D of CONTROLLER.md 10.5; 0 switches the damping off
-  double stance_hip_max_velocity = 4.0;  ///< W of CONTROLLER.md 10.5, rad/s
+  double stance_hip_damping = 25.0;      ///< D of docs/controller.md#stance-hip-damping; 0: off
+  double stance_hip_max_velocity = 4.0;  ///< W of docs/controller.md#stance-hip-damping, rad/s
   PdGains root_gains;
   std::map<std::string, PdGains> joint_gains;  ///< one entry per joint of the character
   std::vector<JointTrajectory> trajectories;

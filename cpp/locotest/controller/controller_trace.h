@@ -10,7 +10,7 @@
 
 namespace locotest {
 
-/// One swing-foot location estimate of the behaviour layer (CONTROLLER.md 8.1-8.5).
+/// One swing-foot location estimate of the behaviour layer (docs/controller.md#swing-foot-placement).
 struct SwingEstimateTrace {
   Vec3 com_used = Vec3::Zero();
   double phase_used = 0.0;
@@ -28,7 +28,7 @@ struct SwingEstimateTrace {
   Vec3 result = Vec3::Zero();     ///< character frame, y = 0
 };
 
-/// The inputs of one PD evaluation exactly as formed (CONTROLLER.md 7.2, 7.3), in the joint's parent frame.
+/// The inputs of one PD evaluation exactly as formed (docs/controller.md#pd-law), in the joint's parent frame.
 struct PdTrace {
   bool character_frame = false;
   Quat q_r = Quat::Identity();
@@ -41,13 +41,13 @@ struct PdTrace {
 };
 
 struct WalkControllerTrace {
-  // contacts of the previous step, as the controller reads them (CONTROLLER.md 4.5, 5)
+  // contacts of the previous step, as the controller reads them (docs/controller.md#contacts)
   Vec3 stance_foot_force = Vec3::Zero(), swing_foot_force = Vec3::Zero();
   bool stance_heel = false, stance_toe = false, swing_heel = false, swing_toe = false;
   double weight_ratio = 0.0;
   int n_contacts = 0;
 
-  // behaviour plan (12.2)
+  // behaviour plan (docs/controller.md#behaviour-plan)
   Vec3 swing_start_before = Vec3::Zero(), swing_start = Vec3::Zero();
   bool swing_start_refreshed = false;
   SwingEstimateTrace estimate[2];
@@ -58,7 +58,7 @@ struct WalkControllerTrace {
   double requested_step_width = 0, requested_step_duration = 0;
   double stance_hip_damping = 0, stance_hip_max_velocity = 0, total_mass = 0;
 
-  // targets (6)
+  // targets (docs/controller.md#targets)
   Quat heading_frame = Quat::Identity();
   double heading_angle = 0;
   Vec3 com = Vec3::Zero(), com_velocity = Vec3::Zero(), d = Vec3::Zero(), v = Vec3::Zero();
@@ -69,7 +69,7 @@ struct WalkControllerTrace {
   std::vector<char> character_frame_before_ik;
   std::vector<double> strength;
 
-  // swing-leg IK (8.6)
+  // swing-leg IK (docs/controller.md#swing-leg-ik)
   int swing_hip = -1, swing_knee = -1;
   Vec3 target_now_world = Vec3::Zero(), target_future_world = Vec3::Zero(), style_delta = Vec3::Zero();
   double height_curve_value = 0;
@@ -78,20 +78,20 @@ struct WalkControllerTrace {
   Quat q_hip = Quat::Identity(), q_knee = Quat::Identity();
   Vec3 omega_hip = Vec3::Zero(), omega_knee = Vec3::Zero();
 
-  // PD (7) and torque stages (9-11), per joint, world frame, joint convention
+  // PD and torque stages (docs/controller.md#one-step-in-order), per joint, world frame, joint convention
   std::vector<PdTrace> pd;
   std::vector<Vec3> pd_torque, after_bubbling, gravity_terms, after_gravity, virtual_force_added, after_virtual_force,
       final_torque, previous_applied, applied;
   bool has_previous_applied = false;
 
-  // virtual force (9.3, 9.4)
+  // virtual force (docs/controller.md#virtual-force)
   bool virtual_force_applied = false;
   Vec3 virtual_force_world = Vec3::Zero(), virtual_force_character = Vec3::Zero();
   double chain_mass = 0;
   Vec3 stance_ankle_position = Vec3::Zero(), f1 = Vec3::Zero();
   Vec3 ankle_torque_unfiltered = Vec3::Zero(), ankle_torque_filtered = Vec3::Zero(), root_feedforward = Vec3::Zero();
 
-  // root control (10)
+  // root control (docs/controller.md#root-control)
   int stance_hip = -1, swing_hip_joint = -1;
   double root_strength_used = 0;
   Quat root_target_world = Quat::Identity();

@@ -111,7 +111,7 @@ std::string evaluate_controller_instant(const CharacterModel& model, const Contr
   s.requests.heading = s.desired_heading;
   s.turning = s.heading_pending = false;
   s.turn_nominal_duration = s.requests.cycle_duration;
-  // joints without a trajectory (the stance hip) keep the strength the recording shows (Q16)
+  // joints without a trajectory (the stance hip) keep the strength the recording shows (docs/controller.md, Q16)
   const SpecNode pd = top["pd"];
   for (int j = 0; j < nj; ++j) s.strength[j] = pd[model.joints[j].name]["strength"].number();
   const SpecNode prev = top["torque_stages"]["previous_applied_torques"];

@@ -35,7 +35,7 @@ V hermite(const V& p0, const V& p1, const V& p2, const V& p3, double u) {
 
 }  // namespace detail
 
-/// Uniform Catmull-Rom interpolation through knots sorted by t (CONTROLLER.md 1.6).
+/// Uniform Catmull-Rom interpolation through knots sorted by t (docs/controller.md#curves).
 /// No knot gives 0; outside [t_0, t_last] the end value is held, so one knot is a constant.
 /// Tangents are (p_{i+1} - p_{i-1}) / 2 per segment, ignoring knot spacing, as in the original.
 /// @pre knots sorted by non-decreasing t
@@ -66,7 +66,7 @@ inline double linear_interp(const std::vector<Knot>& k, double t) { return linea
 /// The 3-D Catmull-Rom of the leg-crossing via-point path: n knots (ts[i], vs[i]), same rules per component.
 Vec3 catmull_rom3(const double* ts, const Vec3* vs, int n, double t);
 
-/// Fuzzy band F(x; a, b, c, e), a <= b <= c <= e (CONTROLLER.md 1.7): 1 outside [a, e], 0 on [b, c],
+/// Fuzzy band F(x; a, b, c, e), a <= b <= c <= e (docs/controller.md#the-fuzzy-band): 1 outside [a, e], 0 on [b, c],
 /// linear ramps in between. Used for the panic levels.
 inline double fuzzy_range(double x, double a, double b, double c, double e) {
   if (x <= a || x >= e) return 1.0;

@@ -10,42 +10,42 @@
 namespace locotest {
 namespace {
 
-// built-in constants of the original core and behaviour layer (CONTROLLER.md 5-12)
-constexpr double kBehaviourDt = 0.0005;  // Q13: the behaviour layer is always told this dt
-constexpr double kLookAhead = 0.001;     // Q13: IK and swing-estimate look-ahead, a time and a phase step
-// 5: finite-state machine
+// built-in constants of the original core and behaviour layer (docs/controller.md#one-step-in-order)
+constexpr double kBehaviourDt = 0.0005;  // docs/controller.md, Q13: the behaviour layer is always told this dt
+constexpr double kLookAhead = 0.001;     // docs/controller.md, Q13: look-ahead of the IK and swing estimate
+// docs/controller.md#finite-state-machine-and-phase
 constexpr double kMinTransitionPhase = 0.5;
 constexpr double kMinSwingFootForce = 20.0;
 constexpr double kWeightRatioEps = 1e-10;
-// 8.1-8.3: inverted-pendulum step and its adjustments
+// inverted-pendulum step and its adjustments (docs/controller.md#speed-and-width-adjustments)
 constexpr double kSpeedStepDivisor = 20.0;
 constexpr double kLegLength = 1.0, kStepClampFraction = 0.4;
 constexpr double kMinStepWidth = 0.01;
 constexpr Knot kWidthOffsetCurve[2] = {{0.05, 0.0}, {0.075, 0.5}};
-// 8.4-8.5: blending from the start position and leg-crossing avoidance
+// blending from the start position and leg-crossing avoidance (docs/controller.md#leg-crossing-avoidance)
 constexpr double kSwingStartRefreshPhase = 0.01;
 constexpr double kCrossingMaxPhase = 0.8, kCrossingMaxPanic = 0.5, kCrossingDistance = 0.02;
 constexpr double kViaMedialOffset = 0.05, kSafetyRayLength = 100.0, kViaD2Floor = 1e-4, kViaD2Add = 0.001;
-// 8.6: swing height curve and IK
+// swing height curve and IK (docs/controller.md#swing-ankle-target, docs/controller.md#swing-leg-ik)
 constexpr double kAnkleBaseHeight = 0.04, kSwingMidAboveBase = 0.11, kSwingEndHeight = 0.05;
 constexpr double kIkOmegaClamp = 5.0;
-// 9.3-9.4: virtual force and the stance-ankle filter
+// virtual force and the stance-ankle filter (docs/controller.md#virtual-force, docs/controller.md#stance-ankle-filter)
 constexpr double kVfSagittalVelocityGain = 30.0, kVfCoronalPositionGain = 20.0, kVfCoronalVelocityGain = 9.0;
 constexpr double kVfClampX = 100.0, kVfClampZ = 60.0;
 constexpr double kVfPelvisLowerbackFactor = 0.5, kVfLowerbackTorsoFactor = 0.3;
 constexpr double kAnklePhaseMin = 0.2, kAnklePhaseMax = 0.8, kAnkleOpposingOmega = 0.2, kAnkleMaxOmega = 1.0;
 constexpr double kAnkleZClamp = 20.0;
-// 11: rate limit
+// docs/controller.md#rate-limit
 constexpr double kRateLimit = 2000.0;
-// 12.4-12.5: panic
+// panic level and height (docs/controller.md#behaviour-plan)
 constexpr double kPanicSagittalInner = 0.3, kPanicSagittalOuter = 0.4;
 constexpr double kPanicCoronalInner = 0.2, kPanicCoronalOuter = 0.3;
 constexpr double kPanicHeight = 0.05;
-// 12.2: upper-body pose multipliers (sagittal, coronal, twist) for root, pelvis_lowerback, lowerback_torso,
-// torso_head, written into components 2 (x), 1 (z) and 0 (y)
+// upper-body pose multipliers (sagittal, coronal, twist) for root, pelvis_lowerback, lowerback_torso,
+// torso_head, written into components 2 (x), 1 (z) and 0 (y) (docs/controller.md#behaviour-plan)
 constexpr double kPoseMultipliers[4][3] = {{1.0, 1.0, 0.0}, {1.5, 1.5, 1.5}, {2.5, 2.5, 1.0}, {3.0, 1.0, 3.0}};
 constexpr const char* kPoseJoints[4] = {"root", "pelvis_lowerback", "lowerback_torso", "torso_head"};
-// 12.6: turning
+// docs/controller.md#turning
 constexpr double kTurnRate = 2.0;  // rad/s, times the behaviour dt
 constexpr double kTwistRateFactor = 4.0, kTwistClamp = 0.5, kHeadTwistFactor = 3.0;
 constexpr double kImmediateTurn = 1.0, kTurnDone = 0.2, kHeadingDeadband = 0.01;
@@ -184,7 +184,7 @@ WalkController::WalkController(const CharacterModel& model, const ControllerSpec
   for (int s = 0; s < 2; ++s)
     chain_mass_[s] = mass_[shin_[s]] + mass_[thigh_[s]] + mass_[root_] + mass_[lower_back_] + mass_[torso_];
 
-  // a foot is the ankle's child or any body below it (the toes), 3.7
+  // a foot is the ankle's child or any body below it (the toes), docs/controller.md#the-feet
   foot_side_.assign(n_bodies_, -1);
   for (int b = 0; b < n_bodies_; ++b)
     for (int walk = b; walk != root_; walk = parent_[body_parent_joint[walk]]) {
@@ -370,7 +370,7 @@ void WalkController::set_trace(WalkControllerTrace* trace) {
 // ---------------------------------------------------------------------------------------------
 // state the controller reads
 
-// 1.4: character frame, whole-body COM, d and v
+// character frame, whole-body COM, d and v (docs/controller.md#the-character-frame-d-and-v)
 void WalkController::refresh(const BodyState* bodies) {
   s_.heading_frame = heading_of(bodies[root_].orientation);
   Vec3 com = Vec3::Zero(), vel = Vec3::Zero();
@@ -384,7 +384,7 @@ void WalkController::refresh(const BodyState* bodies) {
   s_.v = rotate_inv(s_.heading_frame, s_.com_velocity);
 }
 
-// 4.5, 5: per-foot forces (toes included), heel/toe flags in the foot frame, stance weight ratio
+// per-foot forces (toes included), heel/toe flags in the foot frame, stance weight ratio (docs/controller.md#contacts)
 void WalkController::read_contacts(const BodyState* bodies, const Contact* contacts, int n) {
   foot_force_[0] = foot_force_[1] = Vec3::Zero();
   heel_[0] = heel_[1] = toe_[0] = toe_[1] = false;
@@ -417,7 +417,7 @@ void WalkController::read_contacts(const BodyState* bodies, const Contact* conta
 }
 
 // ---------------------------------------------------------------------------------------------
-// behaviour layer (12)
+// behaviour layer (docs/controller.md#behaviour-plan)
 
 void WalkController::set_pose_offsets(double lean_sagittal, double lean_coronal, double twist) {
   const double sigma = s_.stance == 0 ? -1.0 : 1.0;
@@ -430,7 +430,7 @@ void WalkController::set_pose_offsets(double lean_sagittal, double lean_coronal,
   }
 }
 
-// 12.4
+// panic level (docs/controller.md#behaviour-plan)
 double WalkController::panic_level() const {
   if (s_.turning) return 0.0;
   const double vs = s_.desired_sagittal_speed, vc = s_.desired_coronal_speed;
@@ -440,7 +440,8 @@ double WalkController::panic_level() const {
                             vc + kPanicCoronalOuter));
 }
 
-// 8.3: coronal step width; side effect: the coronal COM offset the virtual force tracks
+// coronal step width; side effect: the coronal COM offset the virtual force tracks
+// (docs/controller.md#speed-and-width-adjustments)
 double WalkController::coronal_step(double step_x) {
   const double width = s_.requests.step_width;
   if (width < kMinStepWidth) return step_x;
@@ -455,7 +456,7 @@ double WalkController::coronal_step(double step_x) {
   return p * (step_x + offset) + (1 - p) * w;
 }
 
-// 8.5: does the straight swing path cross the stance foot's outward ray?
+// does the straight swing path cross the stance foot's outward ray? (docs/controller.md#leg-crossing-avoidance)
 bool WalkController::leg_crossing(const BodyState* bodies, const Vec3& step) const {
   const int st = s_.stance;
   const BodyState& stance_foot = bodies[foot_[st]];
@@ -465,7 +466,8 @@ bool WalkController::leg_crossing(const BodyState* bodies, const Vec3& step) con
                           flat(stance_foot.position + kSafetyRayLength * out)) < kCrossingDistance;
 }
 
-// 8.1-8.5: where the swing foot should be at `phase` (character frame, relative to `com`)
+// where the swing foot should be at `phase` (character frame, relative to `com`):
+// docs/controller.md#swing-foot-placement
 Vec3 WalkController::swing_estimate(const BodyState* bodies, const Vec3& com, double phase, SwingEstimateTrace* tr) {
   const int st = s_.stance;
   const Vec3& v = s_.v;
@@ -487,7 +489,7 @@ Vec3 WalkController::swing_estimate(const BodyState* bodies, const Vec3& com, do
   const bool crossing = test && leg_crossing(bodies, step);
   Vec3 result, via = Vec3::Zero();
   if (crossing) {
-    // via point 5 cm medial of the stance foot; its phase from the distances to both ends (Q7 for C)
+    // via point 5 cm medial of the stance foot; its phase from the distances to both ends (C: docs/controller.md, Q7)
     const BodyState& stance_foot = bodies[foot_[st]];
     const Vec3 out = unit_or_zero(flat(rotate(stance_foot.orientation, Vec3(st == 0 ? 1.0 : -1.0, 0.0, 0.0))));
     via = rotate_inv(s_.heading_frame, stance_foot.position - kViaMedialOffset * out - s_.com);
@@ -522,7 +524,7 @@ Vec3 WalkController::swing_estimate(const BodyState* bodies, const Vec3& com, do
   return result;
 }
 
-// 12.2: the per-step plan, from the state the previous post-step refreshed
+// the per-step plan, from the state the previous post-step refreshed (docs/controller.md#behaviour-plan)
 void WalkController::behaviour_step(const BodyState* bodies) {
   const int st = s_.stance, sw = 1 - st;
   const double phase = s_.phase;
@@ -544,7 +546,7 @@ void WalkController::behaviour_step(const BodyState* bodies) {
   s_.desired_heading = s_.settled_heading;
   s_.desired_sagittal_speed = rq.speed;
   s_.desired_coronal_speed = rq.sideways_speed;
-  // 12.5 (flat ground: no unplanned-for height)
+  // panic height (flat ground: no unplanned-for height), docs/controller.md#behaviour-plan
   panic_height_ = kPanicHeight * (4 * phase - 4 * phase * phase) * panic_level();
   if (s_.turning) turn_step();
 
@@ -572,7 +574,7 @@ void WalkController::behaviour_step(const BodyState* bodies) {
   }
 }
 
-// 12.3: at every stance change (and once at start-up)
+// at every stance change (and once at start-up), docs/controller.md#transition-plan
 void WalkController::transition_plan(const BodyState* bodies) {
   const int sw = 1 - s_.stance;
   s_.state_duration = s_.requests.cycle_duration;
@@ -584,7 +586,7 @@ void WalkController::transition_plan(const BodyState* bodies) {
   if (s_.heading_pending) start_turn(s_.pending_heading);
 }
 
-// 12.6: a heading request
+// a heading request (docs/controller.md#turning)
 void WalkController::request_heading(double psi) {
   s_.turning = false;
   s_.heading_pending = true;
@@ -652,7 +654,7 @@ void WalkController::turn_step() {
     s_.turn_running = s_.turn_final;
     s_.settled_heading = s_.turn_final;
     set_pose_offsets(rq.lean_sagittal, rq.lean_coronal, rq.twist);
-    s_.leg_plane_angle = rq.duck_foot;  // Q12: not mirrored for the stance
+    s_.leg_plane_angle = rq.duck_foot;  // docs/controller.md, Q12: not mirrored for the stance
     s_.desired_sagittal_speed = rq.speed;
     s_.desired_coronal_speed = rq.sideways_speed;
     s_.state_duration = s_.turn_nominal_duration;
@@ -671,7 +673,7 @@ void WalkController::turn_step() {
 // ---------------------------------------------------------------------------------------------
 // low-level controller
 
-// 6: targets of every joint and of the root at the current phase
+// targets of every joint and of the root at the current phase (docs/controller.md#targets)
 void WalkController::evaluate_targets() {
   const int st = s_.stance;
   const double phase = std::min(s_.phase, 1.0);
@@ -757,18 +759,18 @@ void WalkController::evaluate_targets() {
       t.character_frame_before_ik[j] = character_frame_[j];
       t.strength[j] = s_.strength[j];
     }
-    // the original marks the swing hip as character-frame before its IK resets it (6.4)
+    // the original marks the swing hip as character-frame before its IK resets it (docs/controller.md#swing-leg-ik)
     if (swing_hip_has_trajectory) t.character_frame_before_ik[hip_[1 - st]] = 1;
   }
 }
 
-// 8.6: swing-ankle target at phase t for a COM position
+// swing-ankle target at phase t for a COM position (docs/controller.md#swing-ankle-target)
 Vec3 WalkController::swing_target(double t, const Vec3& com) const {
   const double x = catmull_rom(s_.swing_coronal.data(), 2, t);
   const double z = catmull_rom(s_.swing_sagittal.data(), 2, t);
   Vec3 p = com + rotate(s_.heading_frame, Vec3(x, 0.0, z));
   p.y() = catmull_rom(s_.swing_height.data(), 3, t) + panic_height_;
-  // Q6: the style deltas are world-axis offsets; the coronal one mirrors with the stance
+  // docs/controller.md, Q6: the style deltas are world-axis offsets; the coronal one mirrors with the stance
   const double sigma = s_.stance == 0 ? 1.0 : -1.0;
   p += Vec3(sigma * catmull_rom(delta_coronal_, t), catmull_rom(delta_height_, t), catmull_rom(delta_sagittal_, t));
   return p;
@@ -831,7 +833,7 @@ void WalkController::swing_leg_ik(const BodyState* bodies) {
   }
 }
 
-// 9.4: what of the virtual-force torque the stance ankle may take
+// what of the virtual-force torque the stance ankle may take (docs/controller.md#stance-ankle-filter)
 Vec3 WalkController::ankle_filter(const BodyState* bodies, const Vec3& tau) const {
   const int st = s_.stance;
   const BodyState& foot = bodies[foot_[st]];
@@ -845,7 +847,8 @@ Vec3 WalkController::ankle_filter(const BodyState* bodies, const Vec3& tau) cons
   return rotate(foot.orientation, t);
 }
 
-// 9.3: desired COM force realised through the stance leg and lower back (Jacobian transpose)
+// desired COM force realised through the stance leg and lower back (Jacobian transpose),
+// docs/controller.md#virtual-force
 void WalkController::virtual_force(const BodyState* bodies) {
   const int st = s_.stance;
   const Vec3& d = s_.d;
@@ -903,7 +906,7 @@ void WalkController::virtual_force(const BodyState* bodies) {
   }
 }
 
-// 10: root torque redistributed onto the hips, stance-hip damping, hip clamps
+// root torque redistributed onto the hips, stance-hip damping, hip clamps (docs/controller.md#root-control)
 void WalkController::root_control(const BodyState* bodies) {
   const int st = s_.stance;
   const int stance_hip = hip_[st], swing_hip = hip_[1 - st];
@@ -924,7 +927,7 @@ void WalkController::root_control(const BodyState* bodies) {
   tau_[swing_hip] += (1 - r) * strength * makeup;
   const Vec3 stance_before_damping = tau_[stance_hip];
 
-  // Q9: the damping grows with the square of the relative velocity
+  // docs/controller.md, Q9: the damping grows with the square of the relative velocity
   Vec3 w = pelvis.angular_velocity - bodies[thigh_[st]].angular_velocity;
   const double lambda = w.norm();
   if (lambda > stance_hip_max_velocity_) w *= stance_hip_max_velocity_ / lambda;
@@ -965,7 +968,7 @@ void WalkController::root_control(const BodyState* bodies) {
   }
 }
 
-// 7: PD torque of every joint, world frame. The law runs in the child frame (CONTROLLER.md 7.2 clamps there):
+// PD torque of every joint, world frame (docs/controller.md#pd-law). The law runs in the child frame (it clamps there):
 // q_p q_r = q_c, so the parent-frame velocities and torque need never be formed. The joints go through the law
 // together (JointBatch): gather, one pass over all joints, scatter
 void WalkController::pd_torques(const BodyState* bodies) {
@@ -1012,7 +1015,7 @@ void WalkController::pd_torques(const BodyState* bodies) {
   }
 }
 
-// 9.1: bubbling, except through the stance hip and stance knee
+// bubbling, except through the stance hip and stance knee (docs/controller.md#bubbling, docs/controller.md, Q8)
 void WalkController::bubble_torques() {
   const int st = s_.stance;
   const int stance_hip = hip_[st], stance_knee = knee_[st];
@@ -1023,7 +1026,8 @@ void WalkController::bubble_torques() {
   if (trace_) trace_->after_bubbling = tau_;
 }
 
-// 9.2: gravity compensation of every body below a non-stance-leg joint (Q10: the stance toes count). A joint
+// gravity compensation of every body below a non-stance-leg joint (docs/controller.md#gravity-compensation;
+// docs/controller.md, Q10: the stance toes count). A joint
 // carries sum_b (p_b - joint) x m_b g over the bodies below it = (sum_b m_b p_b - M joint) x g: the sums
 // gather from the leaves up (joints are ordered parents first), then one cross product per joint
 void WalkController::gravity_compensation(const BodyState* bodies) {
@@ -1058,7 +1062,7 @@ void WalkController::gravity_compensation(const BodyState* bodies) {
   }
 }
 
-// 11: rate limit against the torques applied last step
+// rate limit against the torques applied last step (docs/controller.md#rate-limit)
 void WalkController::rate_limit(Vec3* torques_out) {
   if (s_.has_applied)
     rate_limit_toward(s_.applied.data()->data(), tau_.data()->data(), 3 * n_joints_, kRateLimit);
@@ -1084,7 +1088,7 @@ void WalkController::compute(const BodyState* bodies, const Contact* contacts, i
     trace_->virtual_force_applied = has_contacts_;
   }
 
-  // 9.3 (Q14: any contact of the previous step switches it on)
+  // virtual force (docs/controller.md, Q14: any contact of the previous step switches it on)
   root_feedforward_ = Vec3::Zero();
   if (has_contacts_) virtual_force(bodies);
   if (trace_) {

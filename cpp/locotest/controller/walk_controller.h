@@ -2,9 +2,9 @@
 // runs it: a one-state-per-step FSM, style trajectories, swing-leg IK with inverted-pendulum foot
 // placement, PD tracking, gravity compensation, a virtual COM force and root control through the
 // stance hip, under a behaviour layer that turns speed / step / heading requests into settings.
-// Engine-neutral: it reads body states and contacts, and writes joint torques. Section numbers in
-// comments are those of the specification of the original (CONTROLLER.md); docs/controller_format.md
-// describes what users see.
+// Engine-neutral: it reads body states and contacts, and writes joint torques. docs/controller.md describes
+// every stage, formula and kept quirk (comments cite its headings as docs/controller.md#<anchor> and its
+// quirks as docs/controller.md, Qn); docs/controller_format.md describes the style files.
 #pragma once
 
 #include <array>
@@ -22,13 +22,13 @@
 
 namespace locotest {
 
-/// What the behaviour layer is asked for (CONTROLLER.md 12.1). Set through WalkController's setters.
+/// What the behaviour layer is asked for (docs/controller.md#behaviour-plan). Set through WalkController's setters.
 struct WalkRequests {
   double speed = 0.0;           ///< desired sagittal COM speed, m/s
   double sideways_speed = 0.0;  ///< desired coronal COM speed, m/s (+ = the character's left)
   double cycle_duration = 0.6;  ///< duration of one step, s; applied at the next stance change
   double step_width = 0.1;      ///< coronal step width, m; below 0.01 the width adjustment is off
-  double heading = 0.0;         ///< requested heading, rad about +y (a turn request, 12.6)
+  double heading = 0.0;         ///< requested heading, rad about +y (a turn request, docs/controller.md#turning)
   double step_height = 0.0;     ///< added to the swing height curve's middle knot, m
   double lean_sagittal = 0.0, lean_coronal = 0.0, twist = 0.0;  ///< upper-body pose, rad
   double knee_bend = 0.0;       ///< stance-knee offset, rad
@@ -38,28 +38,28 @@ struct WalkRequests {
 /// Every quantity a WalkController carries from one step to the next. state() / set_state() save and
 /// restore it exactly (and let tests put the controller into a recorded instant).
 struct WalkControllerState {
-  // finite-state machine (5)
+  // finite-state machine (docs/controller.md#finite-state-machine-and-phase)
   int stance = 0;  ///< 0 left, 1 right
   double phase = 0.0;
   int cycle = 0;   ///< completed steps (stance changes)
   double state_duration = 0.6;
 
-  // refreshed after every physics step (1.4): heading frame H, whole-body COM, d and v (character frame)
+  // refreshed after every physics step (docs/controller.md#the-character-frame-d-and-v): heading frame H, COM, d, v
   Quat heading_frame = Quat::Identity();
   Vec3 com = Vec3::Zero(), com_velocity = Vec3::Zero(), d = Vec3::Zero(), v = Vec3::Zero();
 
-  // swing foot (8.4, 8.6)
+  // swing foot (docs/controller.md#swing-foot-placement)
   Vec3 swing_start = Vec3::Zero();
   std::array<Knot, 2> swing_sagittal{}, swing_coronal{};
   std::array<Knot, 3> swing_height{};
   double coronal_com_offset = 0.0;
 
-  // what the behaviour layer last wrote into the low-level controller (12.2)
+  // what the behaviour layer last wrote into the low-level controller (docs/controller.md#behaviour-plan)
   double desired_heading = 0.0;
   double desired_sagittal_speed = 0.0, desired_coronal_speed = 0.0;
   double leg_plane_angle = 0.0;
 
-  // behaviour layer: requests and turning (12.1, 12.6)
+  // behaviour layer: requests and turning (docs/controller.md#turning)
   WalkRequests requests;
   double settled_heading = 0.0;  ///< final heading of the last completed turn
   bool turning = false, heading_pending = false;
@@ -68,7 +68,8 @@ struct WalkControllerState {
   Vec3 turn_v0 = Vec3::Zero(), turn_vf = Vec3::Zero();
   double turn_nominal_duration = 0.6;
 
-  // per joint: strength last evaluated (a joint without a trajectory keeps it, 6.4), and the rate limit's memory (11)
+  // per joint: strength last evaluated (a joint without a trajectory keeps it, docs/controller.md, Q16), and the rate
+  // limit's memory (docs/controller.md#rate-limit)
   std::vector<double> strength;
   std::vector<Vec3> applied;
   bool has_applied = false;
@@ -82,7 +83,7 @@ class WalkController {
   ///         character has no gains in the style, or a joint or body the controller needs is missing
   WalkController(const CharacterModel& model, const ControllerSpec& spec);
 
-  /// Start-up (CONTROLLER.md 14 steps 5-6): left stance, phase 0, the style's default requests, one
+  /// Start-up (docs/controller.md#start-up): left stance, phase 0, the style's default requests, one
   /// transition plan. @param bodies n_bodies() states in the character's body order
   void reset(const BodyState* bodies);
 
@@ -196,7 +197,7 @@ class WalkController {
 
   WalkControllerState initial_state() const;  // left stance, phase 0, the style's default requests
 
-  // behaviour layer (12)
+  // behaviour layer (docs/controller.md#behaviour-plan, docs/controller.md#turning)
   void behaviour_step(const BodyState* bodies);
   void transition_plan(const BodyState* bodies);
   Vec3 swing_estimate(const BodyState* bodies, const Vec3& com, double phase, SwingEstimateTrace* tr);
@@ -208,7 +209,7 @@ class WalkController {
   void start_turn(double psi);
   void turn_step();
 
-  // low-level controller (5-11)
+  // low-level controller (docs/controller.md#one-step-in-order)
   void refresh(const BodyState* bodies);
   void read_contacts(const BodyState* bodies, const Contact* contacts, int n);
   void evaluate_targets();
@@ -242,7 +243,7 @@ class WalkController {
   int hip_[2], knee_[2], ankle_[2], thigh_[2], shin_[2], foot_[2];
   int pelvis_lowerback_ = -1, lowerback_torso_ = -1, lower_back_ = -1, torso_ = -1;
   std::vector<int> pelvis_joints_;  // joints whose parent is the root
-  double chain_mass_[2] = {0.0, 0.0};  // stance shin, thigh, pelvis, lower back, torso (9.3)
+  double chain_mass_[2] = {0.0, 0.0};  // shin, thigh, pelvis, lower back, torso (docs/controller.md#virtual-force)
 
   // style data, resolved once
   PdGains root_gains_;

@@ -67,9 +67,9 @@ struct Joint {
 
 /// Quirks of the original that change the motion; each adapter reproduces them where its engine can.
 struct CharacterQuirks {
-  /// Q2: the high stop of a ball joint's middle Euler axis is taken from swing1's high limit.
+  /// docs/controller.md, Q2: the high stop of a ball joint's middle Euler axis is taken from swing1's high limit.
   bool ball_swing2_high_from_swing1 = true;
-  /// Q1: the universal joint's reachable rotations are Q(b) * Q(a) (axis a fixed in the child).
+  /// docs/controller.md, Q1: the universal joint's reachable rotations are Q(b) * Q(a) (axis a fixed in the child).
   bool universal_axes_reversed = true;
 };
 

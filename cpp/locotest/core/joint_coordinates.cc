@@ -53,7 +53,7 @@ Eigen::Matrix<double, 3, 2> joint_coordinate_limits(const CharacterModel& m, int
       L.row(1) << j.limit_b.lo, j.limit_b.hi;
       break;
     case JointType::kBall: {
-      // the Euler motor reads (-phi0, +phi1, -phi2): its stops bound those (CONTROLLER.md 17.5)
+      // the Euler motor reads (-phi0, +phi1, -phi2): its stops bound those (docs/controller.md, Q3)
       const BallStops s = ball_stops(j, m.quirks);
       L.row(0) << -s.axis[0].hi, -s.axis[0].lo;
       L.row(1) << s.axis[1].lo, s.axis[1].hi;

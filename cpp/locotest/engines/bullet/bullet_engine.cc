@@ -539,7 +539,8 @@ class BulletEngine final : public Engine {
       }
       case JointType::kUniversal: {
         // Euler x fixed in the parent, z fixed in the child, the middle angle locked at 0: a universal joint.
-        // Q1: the original's ankle keeps b in the parent (shin) and a in the child (foot), q = Q(beta, b) Q(alpha, a)
+        // docs/controller.md, Q1: the original's ankle keeps b in the parent (shin) and a in the child (foot),
+        // q = Q(beta, b) Q(alpha, a)
         const bool reversed = m.quirks.universal_axes_reversed;
         const Vec3 x = (reversed ? j.axis_b : j.axis_a).normalized();
         const Vec3 z = (reversed ? j.axis_a : j.axis_b).normalized();

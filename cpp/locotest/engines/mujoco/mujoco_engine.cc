@@ -115,7 +115,7 @@ struct MjSettings {
   double limit_timeconst = 0.001, limit_dampratio = 1.0;
   double limit_dmin = 0.99, limit_dmax = 0.99, limit_width = 0.001;
   // a MuJoCo ball joint has no gimbal lock; "hinges" is the three-hinge Cardan chain (singular at phi1 = +-pi/2,
-  // which the hips' Q2 stop of 1.9 rad lets a falling figure reach)
+  // which the hips' 1.9 rad stop lets a falling figure reach: docs/controller.md, Q2)
   std::string ball_joint = "ball";
   // which of the two Cardan triples of a rotation the soft stops read: "principal" (|phi1| <= pi/2, exactly
   // ODE's Euler-motor angles) or "nearest" (the one closer to the stops: no kick across the singularity)
@@ -192,7 +192,8 @@ void chain_layout(const Joint& j, const CharacterQuirks& q, int* n, Vec3 axes[3]
     case JointType::kUniversal:
       *n = 2;
       if (q.universal_axes_reversed) {
-        // Q1: q_rel = Q(beta, b) Q(alpha, a): first about the child axis b, then about the parent axis a
+        // docs/controller.md, Q1: q_rel = Q(beta, b) Q(alpha, a): first about the child axis b, then about the
+        // parent axis a
         axes[0] = j.axis_b;
         coord[0] = 1;
         axes[1] = j.axis_a;

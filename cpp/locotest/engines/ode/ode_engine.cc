@@ -77,7 +77,7 @@ void init_ode_once() {
   init_ode_thread();
 }
 
-// the original's ODE world (CONTROLLER.md 4): every figure below is a default an option can change
+// the original's ODE world (docs/engines.md#ode-and-ode-quick): every figure below is a default an option can change
 struct OdeSettings {
   double gravity = -9.8;
   double erp = 0.2;
@@ -232,7 +232,8 @@ class OdeEngine final : public Engine {
         }
         case JointType::kUniversal: {
           dJointID u = dJointCreateUniversal(world_, nullptr);
-          // Q1: attached (child, parent) with axis 1 = a, so a stays fixed in the child and b in the parent
+          // docs/controller.md, Q1: attached (child, parent) with axis 1 = a, so a stays fixed in the child and b
+          // in the parent
           if (m.quirks.universal_axes_reversed)
             dJointAttach(u, c, p);
           else
