@@ -238,3 +238,24 @@ def test_controller_doc_snippet_runs():
     r = subprocess.run([sys.executable, "-c", m.group(1)], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert "normal" in r.stdout
+
+
+MD_LINK = re.compile(r"\]\((?!https?:)([\w./-]*?)(?:#([\w-]+))?\)")
+
+
+def test_links_between_the_docs_resolve():
+    """Markdown links inside docs/*.md ([text](other.md#anchor), [text](#anchor)) point at existing headings."""
+    table = doc_anchor_table()
+    bad = []
+    for p in sorted(DOCS.glob("*.md")):
+        for k, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1):
+            for m in MD_LINK.finditer(line):
+                target, anchor = m.group(1), m.group(2)
+                if target and not target.endswith(".md"):
+                    continue  # images and other files
+                doc = Path(target).stem if target else p.stem
+                if target and not (DOCS / target).is_file():
+                    bad.append(f"docs/{p.name}:{k}: no file docs/{target}")
+                elif anchor and anchor not in table.get(doc, set()):
+                    bad.append(f"docs/{p.name}:{k}: docs/{doc}.md has no heading #{anchor}")
+    assert not bad, "\n".join(bad)
