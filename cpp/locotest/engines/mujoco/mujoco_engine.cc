@@ -136,7 +136,7 @@ OptionTable<MjSettings> mujoco_option_table() {
       .number("limit_width", &S::limit_width, 0.001, Bounds::closed(0, 1), "violation over which impedance moves")
       .word("ball_joint", &S::ball_joint, "ball", {"ball", "hinges"},
             "a MuJoCo ball joint has no gimbal lock; 'hinges' is the three-hinge Cardan chain (singular at "
-            "phi1 = +-pi/2)")
+            "phi1 = +-pi/2; docs/controller.md, Q2)")
       .word("cardan_branch", &S::cardan_branch, "nearest", {"nearest", "principal"},
             "Cardan triple the soft stops read: 'principal' (ODE's Euler-motor angles) or 'nearest' to the stops")
       .word("stop_axes", &S::stop_axes, "gradient", {"gradient", "motor"},
@@ -224,7 +224,8 @@ void chain_layout(const Joint& j, const CharacterQuirks& q, int* n, Vec3 axes[3]
     case JointType::kUniversal:
       *n = 2;
       if (q.universal_axes_reversed) {
-        // Q1: q_rel = Q(beta, b) Q(alpha, a): first about the child axis b, then about the parent axis a
+        // docs/controller.md, Q1: q_rel = Q(beta, b) Q(alpha, a): first about the child axis b, then about the
+        // parent axis a
         axes[0] = j.axis_b;
         coord[0] = 1;
         axes[1] = j.axis_a;

@@ -85,7 +85,7 @@ void init_ode_once() {
   init_ode_thread();
 }
 
-// the original's ODE world (CONTROLLER.md 4): every figure is a default an option can change (ode_options)
+// the original's ODE world (docs/engines.md#ode-and-ode-quick): every figure is a default an option can change
 struct OdeSettings {
   double gravity, erp, cfm, contact_surface_layer, contact_max_correcting_vel, friction, bounce_velocity;
   long max_contacts_per_pair;
@@ -231,7 +231,8 @@ class OdeEngine final : public Engine {
         }
         case JointType::kUniversal: {
           dJointID u = dJointCreateUniversal(world_, nullptr);
-          // Q1: attached (child, parent) with axis 1 = a, so a stays fixed in the child and b in the parent
+          // docs/controller.md, Q1: attached (child, parent) with axis 1 = a, so a stays fixed in the child and b
+          // in the parent
           if (m.quirks.universal_axes_reversed)
             dJointAttach(u, c, p);
           else
