@@ -4,7 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-DEBS="g++ pkg-config libode-dev libbullet-dev libeigen3-dev nlohmann-json3-dev"
+# the core's packages, then each adapter's own (cpp/locotest/engines/<name>/debian-packages, one a line)
+DEBS="g++ pkg-config libeigen3-dev nlohmann-json3-dev $(cat cpp/locotest/engines/*/debian-packages 2>/dev/null | tr '\n' ' ')"
 PY=${PYTHON:-python3}
 missing=""
 for p in $DEBS; do
