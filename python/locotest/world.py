@@ -101,6 +101,10 @@ class RunResult:
         return bool(self.fell)
 
 
+# the core World's settings that a user may change, kept across a reset
+_SETTINGS = ("max_speed", "fall_height")
+
+
 def _check_int(value, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise TypeError(f"{what} must be an integer, got {type(value).__name__}")
@@ -215,8 +219,12 @@ class World:
     def reset(self) -> None:
         """Back to time 0: a fresh engine world with the same characters, controllers and start poses.
 
-        Recordings taken before the reset stay readable only through their own arrays copies."""
+        Recordings taken before the reset stay readable only through their own arrays copies. The world's
+        settings (``max_speed``, ``fall_height``) are kept."""
+        settings = {name: getattr(self._core, name) for name in _SETTINGS}
         self._new_core()
+        for name, value in settings.items():
+            setattr(self._core, name, value)
         for s in self._spawns:
             self._spawn(s)
 
@@ -302,6 +310,13 @@ class World:
             return names.index(body)
         return _check_int(body, "body")
 
+    def root_body(self, character: int) -> int:
+        """Index of the character's root body (the one no joint has as its child) in its body arrays.
+
+        The root is the body the file names as ``root``; it is not necessarily the first one listed."""
+        children = {child for _, child in self._core.joint_parents_children(_check_int(character, "character"))}
+        return next(b for b in range(len(self.body_names(character))) if b not in children)
+
     def __getattr__(self, name: str):
         # state accessors and settings of the core (body_positions, joint_angles, max_speed, ...)
         if name.startswith("_"):
@@ -309,7 +324,7 @@ class World:
         return getattr(self._core, name)
 
     def __setattr__(self, name: str, value):
-        if name in ("max_speed", "fall_height"):
+        if name in _SETTINGS:
             setattr(self._core, name, value)
         else:
             object.__setattr__(self, name, value)
