@@ -1,5 +1,5 @@
 """The per-engine tables of docs/engines.md: every style on both characters, 20 s on each engine beside ode
-(walks or falls, steps, speed and step duration over steps 5-25, distance to the ode walk), the MuJoCo
+(walks or falls, gait steps, speed and step duration over steps 5-25, distance to the ode walk), the MuJoCo
 contact-mass sweep and the Bullet friction that outlives its normal impulse.
 
     .venv/bin/python examples/engine_tables.py                    # mujoco and bullet, a few minutes
@@ -25,7 +25,7 @@ def num(v, spec):
 
 
 def style_table(engine):
-    print(f"| character | style | {engine} | steps | speed (m/s) | step (s) | ode speed | distance to ode |")
+    print(f"| character | style | {engine} | gait steps | speed (m/s) | step (s) | ode speed | distance to ode |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for ch in ("instant", "bipv3"):
         t = ex.style_outcomes(ch, engines=["ode", engine], seconds=20.0)
@@ -34,7 +34,7 @@ def style_table(engine):
             o = t[(t.engine == "ode") & (t["style"] == s)].iloc[0]
             outcome = "walks" if r.walks else f"falls at {r.fall_time:.2f} s"
             ode_speed = num(o.speed, ".3f") if o.walks else "(falls)"
-            cells = [ch, s, outcome, str(r.steps), num(r.speed, ".3f") if r.walks else "",
+            cells = [ch, s, outcome, str(r.gait_steps), num(r.speed, ".3f") if r.walks else "",
                      num(r.step_duration, ".3f") if r.walks else "", ode_speed, num(r.distance, ".4f") if r.walks else ""]
             print(("| " + " | ".join(cells) + " |").replace("|  |", "| |").replace("|  |", "| |"))
     print()

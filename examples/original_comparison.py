@@ -3,13 +3,11 @@ controller work). Runs 30 s walks of the nine styles on both characters with ode
 
     .venv/bin/python examples/original_comparison.py            # prints a Markdown table
 """
-import json
 import math
-from pathlib import Path
 
-from locotest import experiments as ex
+from locotest import data, experiments as ex
 
-ORIGINAL = json.loads((Path(__file__).resolve().parents[1] / "tests" / "data" / "original_outcomes.json").read_text())
+ORIGINAL = data.original()
 
 
 def fmt(v, spec):
@@ -17,7 +15,7 @@ def fmt(v, spec):
 
 
 def main():
-    print("| character | style | ode: walks (steps in 30 s) | speed ours / original (m/s) | step duration ours / original (s) "
+    print("| character | style | ode: walks (gait steps in 30 s) | speed ours / original (m/s) | step duration ours / original (s) "
           "| ode-quick walks | distance ode-quick vs ode, ours / original |")
     print("|---|---|---|---|---|---|---|")
     for ch in ("instant", "bipv3"):
@@ -26,7 +24,7 @@ def main():
             o = ORIGINAL["styles"][ch][s]
             a = t[(t.engine == "ode") & (t["style"] == s)].iloc[0]
             q = t[(t.engine == "ode-quick") & (t["style"] == s)].iloc[0]
-            walk = f"walks ({a.steps})" if a.walks else f"falls at {a.fall_time:.2f} s ({a.steps})"
+            walk = f"walks ({a.gait_steps})" if a.walks else f"falls at {a.fall_time:.2f} s ({a.gait_steps})"
             owalk = f"walks ({o['steps_30s']})" if o["walks"] else f"falls at {o['fall_time']} s ({o['steps_30s']})"
             qwalk = "walks" if q.walks else f"falls at {q.fall_time:.2f} s"
             oq = "walks" if o["quick_walks"] else f"falls at {o['quick_fall_time']} s"

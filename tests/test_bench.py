@@ -37,3 +37,21 @@ def test_callgrind_counts_a_step():
     assert cg is not None
     assert 300_000 < cg["total"] < 2_000_000
     assert cg["engine"] > cg["controller"] > 5_000 and cg["rest"] > 0
+
+
+def test_table_8_is_the_bench_measurement(monkeypatch):
+    # one timing implementation: experiments.timing() reads its rows from bench.measure_engine
+    from locotest import experiments as ex
+
+    calls = []
+    real = bench.measure_engine
+
+    def spy(*args, **kwargs):
+        calls.append((args, kwargs))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(bench, "measure_engine", spy)
+    t = ex.timing(["ode"], counts=(1, 2), steps=100, repeats=2, threads=(1,))
+    assert len(calls) == 1 and calls[0][0][:2] == ("ode", "bipv3")
+    assert list(t["characters"]) == [1, 2] and (t["us_per_step"] > 0).all()
+    assert (t["over_bare"] > 0).all() and (t["bare_us_per_step"] > 0).all()

@@ -86,7 +86,7 @@ def test_run_stops_at_the_step_of_the_fall(n):
     while not b.fallen(0):
         b.step(1)
         steps += 1
-    assert 0 < result.steps == steps < 6000
+    assert 0 < result.physics_steps == steps < 6000
     assert a.fall_time(0) == b.fall_time(0) == pytest.approx(a.time)
     assert a.state_hash() == b.state_hash()
 

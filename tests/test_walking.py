@@ -1,15 +1,14 @@
-"""The controller walks the nine styles like the original does on ODE (tests/data/original_outcomes.json)."""
-import json
+"""The controller walks the nine styles like the original does on ODE (python/locotest/data/original.json)."""
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import locotest
 from locotest import analysis
+from locotest.data import original
 
-ORIGINAL = json.loads((Path(__file__).parent / "data" / "original_outcomes.json").read_text())
+ORIGINAL = original()
 STYLES = ["inplace", "normal", "happy", "sneak", "chicken", "drunken", "jump", "snake", "wire"]
 ODE_ENGINES = [e for e in ("ode", "ode-quick") if e in locotest.engines()]
 ENGINES = locotest.engines()
@@ -56,7 +55,7 @@ def test_bipv3_outcome_is_recorded(walks, engine, style, record_property):
     # the test report (junit properties); it must be an outcome (walk or fall), never a blow-up
     w, c, rec = walks(engine, "bipv3", style)
     record_property("outcome", f"falls at {w.fall_time(c):.2f} s" if w.fallen(c) else "walks")
-    record_property("steps", w.controller(c).cycle)
+    record_property("gait_steps", w.controller(c).cycle)
     assert np.all(np.isfinite(rec.com_world))
     # measured: on bullet and mujoco too, bipv3 walks the styles the original walks and falls in happy and jump
     assert w.fallen(c) != ORIGINAL["styles"]["bipv3"][style]["walks"]

@@ -1,6 +1,6 @@
 """Gait analysis on recordings: step segmentation, time alignment, the LocoTest motion distance.
 
-A *step* is one stance phase (the study's "cycle"). Recordings carry, per frame, the count of completed
+A *step* here is a gait step, one stance phase (the study's "cycle"), never a physics step of dt. Recordings carry, per frame, the count of completed
 steps (``cycle``) and the phase within the current step (``phase``); ``cycle + phase`` is a continuous
 step clock that aligns two motions step by step, whatever their step durations.
 """
@@ -117,9 +117,15 @@ def motion_distance(rec, reference, first_step: int = 5, steps: int = 10, hz: fl
     return link_distance(a, b, h)
 
 
-def mean_speed(rec, first_step: int = 5, last_step: int = 25) -> float:
-    """Mean forward speed (m/s): root displacement along +z from the start of ``first_step`` to the start
-    of ``last_step``, divided by the time between them (the measure of the original's outcomes)."""
+# gait steps over which "mean speed" and "mean step duration" are measured, everywhere in the project: the
+# original's outcomes were measured over them, and they skip the start-up steps
+SPEED_STEPS = (5, 25)
+
+
+def mean_speed(rec, first_step: int = SPEED_STEPS[0], last_step: int = SPEED_STEPS[1]) -> float:
+    """Mean forward speed (m/s): root displacement along +z from the start of gait step ``first_step`` to
+    the start of gait step ``last_step``, divided by the time between them (the measure of the original's
+    outcomes; the project's one "mean speed")."""
     times = step_start_times(rec)  # times[k-1] is the start of step k
     if len(times) < last_step:
         raise ValueError(f"the recording has {len(times)} completed steps, fewer than {last_step}")
@@ -128,7 +134,7 @@ def mean_speed(rec, first_step: int = 5, last_step: int = 25) -> float:
     return float((z[1] - z[0]) / (t1 - t0))
 
 
-def mean_step_duration(rec, first_step: int = 5, last_step: int = 25) -> float:
+def mean_step_duration(rec, first_step: int = SPEED_STEPS[0], last_step: int = SPEED_STEPS[1]) -> float:
     """Mean duration (s) of steps first_step .. last_step - 1."""
     times = step_start_times(rec)
     if len(times) < last_step:

@@ -24,10 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from . import World, _core, build_info, engines as available_engines
+from .data import original
 
 
-def _crowd(engine, character, n, threads, controller="normal"):
-    w = World(engine=engine, threads=threads)
+def _crowd(engine, character, n, threads, controller="normal", dt=0.0005):
+    """A world of n walking characters 3 m apart on a square grid (they never touch)."""
+    w = World(engine=engine, dt=dt, threads=threads)
     side = int(np.ceil(np.sqrt(n)))
     for i in range(n):
         w.add_character(character, controller=controller, offset=((i % side) * 3.0, 0.0, (i // side) * 3.0))
@@ -47,7 +49,7 @@ def steps_per_slice(n: int, steps: int) -> int:
 
 
 def measure_engine(engine: str, character: str, counts, thread_counts, steps: int, repeats: int,
-                   warmup: int = 200) -> list[dict]:
+                   warmup: int = 200, style: str = "normal", dt: float = 0.0005) -> list[dict]:
     """Rows for one engine: for every (characters, threads), our step and the bare engine's (seconds).
 
     All the worlds are built first and then timed in turns, one slice each per round, for `repeats`
@@ -57,15 +59,15 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
     for n in counts:
         per = steps_per_slice(n, steps)
         total = warmup + per * repeats
-        cap = _crowd(engine, character, n, threads=1)
+        cap = _crowd(engine, character, n, threads=1, controller=style, dt=dt)
         for c in range(n):
             cap.capture_torques(c, total)
         cap.step(total)
         torques = [cap.captured_torques(c) for c in range(n)]
         del cap
         for t in thread_counts:
-            ours = _crowd(engine, character, n, t)
-            bare = _crowd(engine, character, n, t, controller=None)
+            ours = _crowd(engine, character, n, t, controller=style, dt=dt)
+            bare = _crowd(engine, character, n, t, controller=None, dt=dt)
             for c in range(n):
                 bare.replay_torques(c, torques[c])
             ours.step(warmup)
@@ -215,9 +217,9 @@ def soak(engine: str, character: str, seconds: float) -> dict:
                 heap_start=heap_start, heap_end=heap_in_use(), fallen=w.fallen(0))
 
 
-# the original implementation on a machine of this kind (one BipV3, ODE 0.9): wall time and instructions
-ORIGINAL_US = {"ode": 45.5}
-ORIGINAL_INSTRUCTIONS = {"ode": 707_173, "ode-quick": 422_172, "controller": 127_294}
+def _original_cost() -> dict:
+    # the original implementation's cost per step (data/original.json): wall time and instructions
+    return original()["cost"]
 
 
 def targets(result: dict) -> list[dict]:
@@ -227,16 +229,19 @@ def targets(result: dict) -> list[dict]:
     def add(target, measured, met, fmt="{:.3f}"):
         out.append(dict(target=target, measured=fmt.format(measured), value=float(measured), met=bool(met)))
 
+    cost = _original_cost()
     rows = result["rows"]
     by = {(r["engine"], r["characters"], r["threads"]): r for r in rows}
     cg = result.get("callgrind") or {}
     if cg:
         worst = max(v["controller"] for v in cg.values() if v)
+        # the target: a quarter of the original's controller, rounded to 32,000
         add("controller instructions/step <= 0.25 x original (32,000)", worst, worst <= 32_000, "{:,.0f}")
-    for e, limit in (("ode", 600_000), ("ode-quick", 0.9 * ORIGINAL_INSTRUCTIONS["ode-quick"])):
+    for e, limit in (("ode", 600_000), ("ode-quick", 0.9 * cost["instructions_per_step"]["ode-quick"])):
         if cg.get(e):
             add(f"{e}: instructions/step <= {limit:,.0f}", cg[e]["total"], cg[e]["total"] <= limit, "{:,.0f}")
-    for e, us in ORIGINAL_US.items():
+    for e in ("ode",):
+        us = cost["us_per_step"][e]
         r = by.get((e, 1, 1))
         if r:
             add(f"{e}: 1 character, us/step <= 0.85 x original's {us} us", r["us_per_step"],
@@ -257,7 +262,7 @@ def targets(result: dict) -> list[dict]:
 
 
 def to_markdown(result: dict) -> str:
-    """The run as Markdown tables (cost per step, instructions, memory, soak, targets), for a README."""
+    """The run as Markdown tables (cost per step, instructions, memory, soak, targets)."""
     lines = ["| engine | characters | threads | µs/step | bare µs/step | ours / bare | µs/character | n / (n × one) "
              "| thread speed-up | steps/s |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in result["rows"]:
@@ -274,6 +279,12 @@ def to_markdown(result: dict) -> str:
         lines += ["", "| engine | resident bytes/character | allocated bytes/character |", "|---|---|---|"]
         for e, m in result["memory"].items():
             lines.append(f"| {e} | {m['rss_per_character']:,.0f} | {m.get('heap_per_character', float('nan')):,.0f} |")
+    if result.get("soak"):
+        lines += ["", "| engine | wall s | physics steps | RSS start (B) | RSS end (B) | heap start (B) | heap end (B) |",
+                  "|---|---|---|---|---|---|---|"]
+        for r in result["soak"]:
+            lines.append(f"| {r['engine']} | {r['wall_seconds']:.0f} | {r['steps']:,} | {r['rss_start']:,} | "
+                         f"{r['rss_end']:,} | {r['heap_start'] or 0:,} | {r['heap_end'] or 0:,} |")
     if result.get("targets"):
         lines += ["", "| target | measured | met |", "|---|---|---|"]
         for t in result["targets"]:

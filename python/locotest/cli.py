@@ -50,7 +50,7 @@ def cmd_walk(a):
                 setattr(ctl, k, v)
     rec = w.record(c, hz=30)
     res = w.run(a.seconds, progress=not a.quiet)
-    s = gait.summarize(rec, ctl, fall_time=res.fell.get(c))
+    s = gait.summarize(rec, ctl, fall_time=res.fell.get(c), physics_steps=res.physics_steps)
     print(gait.format_summary(s, engine=a.engine, style=a.style, character=a.character))
     if a.out:
         out = Path(a.out)
@@ -119,8 +119,8 @@ def build_parser():
     c.add_argument("--baseline", default="ode")
     c.add_argument("--styles", default=None, help="comma-separated styles (default: the study's nine)")
     c.add_argument("--seconds", type=float, default=30.0)
-    c.add_argument("--first-step", dest="first_step", type=int, default=5)
-    c.add_argument("--steps", type=int, default=10)
+    c.add_argument("--first-step", dest="first_step", type=int, default=5, help="first gait step compared")
+    c.add_argument("--steps", type=int, default=10, help="gait steps compared")
     c.set_defaults(fn=cmd_compare)
 
     s = sub.add_parser("stability", help="Table 6: the largest stable, upright and faithful time steps per engine")
@@ -143,7 +143,7 @@ def build_parser():
     b.add_argument("--engines", default="all")
     b.add_argument("--characters", default="1,10,100", help="comma-separated character counts")
     b.add_argument("--threads", default="1,all", help="comma-separated thread counts ('all' = every core)")
-    b.add_argument("--steps", type=int, default=2000)
+    b.add_argument("--steps", type=int, default=2000, help="physics steps per timed slice of one character")
     b.add_argument("--repeats", type=int, default=15, help="timed rounds; every row gets one slice a round")
     b.add_argument("--character", default="bipv3")
     b.add_argument("--json", default="benchmarks/results/latest.json")

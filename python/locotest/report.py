@@ -11,17 +11,33 @@ import pandas as pd
 from . import build_info, engines as available_engines
 from . import experiments as ex
 from . import plotting
+from .data import original
 from .experiments.jobs import run_walk, walk_config
 
-# the LocoTest paper's published figures, for side-by-side reading (Bullet column of Table 5, etc.)
-STUDY_NOTE = ("The LocoTest study ran this controller on ODE, PhysX, Bullet and Vortex and found distances to ODE "
-              "of 1.2e-2 to 5.9e-2 for Bullet, up to 8.3e-1 for PhysX, and 1.6e-4 to 1.6e-3 for ODE-quick; "
-              "0.099 ms per 0.5 ms step for one character on ODE and no gain from threads.")
+def study_note() -> str:
+    """The LocoTest study's published figures, in a sentence (from data/original.json)."""
+    st = original()["study"]
+    d = st["distance_to_ode"]
+    return ("The LocoTest study ran this controller on ODE, PhysX, Bullet and Vortex and found distances to ODE "
+            f"of {d['bullet'][0]:.1e} to {d['bullet'][1]:.1e} for Bullet, up to {d['physx'][1]:.1e} for PhysX, and "
+            f"{d['ode-quick'][0]:.1e} to {d['ode-quick'][1]:.1e} for ODE-quick; "
+            f"{st['us_per_step_one_character']['ode'] / 1000:.3f} ms per 0.5 ms step for one character on ODE and "
+            f"{'a' if st['threads_gain'] else 'no'} gain from threads.")
 
-ORIGINAL_NOTE = ("Original implementation: cartwheel-3d's own C++ controller on its bundled ODE 0.9, measured on a "
-                 "machine of this kind (the project's reference outcomes): instant walks all nine styles on ODE; "
-                 "normal 0.77 m/s, step 0.600 s; ODE-quick vs ODE distance 6.5e-05 to 2.7e-03; one BipV3 "
-                 "character costs 45.5 µs per step with dWorldStep, 38.0 µs with dWorldQuickStep.")
+
+def original_note() -> str:
+    """The original implementation's figures, in a sentence (from data/original.json)."""
+    o = original()
+    inst = o["styles"]["instant"]
+    walking = [s for s in inst.values() if s["walks"]]
+    quick = [s["distance_quick"] for s in inst.values() if "distance_quick" in s]
+    cost = o["cost"]["us_per_step"]
+    return ("Original implementation: cartwheel-3d's own C++ controller on its bundled ODE 0.9, measured on a "
+            f"machine of this kind (the project's reference outcomes): instant walks {len(walking)} of the "
+            f"{len(inst)} styles on ODE; normal {inst['normal']['speed']:.2f} m/s over steps 5-25, step "
+            f"{inst['normal']['step_duration']:.3f} s; ODE-quick vs ODE distance {min(quick):.1e} to {max(quick):.1e}; "
+            f"one BipV3 character costs {cost['ode']} µs per step with dWorldStep, {cost['ode-quick']} µs with "
+            "dWorldQuickStep.")
 
 
 def _fmt(v, spec=".3g"):
@@ -73,7 +89,7 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
 
     sections = [f"# locotest report{' (quick)' if quick else ''}", "",
                 f"Build: {build_info()}", "", f"Character: `{character}`; engines: {', '.join(engines)}.", "",
-                STUDY_NOTE, "", ORIGINAL_NOTE, ""]
+                study_note(), "", original_note(), ""]
 
     dev = ex.deviation(character, engines, styles, baseline="ode", sweep=sweep, **dev_kw)
     sections += ["## Motion deviation against ODE (Table 5)", "",
@@ -85,10 +101,13 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
 
     outcomes = ex.style_outcomes(character, engines, styles, seconds=dev_kw["seconds"], first_step=speed_steps[0],
                                  last_step=speed_steps[1], sweep=sweep)
+    span = f"steps {speed_steps[0]}-{speed_steps[1]}"
     sections += ["## Walks per style and engine", "",
-                 f"Speed: root displacement along +z over steps {speed_steps[0]}-{speed_steps[1]} over the time; "
+                 f"Mean speed: root displacement along +z over gait {span} over the time; "
                  "step duration over the same steps.", "",
-                 markdown_table(outcomes.drop(columns=["character", "distance"]), spec=".3g"), ""]
+                 markdown_table(outcomes.drop(columns=["character", "distance"])
+                                .rename(columns={"speed": f"speed ({span})", "step_duration": f"step_duration ({span})"}),
+                                spec=".3g"), ""]
 
     stab = ex.timestep_stability(character, engines, sweep=sweep, **stab_kw)
     sections += ["## Stability against the time step (Table 6)", "",
@@ -108,8 +127,9 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
 
     tim = ex.timing(engines, counts=counts, steps=tsteps, repeats=reps)
     sections += ["## Cost per step (Table 8)", "",
-                 f"Median wall time of one 0.5 ms step over {reps} repeats, bipv3 normal walk, each character in an engine "
-                 "world of its own, on one thread and on every core.",
+                 f"Median wall time of one 0.5 ms step over {reps} rounds, bipv3 normal walk, each character in an engine "
+                 "world of its own, on one thread and on every core, beside the bare engine replaying the same torques "
+                 "(the measurement of `locotest bench`).",
                  "", markdown_table(tim, spec=".4g"), ""]
 
     # figures of the normal walk on every engine
@@ -130,3 +150,4 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
     for name, df in (("deviation", dev), ("outcomes", outcomes), ("stability", stab), ("push", push), ("timing", tim)):
         df.to_csv(out / f"{name}.csv")
     return path
+

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -90,15 +91,24 @@ class Controller:
 
 @dataclass
 class RunResult:
-    """What a run did: simulated seconds, steps, and which characters fell (and when)."""
+    """What a run did: simulated seconds, physics steps of dt, and which characters fell (and when).
+
+    Gait steps (stance phases) are the controller's count: ``World.controller(c).cycle``."""
 
     seconds: float
-    steps: int
+    physics_steps: int
     fell: dict[int, float] = field(default_factory=dict)
 
     @property
     def any_fell(self) -> bool:
         return bool(self.fell)
+
+    @property
+    def steps(self) -> int:
+        """Deprecated name of ``physics_steps``."""
+        warnings.warn("RunResult.steps is renamed physics_steps (gait steps are controller(c).cycle)",
+                      DeprecationWarning, stacklevel=2)
+        return self.physics_steps
 
 
 def _check_int(value, what: str) -> int:
@@ -159,6 +169,8 @@ class World:
 
     @property
     def steps_taken(self) -> int:
+        """Physics steps of dt taken since the start (or the last reset); gait steps are
+        ``controller(c).cycle``."""
         return self._core.steps_taken
 
     @property
@@ -267,7 +279,7 @@ class World:
         else:
             steps = self._core.run(float(seconds), stop_on_fall)
         fell = {c: self.fall_time(c) for c in range(self.n_characters) if self.fallen(c)}
-        return RunResult(seconds=self.time - t0, steps=steps, fell=fell)
+        return RunResult(seconds=self.time - t0, physics_steps=steps, fell=fell)
 
     # -- perturbations and recording ------------------------------------------------------------------
     def push(self, character: int, body: str | int = "torso", force: Sequence[float] = (0, 0, 0),

@@ -1,6 +1,9 @@
 """The shipped characters and walking styles, and how names resolve to files."""
 from __future__ import annotations
 
+import copy
+import functools
+import json
 import os
 from pathlib import Path
 
@@ -46,3 +49,18 @@ def character_path(name: str | os.PathLike) -> str:
 def controller_path(name: str | os.PathLike) -> str:
     """The file of a shipped walking style by name, or the given path if it is one."""
     return _resolve(name, CONTROLLER_DIR, "controller", styles())
+
+
+@functools.lru_cache(maxsize=1)
+def _original_file() -> dict:
+    return json.loads((_HERE / "original.json").read_text())
+
+
+def original() -> dict:
+    """The original implementation's measured figures (and the LocoTest study's published ones), the one
+    place every test, report and benchmark reads them from (``data/original.json``).
+
+    Keys: ``styles[character][style]`` (walks, steps in 30 s, speed over steps 5-25, step duration, the
+    ode-quick outcome and its distance to ode), ``pushes``, ``push_duration``, ``cost`` (µs and
+    instructions per step) and ``study``. Returns a fresh copy: changing it changes nothing else."""
+    return copy.deepcopy(_original_file())

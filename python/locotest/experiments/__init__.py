@@ -17,8 +17,8 @@ from typing import Iterable, Sequence
 import numpy as np
 import pandas as pd
 
-from .. import engines as available_engines
-from .jobs import distance, run_timing, run_walk, walk_config, walk_measures
+from .. import analysis, engines as available_engines
+from .jobs import distance, run_walk, walk_config, walk_measures
 from .runner import Sweep
 
 STUDY_STYLES = ["inplace", "normal", "happy", "sneak", "chicken", "drunken", "jump", "snake", "wire"]
@@ -35,9 +35,10 @@ def _sweep(sweep):
 
 def style_outcomes(character: str = "instant", engines: Sequence[str] | None = None,
                    styles: Sequence[str] = STUDY_STYLES, seconds: float = 30.0, baseline: str = "ode",
-                   first_step: int = 5, last_step: int = 25, sweep: Sweep | None = None) -> pd.DataFrame:
-    """Per engine and style: walks or falls (and when), steps taken, mean speed and step duration over
-    steps first_step..last_step (5-25, the original's measure), and the motion distance to the baseline
+                   first_step: int = analysis.SPEED_STEPS[0], last_step: int = analysis.SPEED_STEPS[1],
+                   sweep: Sweep | None = None) -> pd.DataFrame:
+    """Per engine and style: walks or falls (and when), gait steps taken, mean speed and step duration over
+    gait steps first_step..last_step (5-25, the original's measure), and the motion distance to the baseline
     engine's walk."""
     engines = _engines(engines)
     cfgs = [walk_config(e, character, s, seconds) for e in engines for s in styles]
@@ -49,7 +50,7 @@ def style_outcomes(character: str = "instant", engines: Sequence[str] | None = N
             m = walk_measures(r, first_step, last_step)
             ref = res.get((baseline, s))
             rows.append(dict(character=character, engine=e, style=s, walks=not r["fell"],
-                             fall_time=r["fall_time"], diverged=r["diverged"], steps=r["steps"],
+                             fall_time=r["fall_time"], diverged=r["diverged"], gait_steps=r["gait_steps"],
                              speed=m["speed"], step_duration=m["step_duration"],
                              distance=distance(r, ref) if ref is not None and not r["fell"] and not ref["fell"]
                              else float("nan")))
@@ -161,7 +162,6 @@ def push_recovery(character: str = "instant", engines: Sequence[str] | None = No
     """Table 7: a world-frame push (default 250 N backwards, 150 N to the left) for ``duration`` s at the
     start of cycle ``cycle`` (cycles counted from 1, as the study does), then the distance of cycles
     (c, c+1) and (c+4, c+5) to the cycles (c-2, c-1) before the push, for the feet and for all links."""
-    from .. import analysis
     engines = _engines(engines)
     onset = cycle - 1  # 0-based index of the pushed step
     secs = seconds if seconds is not None else (cycle + 8) * 0.6 + 1.0
@@ -190,17 +190,25 @@ def timing(engines: Sequence[str] | None = None, counts: Iterable[int] = (1, 10,
            style: str = "normal", steps: int = 2000, repeats: int = 5, dt: float = 0.0005,
            threads: Iterable[int] = (1, 0)) -> pd.DataFrame:
     """Table 8: median wall time of one step (µs) of a world of n walking characters, per engine, on one
-    thread and on every core (``threads`` 0). Runs one at a time in this process (timings must not share the
-    machine with each other); ``steps`` is divided among the characters (at least 100 steps per repeat)."""
+    thread and on every core (``threads`` 0), with the bare engine beside it.
+
+    The measurement is ``locotest bench``'s (:func:`locotest.bench.measure_engine`): the same character
+    grid, the same slices (``steps`` for one character, fewer for many, never under 100) timed in turns with
+    the bare engine replaying the same torques. Runs in this process, one engine at a time (timings must not
+    share the machine with each other)."""
+    import os
+
+    from ..bench import measure_engine
     engines = _engines(engines)
-    sweep = Sweep(cache_dir=None, processes=1, progress=False)
-    cfgs = [dict(engine=e, character=character, style=style, characters=int(n), steps=max(100, int(steps) // max(1, int(n) // 10)),
-                 repeats=int(repeats), dt=dt, threads=int(t)) for e in engines for n in counts for t in threads]
+    cores = os.cpu_count() or 1
+    thread_counts = sorted({cores if int(t) == 0 else int(t) for t in threads})
     rows = []
-    for c, r in zip(cfgs, sweep.run(run_timing, cfgs)):
-        us = r["seconds_per_step"] * 1e6
-        rows.append(dict(engine=c["engine"], characters=c["characters"], threads=r["threads"], us_per_step=us,
-                         us_per_character=us / c["characters"]))
+    for e in engines:
+        for r in measure_engine(e, character, [int(n) for n in counts], thread_counts, int(steps), int(repeats),
+                                style=style, dt=dt):
+            rows.append(dict(engine=e, characters=r["characters"], threads=r["threads"], us_per_step=r["us_per_step"],
+                             us_per_character=r["us_per_character"], bare_us_per_step=r["bare_us_per_step"],
+                             over_bare=r["over_bare"]))
     df = pd.DataFrame(rows).drop_duplicates(subset=["engine", "characters", "threads"])
     return df.reset_index(drop=True)
 

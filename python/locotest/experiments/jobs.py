@@ -4,8 +4,6 @@ from __future__ import annotations
 import time
 from typing import Any
 
-import numpy as np
-
 from .. import SimulationDivergedError, World, analysis
 
 # what a walk keeps of its recording: enough for every analysis, small enough to cache
@@ -36,8 +34,8 @@ def walk_config(engine: str = "ode", character: str = "instant", style: str = "n
 def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
     """Runs one walk; returns its outcome and the kept recording arrays.
 
-    Outcome keys: ``fell`` and ``fall_time``, ``diverged`` (and ``error``), ``steps``, ``seconds``,
-    ``min_root_height``, ``wall_seconds``.
+    Outcome keys: ``fell`` and ``fall_time``, ``diverged`` (and ``error``), ``gait_steps`` (stance phases
+    completed), ``physics_steps`` (steps of dt), ``seconds``, ``min_root_height``, ``wall_seconds``.
     """
     w = World(engine=cfg["engine"], dt=cfg["dt"], **cfg["options"])
     c = w.add_character(cfg["character"], controller=cfg["style"])
@@ -64,7 +62,8 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
     out["wall_seconds"] = time.perf_counter() - t0
     out["fell"] = w.fallen(c) or out["diverged"]
     out["fall_time"] = w.fall_time(c)
-    out["steps"] = ctl.cycle
+    out["gait_steps"] = ctl.cycle
+    out["physics_steps"] = w.steps_taken
     out["seconds"] = w.time
     arrays = rec.as_dict()
     out["recording"] = StoredRecording({k: arrays[k] for k in KEPT}, height=out["height"])
@@ -72,8 +71,9 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def walk_measures(result: dict[str, Any], first_step: int = 5, last_step: int = 25) -> dict[str, Any]:
-    """Speed and step duration over steps first..last of a walk result (NaN when it has fewer steps)."""
+def walk_measures(result: dict[str, Any], first_step: int = analysis.SPEED_STEPS[0],
+                  last_step: int = analysis.SPEED_STEPS[1]) -> dict[str, Any]:
+    """Mean speed and step duration over gait steps first..last of a walk result (NaN when it has fewer)."""
     rec = result["recording"]
     try:
         speed = analysis.mean_speed(rec, first_step, last_step)
@@ -91,20 +91,3 @@ def distance(result: dict[str, Any], reference: dict[str, Any], first_step: int 
                                         steps=steps, hz=hz, bodies=bodies, height=reference["height"])
     except ValueError:
         return float("nan")
-
-
-def run_timing(cfg: dict[str, Any]) -> dict[str, Any]:
-    """Wall time per step of a world with n walking characters placed apart (median of repeats)."""
-    w = World(engine=cfg["engine"], dt=cfg["dt"], threads=cfg.get("threads", 1), **cfg.get("options", {}))
-    n = cfg["characters"]
-    side = int(np.ceil(np.sqrt(n)))
-    # characters 3 m apart on a square grid: they never touch
-    for i in range(n):
-        w.add_character(cfg["character"], controller=cfg["style"], offset=((i % side) * 3.0, 0.0, (i // side) * 3.0))
-    w.step(cfg.get("warmup", 200))
-    times = []
-    for _ in range(cfg.get("repeats", 5)):
-        t0 = time.perf_counter()
-        w.step(cfg["steps"])
-        times.append((time.perf_counter() - t0) / cfg["steps"])
-    return dict(config=cfg, seconds_per_step=float(np.median(times)), all=times, threads=w.threads)
