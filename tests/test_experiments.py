@@ -96,3 +96,23 @@ def test_quick_report_runs_in_under_ten_minutes(tmp_path):
     for fig in ("deviation", "root_paths", "links", "joints", "gait", "snapshots"):
         assert (tmp_path / f"{fig}.png").stat().st_size > 5000
     assert elapsed < 600, f"quick report took {elapsed:.0f} s"
+
+
+def test_cache_key_covers_the_python_sources(tmp_path, monkeypatch):
+    # a change to run_walk or the analysis must not reuse a stale cached result
+    from locotest.experiments import runner
+
+    copy = tmp_path / "locotest"
+    (copy / "experiments").mkdir(parents=True)
+    for f in runner.python_sources():
+        if f.parent.name in ("locotest", "experiments"):
+            dest = copy / f.relative_to(runner.PACKAGE_DIR)
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            dest.write_bytes(f.read_bytes())
+    monkeypatch.setattr(runner, "PACKAGE_DIR", copy)
+    job = ex.walk_config("ode", "instant", "normal", 1.0)
+    before = runner.job_key("f", job)
+    assert runner.job_key("f", job) == before
+    jobs_py = copy / "experiments" / "jobs.py"
+    jobs_py.write_bytes(jobs_py.read_bytes() + b"\n# an edit\n")
+    assert runner.job_key("f", job) != before, "editing a Python source must change the cache key"

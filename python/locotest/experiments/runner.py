@@ -1,11 +1,13 @@
 """One sweep runner for every experiment: independent runs on all local cores, a tqdm bar, a disk cache.
 
 A *job* is a plain dict of configuration (engine, options, character, style, parameters, dt, ...). Its
-result is cached under a key made of the whole configuration plus the build's source hash, so a changed
-figure or a rebuilt core never reuses a stale result, and an interrupted sweep resumes where it stopped.
+result is cached under a key made of the whole configuration, the build's source hash (C++ and data) and a
+hash of the package's Python sources, so a changed figure, a rebuilt core or an edited analysis never reuses
+a stale result, and an interrupted sweep resumes where it stopped.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -21,11 +23,39 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("LOCOTEST_CACHE", Path.home() / ".cache" / "locotest"))
 
 
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
+
+
+def python_sources() -> list[Path]:
+    """The package's Python files (run_walk, the analysis, ...), whose bytes go into every cache key."""
+    return sorted(PACKAGE_DIR.rglob("*.py"))
+
+
+@functools.lru_cache(maxsize=8)
+def _python_hash(files: tuple[Path, ...], stamps: tuple[tuple[int, int], ...]) -> str:
+    h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(PACKAGE_DIR)).encode())
+        h.update(b"\0")
+        h.update(f.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def python_source_hash() -> str:
+    """A digest of the package's Python sources (the build's source hash covers C++ and data only)."""
+    files = tuple(python_sources())
+    # re-read when a file's size or modification time changes, so an edit in a live session counts too
+    stamps = tuple((st.st_size, st.st_mtime_ns) for st in (f.stat() for f in files))
+    return _python_hash(files, stamps)
+
+
 def job_key(fn_name: str, job: dict[str, Any]) -> str:
-    """A stable digest of a job: the function, its full configuration and the build."""
+    """A stable digest of a job: the function, its full configuration, the build (C++ and data) and the
+    package's Python sources (a change to run_walk or the analysis must not reuse a stale result)."""
     info = _core.build_info()
-    blob = json.dumps({"fn": fn_name, "job": job, "build": info["source_hash"], "version": info["version"]},
-                      sort_keys=True, default=str)
+    blob = json.dumps({"fn": fn_name, "job": job, "build": info["source_hash"], "version": info["version"],
+                       "python": python_source_hash()}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 
