@@ -1,8 +1,6 @@
-"""What only the Bullet adapter promises: its identity, its option messages, and that its stops end where ODE's
-do. Every engine-generic check (torque signs, stops, contacts, friction, options by their effect) is in
-tests/engine_conformance/."""
-import math
-
+"""What only the Bullet adapter promises: its identity, and that its stops end where ODE's do. Every
+engine-generic check (torque signs, stops, contacts, friction, options by their effect and by their
+declarations) is in tests/engine_conformance/."""
 import numpy as np
 import pytest
 
@@ -19,21 +17,7 @@ def test_engine_info():
                     "precision": "double"}
 
 
-@pytest.mark.parametrize("key,value,match", [
-    ("iterations", 2.5, "option 'iterations' expects an integer"),
-    ("iterations", 0, "option 'iterations' expects an integer in 1..100000"),
-    ("split_impulse", 1, "option 'split_impulse' expects a bool"),
-    ("gyroscopic", "sometimes", "option 'gyroscopic' got 'sometimes'"),
-    ("gyroscopic", 3, "option 'gyroscopic' expects one of"),
-    ("erp", "high", "option 'erp' expects a number"),
-    ("erp", 0.0, "option 'erp' expects a value in"),
-    ("cfm", -1.0, "option 'cfm' expects a value >= 0"),
-    ("gravity", math.nan, "option 'gravity' expects a finite number"),
-    ("plane_contact_points", 0, "option 'plane_contact_points' expects an integer in 1..16"),
-])
-def test_bad_option_values_are_named(key, value, match):
-    with pytest.raises(ValueError, match=match):
-        locotest.World(engine="bullet", **{key: value})
+# single option values are checked against their declarations for every engine (tests/engine_conformance)
 
 
 def _driven(engine, joint, torque_axis, seconds=2.0):

@@ -1,4 +1,4 @@
-"""What only the MuJoCo adapter promises: its identity, its option messages, reduced coordinates that keep a
+"""What only the MuJoCo adapter promises: its identity, a rule across two options, reduced coordinates that keep a
 recorded state's joint coordinates, a blow-up reported rather than reset, and its documented alternative
 joint models walking. Every engine-generic check (model, torque signs, stops, contacts, set_state, options by
 their effect) is in tests/engine_conformance/."""
@@ -22,12 +22,7 @@ def test_engine_info():
 
 
 @pytest.mark.parametrize("options,pattern", [
-    (dict(integrator="verlet"), r"option 'integrator' got 'verlet'; expected one of: euler, implicit, implicitfast, rk4"),
-    (dict(solver=3), r"option 'solver' expects one of: newton, cg, pgs"),
-    (dict(iterations=2.5), r"option 'iterations' expects an integer"),
-    (dict(contact_mass="heavy"), r"option 'contact_mass' expects a number"),
-    (dict(contact_mass=0.0), r"option 'contact_mass' expects a value > 0"),
-    (dict(contact_dmax=1.0), r"expect values in \[0.0001, 0.9999\]"),
+    # single values are checked against their declarations for every engine (tests/engine_conformance)
     (dict(contact_timeconst=0.01), r"go together"),
 ])
 def test_bad_option_values(options, pattern):
@@ -50,8 +45,9 @@ def test_recorded_bipv3_state_keeps_its_joint_coordinates():
 
 def test_a_blow_up_is_reported_and_poisons_the_engine():
     # MuJoCo would reset the data silently on a bad acceleration; the adapter turns that off and reports it
-    w = locotest.World(engine="mujoco", gravity=-1e300)
-    w.add_character("instant")
+    w = locotest.World(engine="mujoco")
+    c = w.add_character("instant")
+    w.set_joint_torques(c, np.full((w.joint_angles(c).shape[0], 3), 1e12))
     with pytest.raises(locotest.SimulationDivergedError):
         w.step(10)
     with pytest.raises(RuntimeError, match="unusable"):

@@ -86,7 +86,7 @@ def test_run_stops_at_the_step_of_the_fall(n):
     while not b.fallen(0):
         b.step(1)
         steps += 1
-    assert 0 < result.steps == steps < 6000
+    assert 0 < result.physics_steps == steps < 6000
     assert a.fall_time(0) == b.fall_time(0) == pytest.approx(a.time)
     assert a.state_hash() == b.state_hash()
 
@@ -109,7 +109,7 @@ w = locotest.World("ode-quick", threads=2)
 for i in range(4):
     w.add_character("instant", controller="normal", offset=(3.0 * i, 0.0, 0.0))
 w.step(1200)
-print(hex(w.state_hash()), _core.ode_quickstep_rng())
+print(hex(w.state_hash()), locotest.engine_info("ode-quick")["details"]["quickstep_rng"])
 """
 
 

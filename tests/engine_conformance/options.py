@@ -2,29 +2,13 @@
 from __future__ import annotations
 
 import math
-import re
 
 import locotest
 
 
 def option_table(engine: str) -> list[dict]:
     """``locotest.engine_options(engine)``: one dict per option (name, type, default, min, max, choices, doc)."""
-    if hasattr(locotest, "engine_options"):
-        return list(locotest.engine_options(engine))
-    # until the option tables land: what the engine reports, the type read off the default, the choices off
-    # the error a bad word gets
-    out = []
-    for name, default in locotest.World(engine=engine).options.items():
-        kind = ("flag" if isinstance(default, bool) else "integer" if isinstance(default, int)
-                else "number" if isinstance(default, float) else "word")
-        choices = None
-        if kind == "word":
-            try:
-                locotest.World(engine=engine, **{name: "\x01"})
-            except ValueError as e:
-                choices = re.split(r",\s*", str(e).split("one of: ", 1)[1].strip().rstrip("."))
-        out.append(dict(name=name, type=kind, default=default, min=None, max=None, choices=choices, doc=""))
-    return out
+    return list(locotest.engine_options(engine))
 
 
 def _inside(opt: dict, v) -> bool:
