@@ -26,6 +26,6 @@ def test_adding_a_character_keeps_the_others_state(engine):
     w.step(1000)
     before = w.body_states(a)
     b = w.add_character("bipv3", controller="normal", offset=(2, 0, 0))
-    np.testing.assert_allclose(w.body_states(a), before, rtol=0, atol=tol("set_state_round_trip", engine))
+    np.testing.assert_allclose(w.body_states(a), before, rtol=0, atol=tol("add_character_keeps_state", engine))
     w.run(1.0, stop_on_fall=True)
     assert not w.fallen(a) and not w.fallen(b)

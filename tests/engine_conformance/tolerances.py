@@ -49,9 +49,9 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
     "friction_bound": {
         "default": (1e-3, "of the weight: the tangential force on a body, per friction direction, beyond mu "
                           "times its normal force (ode-quick measured 2e-4: 20 PGS sweeps)"),
-        "ode": (0.02, "Dantzig's LCP sets each friction bound from the normal force known at its pivot, so a "
-                      "point can end above mu N while its neighbours take less (measured: 0.8 % of the weight "
-                      "per body, 12 % per point)"),
+        "ode": (0.02, "Dantzig's LCP bounds each friction row by the normal force found so far when the row "
+                      "enters, so a point can end above mu N while its neighbours take less (measured: 0.8 % of "
+                      "the weight per body, 12 % per point)"),
         "bullet": (0.06, "a point whose normal impulse fell back to zero during the PGS sweeps keeps its "
                          "friction impulse (Bullet skips its friction rows then; measured: 4.2 % at most)"),
     },
@@ -70,6 +70,10 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
     # -- state ---------------------------------------------------------------------------------------------
     "set_state_round_trip": {
         "default": (1e-12, "a state read back right after it was set (measured: mujoco 3e-15 through qpos)"),
+    },
+    "add_character_keeps_state": {
+        "default": (1e-12, "the bodies of a character already in a shared world, before and after another is "
+                           "added (an engine that rebuilds its model puts them back from their states)"),
     },
     "fix_root_drift": {
         "default": (1e-5, "m the held root may move in 0.5 s under gravity: a fixed joint is a constraint "
