@@ -6,6 +6,15 @@ import locotest
 from locotest.registry import example_plugin_path
 
 
+@pytest.fixture(autouse=True)
+def _unregister_test_engines():
+    before = set(locotest.engines())
+    yield
+    for name in set(locotest.engines()) - before:
+        if locotest.engine_info(name)["origin"] == "python":
+            locotest.unregister_engine(name)
+
+
 def walk_hash(engine, seconds=1.0, **options):
     w = locotest.World(engine, threads=1, **options)
     c = w.add_character("instant", controller="normal")

@@ -50,8 +50,9 @@ def main(argv=None) -> int:
     p.add_argument("--check", action="store_true")
     args = p.parse_args(argv)
     text = DOC.read_text()
-    engines = set(locotest.engines())
-    missing = engines - {m.group("name") for m in BLOCK.finditer(text)} - {"ode-plugin"}
+    # the built-in engines; those registered at run time (plugins, Python engines) document themselves
+    engines = {e for e in locotest.engines() if locotest.engine_info(e)["origin"] == "built in"}
+    missing = engines - {m.group("name") for m in BLOCK.finditer(text)}
     new = render(text, engines)
     if args.check:
         stale = new != text
