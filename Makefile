@@ -1,7 +1,7 @@
 # The two commands of the README: `make walk` (the main job) and `make test` (the whole suite).
 # Each sets everything up itself on a fresh machine (tools/bootstrap.sh) and is safe to run twice.
 
-SOURCES := $(shell find cpp bindings python CMakeLists.txt cmake pyproject.toml -type f 2>/dev/null)
+SOURCES := $(shell find cpp bindings python examples/engine_plugin CMakeLists.txt cmake pyproject.toml -type f 2>/dev/null)
 STAMP := .venv/.locotest-installed
 OUT ?= out
 
