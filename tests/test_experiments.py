@@ -87,7 +87,7 @@ def test_cli_rejects_an_unknown_engine():
 def test_quick_report_runs_in_under_ten_minutes(tmp_path):
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, "-m", "locotest.cli", "report", "--quick", "--no-cache", "--out",
-                          str(tmp_path)], capture_output=True, text=True)
+                          str(tmp_path), "--results", str(tmp_path / "results.md")], capture_output=True, text=True)
     elapsed = time.perf_counter() - t0
     assert out.returncode == 0, out.stderr[-2000:]
     text = (tmp_path / "report.md").read_text()
@@ -96,6 +96,9 @@ def test_quick_report_runs_in_under_ten_minutes(tmp_path):
     for fig in ("deviation", "root_paths", "links", "joints", "gait", "snapshots"):
         assert (tmp_path / f"{fig}.png").stat().st_size > 5000
     assert elapsed < 600, f"quick report took {elapsed:.0f} s"
+    from locotest.results import read_section
+    section = read_section("report", tmp_path / "results.md")
+    assert section is not None and "Table 8" in section and "Machine:" in section and "![" not in section
 
 
 def test_cache_key_covers_the_python_sources(tmp_path, monkeypatch):

@@ -292,7 +292,73 @@ def to_markdown(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def command_line(result: dict) -> str:
+    """The ``locotest bench`` command that makes a run like this one (from the stored run's fields)."""
+    rows = result["rows"]
+    counts = sorted({r["characters"] for r in rows})
+    threads = sorted({r["threads"] for r in rows})
+    engines = sorted({r["engine"] for r in rows})
+    parts = ["locotest bench"]
+    if engines != sorted(result.get("build", {}).get("engines", engines)):
+        parts.append("--engines " + ",".join(engines))
+    if counts != [1, 10, 100]:
+        parts.append("--characters " + ",".join(map(str, counts)))
+    cores = result.get("cores")
+    if threads != sorted({1, cores}):
+        parts.append("--threads " + ",".join(map(str, threads)))
+    if result.get("steps", 2000) != 2000:
+        parts.append(f"--steps {result['steps']}")
+    if result.get("repeats", 15) != 15:
+        parts.append(f"--repeats {result['repeats']}")
+    if result.get("callgrind"):
+        parts.append("--callgrind")
+    if result.get("memory"):
+        parts.append("--memory")
+    if result.get("soak"):
+        parts.append(f"--soak {result['soak'][0]['wall_seconds']:.0f}")
+    return " ".join(parts)
+
+
+def results_section(result: dict, source: str | None = None) -> str:
+    """The run as the ``bench`` section of docs/results.md: what ran, on which build and machine, the tables."""
+    from .results import stamp
+    mach = dict(result.get("machine") or {})
+    mach.setdefault("cores", result.get("cores"))
+    lines = ["## Cost per step (Table 8, `locotest bench`)", "",
+             f"Written by `locotest bench --markdown{f' --from {source}' if source else ''}`, from one run of "
+             f"`{command_line(result)}`: {result.get('character', 'bipv3')} normal walk, every character in an "
+             "engine world of its own. \"bare\" is the same engine stepping the same walk with the controllers' "
+             "torques replayed from a buffer (same final state hash), so `ours / bare` is the cost of the "
+             "controller; `n / (n × one)` is the per-character cost against one character; the speed-up is one "
+             "thread against several. The targets are those of the performance issue.", "",
+             stamp(result.get("build", {}), mach), "", to_markdown(result).rstrip(), "", original_cost_note()]
+    return "\n".join(lines)
+
+
+def original_cost_note() -> str:
+    """The original's and the study's cost per step, in a sentence (data/original.json)."""
+    o = original()
+    us, per = o["cost"]["us_per_step"], o["cost"]["us_per_character"]["ode"]
+    ins = o["cost"]["instructions_per_step"]
+    return (f"The original on ODE 0.9: {us['ode']} µs per step for one BipV3 with dWorldStep, {us['ode-quick']} µs "
+            f"with dWorldQuickStep, {per['10']} and {per['100']} µs per character with 10 and 100; "
+            f"{ins['ode']:,} instructions per step on `ode` ({ins['ode-quick']:,} on `ode-quick`, "
+            f"{ins['controller']:,} in its controller), relinked on ODE 0.16. The LocoTest study: "
+            f"{o['study']['us_per_step_one_character']['ode']:.0f} µs for one character on ODE, "
+            f"{'a' if o['study']['threads_gain'] else 'no'} gain from threads.")
+
+
+def write_results(result: dict, path, source: str | None = None):
+    from .results import write_section
+    return write_section("bench", results_section(result, source), path)
+
+
 def main(a) -> dict:
+    if getattr(a, "from_json", None):
+        result = json.loads(Path(a.from_json).read_text())
+        path = write_results(result, a.markdown or "docs/results.md", source=a.from_json)
+        print(f"tables of {a.from_json}: {path} (section 'bench')")
+        return result
     engines = available_engines() if a.engines in ("all", "", None) else a.engines.split(",")
     counts = [int(x) for x in a.characters.split(",")]
     cores = os.cpu_count() or 1
@@ -309,8 +375,9 @@ def main(a) -> dict:
               f"{r['bare_us_per_step']:>9.1f} {r['over_bare']:>9.3f} {r['us_per_character']:>8.1f} "
               f"{r['scaling']:>9.3f} {r['thread_speedup']:>8.2f} {r['steps_per_second']:>8.0f} "
               f"{'yes' if r['same_motion'] else 'NO'}")
-    result = dict(build=build_info(), cores=cores, character=a.character, steps=a.steps, repeats=a.repeats,
-                  rows=rows)
+    from .results import machine
+    result = dict(build=build_info(), cores=cores, machine=machine(), character=a.character, steps=a.steps,
+                  repeats=a.repeats, rows=rows)
     if "ode-quick" in engines:
         result["ode_quickstep_rng"] = _core.ode_quickstep_rng()
         print(f"ode-quick quickstep RNG: {result['ode_quickstep_rng']}")
@@ -343,9 +410,7 @@ def main(a) -> dict:
     for t in result["targets"]:
         print(f"{t['target']:<58} {t['measured']:>12}  {'yes' if t['met'] else 'NO'}")
     if getattr(a, "markdown", None):
-        Path(a.markdown).parent.mkdir(parents=True, exist_ok=True)
-        Path(a.markdown).write_text(to_markdown(result))
-        print(f"tables: {a.markdown}")
+        print(f"tables: {write_results(result, a.markdown)} (section 'bench')")
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json).write_text(json.dumps(result, indent=1, default=float))

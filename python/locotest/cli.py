@@ -89,9 +89,15 @@ def cmd_bench(a):
 
 def cmd_report(a):
     from .report import build_report
+    results = Path(a.results) if a.results else None
+    if results is not None and not results.parent.is_dir():
+        print(f"no folder {results.parent}: the results file is not written")
+        results = None
     path = build_report(a.out, quick=a.quick, character=a.character, engines=_engines_arg(a.engines),
-                        processes=a.processes, cache=None if a.no_cache else "default")
+                        processes=a.processes, cache=None if a.no_cache else "default", results=results)
     print(f"report: {path}")
+    if results is not None:
+        print(f"results: {results} (section 'report')")
 
 
 def build_parser():
@@ -147,7 +153,11 @@ def build_parser():
     b.add_argument("--repeats", type=int, default=15, help="timed rounds; every row gets one slice a round")
     b.add_argument("--character", default="bipv3")
     b.add_argument("--json", default="benchmarks/results/latest.json")
-    b.add_argument("--markdown", default=None, help="also write the tables as Markdown to this file")
+    b.add_argument("--markdown", nargs="?", const="docs/results.md", default=None, metavar="FILE",
+                   help="also write the tables into the 'bench' section of this results file (default "
+                   "docs/results.md)")
+    b.add_argument("--from", dest="from_json", default=None, metavar="FILE",
+                   help="measure nothing: render the tables of a stored run (its JSON) into --markdown")
     b.add_argument("--callgrind", action="store_true", help="also count instructions per step with valgrind")
     b.add_argument("--memory", action="store_true", help="also measure resident memory per character")
     b.add_argument("--soak", type=float, default=0.0, help="also step one character this many wall seconds and "
@@ -158,6 +168,9 @@ def build_parser():
     _common(r)
     r.add_argument("--out", default="report")
     r.add_argument("--quick", action="store_true", help="short runs: the whole report in a few minutes")
+    r.add_argument("--results", default="docs/results.md", metavar="FILE",
+                   help="also write the tables into the 'report' section of this results file, when its folder "
+                   "exists (default docs/results.md; '' for none)")
     r.set_defaults(fn=cmd_report)
     return p
 

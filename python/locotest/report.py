@@ -12,6 +12,7 @@ from . import build_info, engines as available_engines
 from . import experiments as ex
 from . import plotting
 from .data import original
+from .results import machine, stamp, write_section
 from .experiments.jobs import run_walk, walk_config
 
 def study_note() -> str:
@@ -62,8 +63,11 @@ def markdown_table(df: pd.DataFrame, index: bool = False, spec: str = ".3g") -> 
 
 
 def build_report(out: str | Path, quick: bool = False, character: str = "instant", engines=None,
-                 processes: int | None = None, cache: str | None = "default") -> Path:
-    """Runs the four experiments and writes ``report.md`` and figures into ``out``.
+                 processes: int | None = None, cache: str | None = "default",
+                 results: str | Path | None = None) -> Path:
+    """Runs the four experiments and writes ``report.md`` and figures into ``out``, and the tables into the
+    ``report`` section of ``results`` (e.g. ``docs/results.md``; None for none), stamped with the build and
+    the machine.
 
     ``quick`` shortens every run (8 steps compared instead of 10, shorter walks, a coarser dt search, 1 and
     10 characters in the timing) so the whole report fits in a few minutes on two cores.
@@ -88,7 +92,7 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
         counts, tsteps, reps = (1, 10, 100), 2000, 5
 
     sections = [f"# locotest report{' (quick)' if quick else ''}", "",
-                f"Build: {build_info()}", "", f"Character: `{character}`; engines: {', '.join(engines)}.", "",
+                stamp(build_info(), machine()), "", f"Character: `{character}`; engines: {', '.join(engines)}.", "",
                 study_note(), "", original_note(), ""]
 
     dev = ex.deviation(character, engines, styles, baseline="ode", sweep=sweep, **dev_kw)
@@ -110,11 +114,16 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
                                 spec=".3g"), ""]
 
     stab = ex.timestep_stability(character, engines, sweep=sweep, **stab_kw)
+    ts = original()["timestep"]
     sections += ["## Stability against the time step (Table 6)", "",
                  "bound1: largest dt without a blow-up; bound2: largest dt at which the normal walk does not fall; "
                  "bound3: largest dt whose walk stays within 0.1 of the 0.5 ms walk. Bracketing by doubling from "
                  f"0.5 ms, then bisection to {stab_kw['resolution'] * 1e3:.2f} ms; walks of {stab_kw['seconds']:.0f} s; "
-                 "'capped' means the search limit passed.", "", markdown_table(stab.drop(columns=["character"]), spec=".3g"), ""]
+                 "'capped' means the search limit passed. The original on ODE 0.9 with instant: walks at "
+                 f"{ts['walks_ms']['ode']} ms and falls at {ts['falls_ms']['ode']} ms with dWorldStep "
+                 f"({ts['walks_ms']['ode-quick']} / {ts['falls_ms']['ode-quick']} ms with dWorldQuickStep), and blows up "
+                 f"at {ts['blows_up_ms']:g} ms but not at {ts['stable_ms']:g} ms.", "",
+                 markdown_table(stab.drop(columns=["character"]), spec=".3g"), ""]
 
     push_rows = []
     for side in (150.0, -150.0):
@@ -122,7 +131,9 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
     push = pd.concat(push_rows, ignore_index=True)
     sections += ["## Push recovery (Table 7)", "",
                  "250 N backwards and 150 N sideways on the torso for 0.2 s at the start of cycle 10; distance of "
-                 "cycles 10/11 (after) and 14/15 (later) to cycles 8/9, feet only and all links.", "",
+                 "cycles 10/11 (after) and 14/15 (later) to cycles 8/9, feet only and all links. The original "
+                 "recovers from both pushes (pelvis lowest at "
+                 f"{' m and '.join(str(h) for h in original()['push_recovery']['pelvis_lowest_m'])} m).", "",
                  markdown_table(push.drop(columns=["character", "body", "cycle"]), spec=".3g"), ""]
 
     tim = ex.timing(engines, counts=counts, steps=tsteps, repeats=reps)
@@ -147,7 +158,23 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
     sections += [f"Report computed in {elapsed:.0f} s."]
     path = out / "report.md"
     path.write_text("\n".join(sections) + "\n")
+    if results is not None:
+        write_results_section(sections, quick, results)
     for name, df in (("deviation", dev), ("outcomes", outcomes), ("stability", stab), ("push", push), ("timing", tim)):
         df.to_csv(out / f"{name}.csv")
     return path
 
+
+def write_results_section(sections: list[str], quick: bool, path: str | Path) -> Path:
+    """The report's tables (no figures, no timing of the run) as the ``report`` section of a results file."""
+    command = "locotest report --quick" if quick else "locotest report"
+    body = [f"## The LocoTest tables{' (quick runs)' if quick else ''}", "",
+            f"Written by `{command}`{'; quick: shorter walks, 8 steps compared, a coarser dt search, 1 and 10 characters timed' if quick else ''}."]
+    for line in sections[1:]:
+        if line.startswith("![") or line.startswith("Report computed in") or line == "## Figures (normal walk)":
+            continue
+        body.append("#" + line if line.startswith("## ") else line)
+    text = "\n".join(body)
+    while "\n\n\n" in text:
+        text = text.replace("\n\n\n", "\n\n")
+    return write_section("report", text, path)
