@@ -1,17 +1,22 @@
-# The two commands of the README: `make walk` (the main job) and `make test` (the whole suite).
+# The two commands of the README: `make walk` (the main job) and `make test` (the whole suite);
+# `make test-fast` leaves out the tests marked slow (under 2 minutes on a 2-core machine).
 # Each sets everything up itself on a fresh machine (tools/bootstrap.sh) and is safe to run twice.
 
 SOURCES := $(shell find cpp bindings python CMakeLists.txt cmake pyproject.toml -type f 2>/dev/null)
 STAMP := .venv/.locotest-installed
 OUT ?= out
 
-.PHONY: walk test install clean
+.PHONY: walk test test-fast install clean
 
 walk: $(STAMP)
 	.venv/bin/python examples/walk.py --out $(OUT)
 
+# -m "" overrides pyproject's default of leaving the slow tests out: the whole suite
 test: $(STAMP)
-	.venv/bin/python -m pytest -q
+	.venv/bin/python -m pytest -q -m ""
+
+test-fast: $(STAMP)
+	.venv/bin/python -m pytest -q -m "not slow"
 
 install: $(STAMP)
 

@@ -11,6 +11,9 @@ import textwrap
 
 import pytest
 
+# builds an allocation-counting shim and steps every engine under it in a subprocess
+pytestmark = pytest.mark.slow
+
 SHIM = r"""
 #include <errno.h>
 #include <stddef.h>

@@ -31,6 +31,7 @@ def test_a_small_bench_run_writes_rows_and_targets(tmp_path, capsys):
     assert table.count("| ode | ") == 4 and "| target | measured | met |" in table
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
 def test_callgrind_counts_a_step():
     cg = bench.callgrind("ode", steps=100, warmup=20)

@@ -165,6 +165,7 @@ def test_a_blow_up_is_reported_and_poisons_the_engine():
 # the nine styles on this engine are tested with every other engine in tests/test_walking.py
 
 
+@pytest.mark.slow  # whole walks of two alternative models
 @pytest.mark.parametrize("options", [dict(ball_joint="hinges", armature=0.001),
                                      dict(stop_axes="motor", cardan_branch="principal")],
                          ids=["hinge-chain", "ode-stops"])

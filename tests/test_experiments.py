@@ -84,6 +84,7 @@ def test_cli_rejects_an_unknown_engine():
     assert out.returncode != 0 and "unknown engine" in out.stderr
 
 
+@pytest.mark.slow
 def test_quick_report_runs_in_under_ten_minutes(tmp_path):
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, "-m", "locotest.cli", "report", "--quick", "--no-cache", "--out",

@@ -58,6 +58,7 @@ def drops():
 REST_KE = 0.5
 
 
+@pytest.mark.slow  # the drops: every engine and character falls and settles for seconds
 def test_ragdoll_falls_comes_to_rest_and_stays(drops, engine, character):
     w, c, frames = drops(engine, character)
     root = np.array([f["root"] for f in frames])
@@ -77,6 +78,7 @@ def test_ragdoll_falls_comes_to_rest_and_stays(drops, engine, character):
     assert drift < 0.01, f"the root moved {drift:.4f} m while lying on the ground"
 
 
+@pytest.mark.slow
 def test_ragdoll_energy_never_rises_during_the_fall(drops, engine, character):
     _, _, frames = drops(engine, character)
     # mechanical energy plus the elastic energy stored in the soft ball-joint stops
@@ -102,6 +104,7 @@ def _limit_violation(angles, limits, types):
 LIMIT_TOL = {"hinge": 0.05, "universal": 0.05, "ball": 0.2}
 
 
+@pytest.mark.slow
 def test_joint_limits_hold_while_falling(drops, engine, character):
     w, c, frames = drops(engine, character)
     limits, types = w.joint_limits(c), w.joint_types(c)

@@ -31,9 +31,12 @@ def walks():
     return get
 
 
-CASES = [(e, ch, s) for e in ODE_ENGINES for ch in ("instant", "bipv3") for s in STYLES]
+# the fast tier keeps the headline case (instant normal on ode: one 20 s walk); the rest are slow
+CASES = [pytest.param(e, ch, s, marks=() if (e, ch, s) == ("ode", "instant", "normal") else pytest.mark.slow)
+         for e in ODE_ENGINES for ch in ("instant", "bipv3") for s in STYLES]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", [e for e in ENGINES if e not in ODE_ENGINES])
 @pytest.mark.parametrize("style", STYLES)
 def test_every_style_walks_on_instant(walks, engine, style):
@@ -48,6 +51,7 @@ def test_every_style_walks_on_instant(walks, engine, style):
     assert np.sign(speed) == np.sign(ref["speed"]) or abs(ref["speed"]) < 0.05
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", [e for e in ENGINES if e not in ODE_ENGINES])
 @pytest.mark.parametrize("style", STYLES)
 def test_bipv3_outcome_is_recorded(walks, engine, style, record_property):
@@ -61,6 +65,7 @@ def test_bipv3_outcome_is_recorded(walks, engine, style, record_property):
     assert w.fallen(c) != ORIGINAL["styles"]["bipv3"][style]["walks"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", [e for e in ENGINES if e != "ode"])
 def test_normal_walk_is_close_to_ode(walks, engine):
     _, _, a = walks("ode", "instant", "normal")
@@ -97,6 +102,7 @@ def test_speed_and_step_duration_match_the_original(walks, engine, character, st
         f"step duration {duration:.4f} s, original {ref['step_duration']}"
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(len(ODE_ENGINES) < 2, reason="needs ode and ode-quick")
 @pytest.mark.parametrize("character,style", [(ch, s) for ch in ("instant", "bipv3") for s in STYLES
                                              if ORIGINAL["styles"][ch][s]["walks"]])
@@ -117,6 +123,7 @@ def run_to_step(w, c, step):
 PUSHES = [p for p in ORIGINAL["pushes"]]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("push", PUSHES, ids=lambda p: f"{p['character']}-{p['body']}-{p['force'][0]:+d}-step{p['onset_step']}")
 def test_push_recovery(engine, push, record_property):
@@ -150,6 +157,7 @@ def test_push_recovery(engine, push, record_property):
     assert d_back < 0.5 * d_after, f"steps {back} still {d_back:.4f} from {before} (just after: {d_after:.4f})"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("character", ["instant", "bipv3"])
 @pytest.mark.parametrize("new_speed", [0.3, 2.0])
@@ -171,6 +179,7 @@ def test_changing_the_desired_speed_changes_the_reached_speed(engine, character,
     assert abs(after - before) > 0.1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ODE_ENGINES)
 @pytest.mark.parametrize("character", ["instant", "bipv3"])
 def test_heading_change_of_90_degrees(engine, character):
