@@ -104,8 +104,11 @@ def _cardan_basis(e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
 
 def _xyz_angles(r: np.ndarray) -> np.ndarray:
     """Intrinsic X-Y-Z angles of rotation matrices r (..., 3, 3) already expressed in their Cardan basis."""
-    return np.stack([np.arctan2(-r[..., 1, 2], r[..., 2, 2]), np.arcsin(np.clip(r[..., 0, 2], -1.0, 1.0)),
-                     np.arctan2(-r[..., 0, 1], r[..., 0, 0])], axis=-1)
+    out = np.empty(r.shape[:-1])
+    out[..., 0] = np.arctan2(-r[..., 1, 2], r[..., 2, 2])
+    out[..., 1] = np.arcsin(np.clip(r[..., 0, 2], -1.0, 1.0))
+    out[..., 2] = np.arctan2(-r[..., 0, 1], r[..., 0, 0])
+    return out
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
@@ -214,8 +217,7 @@ class MujocoPythonEngine:
         self.m: mujoco.MjModel | None = None
         self.d: mujoco.MjData | None = None
         self._unusable = ""
-        self._rows = np.zeros((64, 7))  # scratch for the contacts of one step
-        self._force = np.zeros(6)
+        self._forces = np.zeros((64, 6))  # scratch: contact-frame forces of one step
 
     # ---- the interface ------------------------------------------------------------------------------
 
@@ -483,6 +485,9 @@ class MujocoPythonEngine:
             s["incidence"][s["child"], np.arange(n_stops)] += 1.0
             s["incidence"][s["parent"], np.arange(n_stops)] -= 1.0
             s["basis"] = _cardan_basis(s["swing1"], s["swing2"])  # (n_stops, 3, 3)
+            s["parent_child"] = np.concatenate([s["parent"], s["child"]])
+            s["lo_or_inf"] = np.where(s["active"], s["lo"], -np.inf)
+            s["hi_or_inf"] = np.where(s["active"], s["hi"], np.inf)
             s["swing1xswing2"] = np.cross(s["swing1"], s["swing2"])
             self._stops = s
         self._verify_model()
@@ -528,20 +533,21 @@ class MujocoPythonEngine:
         if s is None:
             return
         d = self.d
-        Rp = d.xmat[s["parent"]].reshape(-1, 3, 3)
-        Rc = d.xmat[s["child"]].reshape(-1, 3, 3)
-        B = s["basis"]
-        # the relative rotation Rp^T Rc in each joint's Cardan basis: (Rp B)^T (Rc B)
-        r = np.matmul(np.matmul(Rp, B).transpose(0, 2, 1), np.matmul(Rc, B))
-        e = _xyz_angles(r)
-        phi = e * np.array([1.0, 1.0, -1.0])
-        lo, hi, active = s["lo"], s["hi"], s["active"]
+        R = d.xmat[s["parent_child"]].reshape(2, -1, 3, 3)  # parents' and children's rotations
+        Rp, Rc = R[0], R[1]
+        # the relative rotation Rp^T Rc in each joint's Cardan basis B: (Rp B)^T (Rc B)
+        PC = np.matmul(R, s["basis"])
+        r = np.matmul(PC[0].transpose(0, 2, 1), PC[1])
+        phi = _xyz_angles(r)
+        phi[:, 2] *= -1.0  # swing1 x swing2 = -twist: the third angle is about -twist
+        # an inactive stop's range is (-inf, inf): it never adds to the violation
+        lo, hi, active = s["lo_or_inf"], s["hi_or_inf"], s["active"]
 
         def violation(p):
-            return np.sum(np.where(active, np.maximum(0.0, np.maximum(p - hi, lo - p)), 0.0), axis=1)
+            return np.maximum(0.0, np.maximum(p - hi, lo - p)).sum(axis=1)
 
         over = violation(phi)
-        if not np.any(over > 0):
+        if not over.max() > 0:
             return
         # the same rotation as (phi0 + pi, +-pi - phi1, phi2 + pi): past the Cardan singularity the principal
         # angles jump by pi, and a stop reading them would kick; take the branch nearer the stops
@@ -652,40 +658,42 @@ class MujocoPythonEngine:
         con = d.contact
         geom = con.geom
         c0, c1 = self._geom_char[geom[:, 0]], self._geom_char[geom[:, 1]]
-        keep = ((c0 >= 0) != (c1 >= 0)) & (con.exclude == 0) & (con.efc_address >= 0)
-        if not keep.all():
+        # efc_address is -1 for a contact MuJoCo leaves out (exclude != 0: e.g. a held root on the ground)
+        keep = ((c0 >= 0) != (c1 >= 0)) & (con.efc_address >= 0)
+        if keep.all():
+            keep, frame, pos = range(n), con.frame, con.pos
+        else:
             keep = np.flatnonzero(keep)
             if keep.size == 0:
                 return
-            geom, c0, c1 = geom[keep], c0[keep], c1[keep]
-            frame, pos = con.frame[keep], con.pos[keep]
-        else:
-            keep = range(n)
-            frame, pos = con.frame, con.pos
-        rows = self._rows[:len(c0)] if len(c0) <= len(self._rows) else np.zeros((len(c0), 7))
-        f = self._force
+            geom, c0, c1, frame, pos = geom[keep], c0[keep], c1[keep], con.frame[keep], con.pos[keep]
+        k = len(geom)
+        f = self._forces[:k] if k <= len(self._forces) else np.zeros((k, 6))
         for r, i in enumerate(keep):
-            mujoco.mj_contactForce(m, d, int(i), f)
-            # the contact-frame force (normal, two tangents) acts on geom[1]: the ground's force on the
-            # character's geom, turned into the world; negated below where the character's geom is geom[0]
-            fr = frame[r]
-            rows[r, 4:7] = f[0] * fr[0:3] + f[1] * fr[3:6] + f[2] * fr[6:9]
+            mujoco.mj_contactForce(m, d, int(i), f[r])
+        # the contact-frame force (rows of `frame`: the normal, two tangents) acts on geom[1]: the ground's
+        # force on the character's geom, turned into the world; negated where the character's geom is geom[0]
+        out = np.empty((k, 7))
+        out[:, 4:7] = f[:, 0:1] * frame[:, 0:3] + f[:, 1:2] * frame[:, 3:6] + f[:, 2:3] * frame[:, 6:9]
+        out[:, 1:4] = pos
         first = c0 >= 0
         if first.any():
-            rows[first, 4:7] *= -1.0
-        rows[:, 0] = np.where(first, self._geom_body[geom[:, 0]], self._geom_body[geom[:, 1]])
-        rows[:, 1:4] = pos
+            out[first, 4:7] *= -1.0
+            out[:, 0] = np.where(first, self._geom_body[geom[:, 0]], self._geom_body[geom[:, 1]])
+        else:
+            out[:, 0] = self._geom_body[geom[:, 1]]
         if len(self._chars) == 1:
-            self._chars[0].contacts = rows.copy()
+            self._chars[0].contacts = out
         else:
             chars = np.where(first, c0, c1)
             for ci in np.unique(chars):
-                self._chars[ci].contacts = rows[chars == ci]
+                self._chars[ci].contacts = out[chars == ci]
 
     # ---- checks ----------------------------------------------------------------------------------------
 
     def _check_state(self) -> None:
-        if not (np.isfinite(self.d.qpos).all() and np.isfinite(self.d.qvel).all()):
+        # a sum is finite only if every term is (a finite overflow to inf is a blow-up too)
+        if not math.isfinite(self.d.qpos.sum() + self.d.qvel.sum()):
             self._unusable = "MuJoCo state is not finite"
             raise _diverged(self._unusable)
 
