@@ -12,9 +12,9 @@ import locotest
 
 # one joint of each type of the instant character: (joint, coordinate driven)
 JOINTS = (("lKnee", 0), ("lHip", 0), ("lHip", 1), ("lAnkle", 0), ("lAnkle", 1))
-TORQUE = 5.0     # N m: over STEPS steps the driven coordinate moves by about 1e-3 rad, far from its stops
+TORQUE = 5.0     # N m, for STEPS steps of the World's dt, towards the middle of the coordinate's range
 STEPS = 20
-MIN_TURN = 1e-5  # rad: the engines move the driven coordinate by 4e-4 to 2e-3 rad
+MIN_TURN = 1e-5  # rad: the right sign moves the driven coordinate by 1e-4 (hip) to 1e-1 (ankle) rad
 
 
 def _axes(model: dict, joint: dict) -> list[np.ndarray]:
@@ -59,8 +59,8 @@ def check_torque_sign(engine: str, options: dict | None = None) -> str | None:
         moved = _angles_after(engine, j, tau, options)[k] - _angles_after(engine, j, None, options)[k]
         if not towards * moved > MIN_TURN:
             failures.append(f"{name} coordinate {k}: a torque {tau.round(3).tolist()} N m moved it by {moved:+.2e} rad "
-                            f"in {STEPS} steps; expected {'+' if towards > 0 else '-'}{MIN_TURN:.0e} rad or more "
-                            f"(+tau on the parent, -tau on the child)")
+                            f"in {STEPS} steps; expected at least {MIN_TURN:.0e} rad in the "
+                            f"{'+' if towards > 0 else '-'} direction (+tau on the parent, -tau on the child)")
     if failures:
         return f"{engine}: " + "; ".join(failures)
     return None
