@@ -10,9 +10,10 @@ and the ground. The solver settings default to the C++ adapter's: semi-implicit 
 cone, 100 iterations, tolerance 1e-10; ODE's contact softness (ERP, CFM per body) becomes a MuJoCo
 reference per unit ``contact_mass`` at the current step, as in the C++ adapter.
 
-It is a test of the Python engine interface as much as an engine: the same bits as the C++ adapter are
-not a goal (the arithmetic differs in the last bits, and trajectories of a walking controller drift
-apart from there), the same motion within the study's distance is (tests/test_python_engine.py).
+It is a test of the Python engine interface as much as an engine. It does the C++ adapter's arithmetic in
+the same order where the walk needs it (state read-out, contact forces), and the walks tested come out bit
+for bit the same; that is observed, not promised: the test holds it to the same motion within a bound on the
+study's distance (tests/test_python_engine.py).
 
 Register it with :func:`register_mujoco_python`.
 """
@@ -426,10 +427,15 @@ class MujocoPythonEngine:
                         h.solref_limit = list(_LIMIT_SOLREF)
                         h.solimp_limit = list(_LIMIT_SOLIMP)
 
-        m = spec.compile()
+        m = spec.compile()  # raises ValueError on a model MuJoCo refuses; the old model stays in place
         d = mujoco.MjData(m)
         self.m, self.d = m, d
-        self._finish_rebuild(geoms, states)
+        try:
+            self._finish_rebuild(geoms, states)
+        except Exception as e:
+            # the old model is gone and the new one is not right: nothing is safe to step any more
+            self._unusable = self._unusable or str(e)
+            raise
 
     def _finish_rebuild(self, geoms: list[tuple[str, int, int]], states: list[np.ndarray]) -> None:
         m = self.m
