@@ -27,7 +27,8 @@ BUILT_IN = [e for e in locotest.engines() if locotest.engine_info(e)["origin"] =
 # the same engine, and the walk amplifies a last-bit change: contact_mass x (1 + e) for e = -1e-12, 4e-15,
 # 1e-14 and 1e-12 gave 8.2e-3, 1.1e-3, 8.1e-4 and 9.1e-4 (test_a_last_bit_change_stays_within_the_bound,
 # marked slow, re-measures them). The bound is twice the largest; the study's cross-engine distances start
-# at 1.2e-2 (Bullet vs ODE), and a wrong model or mapping (a torque sign, a frame mixed up) falls.
+# at 1.2e-2 (Bullet vs ODE); the torque sign turned round (WrongTorqueSign) does not walk at all: a forearm
+# passes the World's 100 m/s limit at 0.23 s.
 LAST_BIT_CHANGES = (-1e-12, 4e-15, 1e-14, 1e-12)
 BOUND = 2 * 8.2e-3
 
