@@ -151,6 +151,26 @@ def test_stops_hold_as_in_the_cpp_adapter(joint, axis):
     assert np.abs(a - ref).max() < 1e-9, f"{joint}: {a} vs the C++ adapter's {ref}"
 
 
+@pytest.mark.skipif(not HAVE_CPP_MUJOCO, reason="needs the C++ mujoco adapter to compare with")
+def test_contacts_are_the_cpp_adapters():
+    # two characters in one engine world: each gets its own contacts, the ground's force on its bodies
+    worlds = {}
+    for engine in (NAME, "mujoco"):
+        w = locotest.World(engine, shared_world=True)
+        w.add_character("instant", controller="normal")
+        w.add_character("bipv3", controller="normal", offset=(3.0, 0.0, 0.0))
+        w.step(1500)
+        worlds[engine] = w
+    for c in (0, 1):
+        ours, ref = worlds[NAME].contacts(c), worlds["mujoco"].contacts(c)
+        assert len(ours["body"]) > 0 and ours["body"].tolist() == ref["body"].tolist()
+        assert np.abs(ours["point"] - ref["point"]).max() < 1e-9
+        # measured: 0 on instant; 7e-10 N on bipv3, whose recorded start state (a hair off its reachable set)
+        # goes through numpy's least squares instead of Eigen's SVD, 2e-16 apart, and drifts from there
+        assert np.abs(ours["force"] - ref["force"]).max() < 1e-6
+        assert ours["force"][:, 1].sum() > 0  # the ground pushes up
+
+
 # -- the walk -------------------------------------------------------------------------------------------
 
 def walk(engine, seconds=20.0, **options):
