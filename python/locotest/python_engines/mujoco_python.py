@@ -8,7 +8,8 @@ gives), MuJoCo ball joints for ball joints with the original's soft Euler-motor 
 (``ball_stops`` of the dict, the quirks applied), a ground plane, and contacts only between a character
 and the ground. The solver settings default to the C++ adapter's: semi-implicit Euler, Newton, pyramidal
 cone, 100 iterations, tolerance 1e-10; ODE's contact softness (ERP, CFM per body) becomes a MuJoCo
-reference per unit ``contact_mass`` at the current step, as in the C++ adapter.
+reference per unit ``contact_mass`` at the current step, as in the C++ adapter. Friction is the smaller of the
+body's and the ground's; restitution has no MuJoCo counterpart and is left out, as the C++ adapter does.
 
 It is a test of the Python engine interface as much as an engine. It does the C++ adapter's arithmetic in
 the same order where the walk needs it (state read-out, contact forces), and the walks tested come out bit
