@@ -61,6 +61,7 @@ _CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCo
 _BAD = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
                          mujoco.mjtWarning.mjWARN_BADQPOS)]
 _FULL = [int(w) for w in (mujoco.mjtWarning.mjWARN_CONTACTFULL, mujoco.mjtWarning.mjWARN_CNSTRFULL)]
+_WATCHED = np.array(_BAD + _FULL)
 
 
 def _diverged(msg: str) -> Exception:
@@ -277,17 +278,17 @@ class MujocoPythonEngine:
         w[3:] += torque
 
     def step(self, dt: float) -> None:
-        self._check_usable()
-        if not (dt > 0 and math.isfinite(dt)):
-            raise ValueError(f"step: dt must be > 0 and finite, got {dt}")
+        if self._unusable:
+            self._check_usable()
         m, d = self.m, self.d
-        if dt != m.opt.timestep:
+        if dt != self._dt:  # the model's timestep is only ever set here and at the rebuild (to self._dt)
+            if not (dt > 0 and math.isfinite(dt)):
+                raise ValueError(f"step: dt must be > 0 and finite, got {dt}")
             m.opt.timestep = dt
             self._dt = dt
             self._apply_softness()
         self._apply_soft_stops(dt)
-        counts = d.warning.number
-        bad_before, full_before = counts[_BAD].sum(), counts[_FULL].sum()
+        watched = d.warning.number[_WATCHED].sum()
         mujoco.mj_step(m, d)
         self._read_contacts()
         d.xfrc_applied[:] = 0.0
@@ -296,10 +297,10 @@ class MujocoPythonEngine:
         mujoco.mj_comPos(m, d)
         mujoco.mj_comVel(m, d)
         counts = d.warning.number
-        if counts[_FULL].sum() > full_before:
-            self._unusable = "MuJoCo ran out of contact/constraint memory"
-            raise RuntimeError(self._unusable)
-        if counts[_BAD].sum() > bad_before:
+        if counts[_WATCHED].sum() > watched:
+            if counts[_FULL].sum():
+                self._unusable = "MuJoCo ran out of contact/constraint memory"
+                raise RuntimeError(self._unusable)
             self._unusable = "MuJoCo reports a numerical blow-up"
             raise _diverged(self._unusable)
         self._check_state()
@@ -668,7 +669,7 @@ class MujocoPythonEngine:
         # efc_address is -1 for a contact MuJoCo leaves out (exclude != 0: e.g. a held root on the ground)
         keep = ((c0 >= 0) != (c1 >= 0)) & (con.efc_address >= 0)
         if keep.all():
-            keep, frame, pos = range(n), con.frame, con.pos
+            keep, frame, pos = range(n), con.frame, con.pos  # the common case: every contact counts
         else:
             keep = np.flatnonzero(keep)
             if keep.size == 0:
@@ -677,7 +678,7 @@ class MujocoPythonEngine:
         k = len(geom)
         f = self._forces[:k] if k <= len(self._forces) else np.zeros((k, 6))
         for r, i in enumerate(keep):
-            mujoco.mj_contactForce(m, d, int(i), f[r])
+            mujoco.mj_contactForce(m, d, i, f[r])
         # the contact-frame force (rows of `frame`: the normal, two tangents) acts on geom[1]: the ground's
         # force on the character's geom, turned into the world; negated where the character's geom is geom[0]
         out = np.empty((k, 7))
