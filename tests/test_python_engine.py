@@ -12,7 +12,11 @@ import locotest
 from locotest import analysis
 from locotest.python_engines.mujoco_python import OPTIONS, MujocoPythonEngine, register_mujoco_python
 
-from engine_conformance.torque_sign import check_torque_sign
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "engine_conformance"))
+import test_joints  # noqa: E402  (the conformance suite's checks, run here on this engine)
 
 NAME = "mujoco-python"
 WRONG_SIGN = "scratch-wrong-torque-sign"
@@ -278,12 +282,12 @@ def test_options_take_effect():
 
 # -- the conformance suite's torque-sign check ----------------------------------------------------------
 
-def test_torque_sign_check_fails_for_the_scratch_engine():
-    failure = check_torque_sign(WRONG_SIGN)
-    print(f"\n{WRONG_SIGN}: {failure}")
-    assert failure is not None and "lKnee" in failure
+# the suite's own check (tests/engine_conformance/test_joints.py), on this engine and on its wrong-sign twin
+TORQUE_SIGN = test_joints.test_a_joint_torque_turns_the_parent_about_plus_tau_and_the_child_about_minus_tau
 
 
-@pytest.mark.parametrize("engine", [NAME] + BUILT_IN)
-def test_torque_sign_check_passes(engine):
-    assert check_torque_sign(engine) is None
+@pytest.mark.parametrize("joint,tau", [("lHip", (3.0, 1.0, -2.0)), ("lKnee", (-5.0, 0, 0)), ("lAnkle", (0, 0, 4.0))])
+def test_the_suite_torque_sign_check_passes_here_and_fails_for_the_wrong_sign(joint, tau):
+    TORQUE_SIGN(NAME, joint, tau)
+    with pytest.raises(AssertionError, match="the child side got"):
+        TORQUE_SIGN(WRONG_SIGN, joint, tau)
