@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'build_info', 'character_summary', 'engines', 'engines_not_built', 'evaluate_controller_instant', 'ode_quickstep_rng', 'step_worlds']
+__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'build_info', 'character_model', 'character_summary', 'engine_info', 'engine_options', 'engines', 'engines_not_built', 'evaluate_controller_instant', 'load_engine_plugin', 'register_python_engine', 'step_worlds', 'unregister_engine']
 class SimulationDivergedError(RuntimeError):
     pass
 class WalkController:
@@ -345,15 +345,27 @@ def _two_link_ik(hip: typing.Annotated[collections.abc.Sequence[typing.SupportsF
     """
 def build_info() -> dict:
     """
-    Versions, precisions and compile flags of this build, as a dict.
+    Version, source hash, compile flags, and each engine's library and version, as a dict.
+    """
+def character_model(path: str) -> dict:
+    """
+    A character file as the dict a Python engine's add_character receives.
     """
 def character_summary(path: str) -> dict:
     """
     Loads and validates a character file; returns its names and masses. Raises ValueError naming the file and field on a bad file.
     """
+def engine_info(engine: str) -> dict:
+    """
+    What the registry knows of an engine: library (with version), solver, origin ('built in', 'plugin <path>', 'python'), concurrent, profile_entry_points and run-time details.
+    """
+def engine_options(engine: str) -> list:
+    """
+    The options an engine declares: a list of dicts with name, type ('number', 'integer', 'flag', 'word'), default, min, max (None when unbounded), min_open, max_open, choices, accepts (in words) and doc.
+    """
 def engines() -> list[str]:
     """
-    Engine names this build can create, e.g. ['ode', 'ode-quick'].
+    Engine names this process can create (built in and registered), e.g. ['ode', 'ode-quick'].
     """
 def engines_not_built() -> list[str]:
     """
@@ -364,11 +376,19 @@ def evaluate_controller_instant(character_path: str, controller_path: str, golde
     Replays one recorded instant of the original controller (golden JSON text) and returns every
     intermediate quantity as JSON text in the golden file's layout (targets, ik, pd, torque_stages, ...).
     """
-def ode_quickstep_rng() -> str:
+def load_engine_plugin(path: str) -> list[str]:
     """
-    How ode-quick worlds draw quickstep's random row order: 'per-thread streams' (they step in parallel) or 'serialised: <why>'.
+    Loads a C++ engine plugin (a shared library) and registers its engines; returns their names.
+    """
+def register_python_engine(name: str, factory: typing.Any, options: collections.abc.Sequence[dict], library: str, solver: str, replace: bool) -> None:
+    """
+    Registers an engine written in Python (see locotest.register_engine).
     """
 def step_worlds(worlds: collections.abc.Sequence[World], n: typing.SupportsInt | typing.SupportsIndex, threads: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
     """
     Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL.
+    """
+def unregister_engine(name: str) -> bool:
+    """
+    Removes an engine registered at run time; returns whether one was removed.
     """
