@@ -12,6 +12,7 @@ endif()
 option(LOCOTEST_WITH_ODE "Build the ODE adapters (ode, ode-quick)" ON)
 option(LOCOTEST_WITH_BULLET "Find Bullet (double precision) for the bullet adapter" ON)
 option(LOCOTEST_WITH_MUJOCO "Find MuJoCo from the installed mujoco wheel for the mujoco adapter" ON)
+option(LOCOTEST_WITH_DART "Find DART 6.12 (Debian libdart-dev) for the dart adapter" ON)
 
 find_package(PkgConfig)
 find_package(Threads REQUIRED)

@@ -58,3 +58,14 @@ if(LOCOTEST_WITH_MUJOCO)
       INTERFACE_INCLUDE_DIRECTORIES "${LOCOTEST_MUJOCO_DIR}/include")
   message(STATUS "locotest: MuJoCo ${LOCOTEST_MUJOCO_VERSION} from ${LOCOTEST_MUJOCO_DIR}")
 endif()
+
+if(LOCOTEST_WITH_DART)
+  # DART's own CMake config; the core component only (FCL and DART's collision detectors), never
+  # collision-bullet, whose single-precision Bullet clashes with the bullet adapter's double-precision one
+  find_package(DART 6.12 CONFIG QUIET COMPONENTS dart)
+  if(NOT DART_FOUND OR NOT TARGET dart)
+    message(FATAL_ERROR "locotest needs DART 6.12: install the Debian package libdart-dev "
+                        "(apt-get install libdart-dev), or configure with -DLOCOTEST_WITH_DART=OFF")
+  endif()
+  message(STATUS "locotest: DART ${DART_VERSION}")
+endif()

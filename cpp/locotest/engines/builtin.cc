@@ -12,6 +12,9 @@
 #ifdef LOCOTEST_HAVE_MUJOCO
 #include "locotest/engines/mujoco/mujoco_engine.h"
 #endif
+#ifdef LOCOTEST_HAVE_DART
+#include "locotest/engines/dart/dart_engine.h"
+#endif
 
 #include <sstream>
 
@@ -27,6 +30,9 @@ void register_builtin_engines(EngineRegistry& r) {
 #endif
 #ifdef LOCOTEST_HAVE_MUJOCO
   r.add(describe_mujoco_engine());
+#endif
+#ifdef LOCOTEST_HAVE_DART
+  r.add(describe_dart_engine());
 #endif
   (void)r;
 }

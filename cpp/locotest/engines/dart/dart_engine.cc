@@ -1,0 +1,661 @@
+#include "locotest/engines/dart/dart_engine.h"
+
+#include <dart/collision/CollisionFilter.hpp>
+#include <dart/collision/CollisionObject.hpp>
+#include <dart/collision/dart/DARTCollisionDetector.hpp>
+#include <dart/collision/fcl/FCLCollisionDetector.hpp>
+#include <dart/config.hpp>
+#include <dart/constraint/BoxedLcpConstraintSolver.hpp>
+#include <dart/constraint/ContactConstraint.hpp>
+#include <dart/constraint/DantzigBoxedLcpSolver.hpp>
+#include <dart/constraint/JointLimitConstraint.hpp>
+#include <dart/constraint/PgsBoxedLcpSolver.hpp>
+#include <dart/dynamics/BallJoint.hpp>
+#include <dart/dynamics/BodyNode.hpp>
+#include <dart/dynamics/BoxShape.hpp>
+#include <dart/dynamics/CylinderShape.hpp>
+#include <dart/dynamics/FreeJoint.hpp>
+#include <dart/dynamics/RevoluteJoint.hpp>
+#include <dart/dynamics/ShapeNode.hpp>
+#include <dart/dynamics/Skeleton.hpp>
+#include <dart/dynamics/SphereShape.hpp>
+#include <dart/dynamics/UniversalJoint.hpp>
+#include <dart/dynamics/WeldJoint.hpp>
+#include <dart/simulation/World.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+#include <unordered_map>
+
+#include <Eigen/SVD>
+
+#include "locotest/core/joint_coordinates.h"
+
+namespace locotest {
+namespace {
+
+namespace dd = dart::dynamics;
+namespace dc = dart::constraint;
+namespace dl = dart::collision;
+
+// ---- settings -----------------------------------------------------------------------------------------
+// every figure is a default an option can change; docs/engines.md (## dart) gives the reasons
+struct DartSettings {
+  double gravity;
+  std::string lcp_solver, collision;
+  bool secondary_pgs, fcl_primitives;
+  double friction, contact_erp, contact_error_allowance, contact_max_erv, contact_cfm;
+  double limit_erp, limit_error_allowance, limit_max_erv;
+  long max_contacts;
+};
+
+OptionTable<DartSettings> dart_option_table() {
+  using S = DartSettings;
+  OptionTable<S> t;
+  t.number("gravity", &S::gravity, -9.8, Bounds::closed(-1000, 1000), "vertical gravity (m/s^2), the original's")
+      .word("lcp_solver", &S::lcp_solver, "dantzig", {"dantzig", "pgs"},
+            "boxed LCP solver: Dantzig's pivoting method is exact, like ODE's dWorldStep; PGS iterates")
+      .flag("secondary_pgs", &S::secondary_pgs, true,
+            "DART's fallback: when Dantzig fails on a step, PGS solves it (DART's default)")
+      .word("collision", &S::collision, "fcl", {"fcl", "dart"},
+            "FCL handles every shape of the character (a capsule as a cylinder and two spheres); DART's own "
+            "detector has no cylinder-box pair")
+      .flag("fcl_primitives", &S::fcl_primitives, true,
+            "FCL's analytic primitive shapes (box, capsule, sphere), not DART's default mesh approximations")
+      .number("friction", &S::friction, -1, Bounds::closed(-1, 1e6),
+              "Coulomb friction of every contact; < 0: min(body, ground), the original's rule")
+      .number("contact_erp", &S::contact_erp, 0.2, Bounds::closed(0, 1),
+              "share of a penetration corrected per step: the original's contact ERP (DART's own is 0.01)")
+      .number("contact_error_allowance", &S::contact_error_allowance, 0.001, Bounds::closed(0, 1),
+              "penetration (m) left uncorrected: ODE's contact surface layer of the original")
+      .number("contact_max_erv", &S::contact_max_erv, 1.0, Bounds::closed(0, 1e6),
+              "largest velocity (m/s) at which contacts correct penetration: ODE's max correcting velocity")
+      .number("contact_cfm", &S::contact_cfm, 1e-5, Bounds::closed(1e-9, 1),
+              "relative constraint force mixing of contact rows (DART's default)")
+      .number("limit_erp", &S::limit_erp, 0.2, Bounds::closed(0, 1),
+              "share of a hinge or universal stop violation corrected per step: ODE's world ERP of the original")
+      .number("limit_error_allowance", &S::limit_error_allowance, 0.0, Bounds::closed(0, 1),
+              "stop violation (rad) left uncorrected: none, as in ODE")
+      .number("limit_max_erv", &S::limit_max_erv, 1e3, Bounds::closed(0, 1e6),
+              "largest correcting speed (rad/s) of a stop: effectively unbounded, as in ODE")
+      .integer("max_contacts", &S::max_contacts, 1000L, Bounds::closed(1, 1000000),
+               "contacts the collision detector reports per step, all characters together (DART's default)");
+  return t;
+}
+
+const OptionTable<DartSettings>& dart_options() {
+  static const OptionTable<DartSettings> t = dart_option_table();
+  return t;
+}
+
+std::string dart_library() {
+#ifdef LOCOTEST_DART_VERSION
+  return std::string("DART ") + LOCOTEST_DART_VERSION;
+#else
+  return std::string("DART ") + DART_VERSION;
+#endif
+}
+
+// DART keeps the contact and joint-limit error reduction as process-wide statics: set them under a lock and
+// only when they change, so that worlds with the same options never write while another world steps
+std::mutex& dart_statics_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+void apply_dart_statics(const DartSettings& s) {
+  std::lock_guard<std::mutex> lock(dart_statics_mutex());
+  if (dc::ContactConstraint::getErrorReductionParameter() != s.contact_erp)
+    dc::ContactConstraint::setErrorReductionParameter(s.contact_erp);
+  if (dc::ContactConstraint::getErrorAllowance() != s.contact_error_allowance)
+    dc::ContactConstraint::setErrorAllowance(s.contact_error_allowance);
+  if (dc::ContactConstraint::getMaxErrorReductionVelocity() != s.contact_max_erv)
+    dc::ContactConstraint::setMaxErrorReductionVelocity(s.contact_max_erv);
+  if (dc::ContactConstraint::getConstraintForceMixing() != s.contact_cfm)
+    dc::ContactConstraint::setConstraintForceMixing(s.contact_cfm);
+  if (dc::JointLimitConstraint::getErrorReductionParameter() != s.limit_erp)
+    dc::JointLimitConstraint::setErrorReductionParameter(s.limit_erp);
+  if (dc::JointLimitConstraint::getErrorAllowance() != s.limit_error_allowance)
+    dc::JointLimitConstraint::setErrorAllowance(s.limit_error_allowance);
+  if (dc::JointLimitConstraint::getMaxErrorReductionVelocity() != s.limit_max_erv)
+    dc::JointLimitConstraint::setMaxErrorReductionVelocity(s.limit_max_erv);
+}
+
+/// Only pairs of a character shape and the ground collide: no self-collision, no character-character contact.
+class GroundOnlyFilter final : public dl::CollisionFilter {
+ public:
+  explicit GroundOnlyFilter(const dd::Skeleton* ground) : ground_(ground) {}
+  bool ignoresCollision(const dl::CollisionObject* a, const dl::CollisionObject* b) const override {
+    const bool ga = skeleton_of(a) == ground_, gb = skeleton_of(b) == ground_;
+    return ga == gb;
+  }
+
+ private:
+  static const dd::Skeleton* skeleton_of(const dl::CollisionObject* o) {
+    const dd::ShapeNode* sn = o->getShapeFrame()->asShapeNode();
+    return sn ? sn->getSkeleton().get() : nullptr;
+  }
+  const dd::Skeleton* ground_;
+};
+
+// ---- the original's soft Euler-motor stops of ball joints, applied as torques -------------------------
+struct SoftStops {
+  int joint = -1;
+  bool active[3] = {false, false, false};
+  double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+  double erp = 0.2, cfm = 0.1;
+  double violation(const Vec3& phi) const {
+    double v = 0;
+    for (int k = 0; k < 3; ++k)
+      if (active[k]) v += std::max(0.0, std::max(phi[k] - hi[k], lo[k] - phi[k]));
+    return v;
+  }
+};
+
+// the gradients of phi0 and phi2 grow like 1/cos(phi1) near the Cardan singularity: capped for stability
+constexpr double kMaxStopGain = 3.0;
+
+double wrap_angle(double a) {
+  while (a > M_PI) a -= 2 * M_PI;
+  while (a <= -M_PI) a += 2 * M_PI;
+  return a;
+}
+
+/// The hinges of a hinge or universal joint in DART's order, and the joint_coordinates() index of each.
+void hinge_layout(const Joint& j, const CharacterQuirks& q, int* n, Vec3 axes[2], int coord[2]) {
+  if (j.type == JointType::kHinge) {
+    *n = 1;
+    axes[0] = j.axis;
+    coord[0] = 0;
+    return;
+  }
+  *n = 2;
+  if (q.universal_axes_reversed) {
+    // docs/controller.md, Q1: q_rel = Q(beta, b) Q(alpha, a): DART's R(axis1, q0) R(axis2, q1) with axis1 = b
+    axes[0] = j.axis_b;
+    coord[0] = 1;
+    axes[1] = j.axis_a;
+    coord[1] = 0;
+  } else {
+    axes[0] = j.axis_a;
+    coord[0] = 0;
+    axes[1] = j.axis_b;
+    coord[1] = 1;
+  }
+}
+
+struct DartCharacter {
+  CharacterModel model;
+  dd::SkeletonPtr skel;
+  std::vector<dd::BodyNode*> body;  ///< per character body
+  std::vector<dd::Joint*> joint;    ///< per character joint: the child's parent joint
+  std::vector<SoftStops> stops;
+  std::vector<Contact> contacts;
+  bool fixed = false;
+};
+
+Eigen::Isometry3d translation(const Vec3& p) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translation() = p;
+  return t;
+}
+
+class DartEngine final : public Engine {
+ public:
+  explicit DartEngine(const OptionMap& o) {
+    s_ = dart_options().parse("dart", o);
+    apply_dart_statics(s_);
+    info_.name = "dart";
+    info_.library = dart_library();
+    info_.solver = std::string(s_.lcp_solver == "dantzig" ? "Dantzig" : "PGS") + " boxed LCP" +
+                   (s_.lcp_solver == "dantzig" && s_.secondary_pgs ? " (PGS fallback)" : "") + ", " +
+                   (s_.collision == "fcl" ? "FCL" : "DART") + " collision";
+    info_.precision = "double";
+
+    world_ = dart::simulation::World::create("locotest");
+    world_->setGravity(Eigen::Vector3d(0, s_.gravity, 0));
+    world_->setTimeStep(dt_);
+    auto* solver = dynamic_cast<dc::BoxedLcpConstraintSolver*>(world_->getConstraintSolver());
+    if (!solver) throw std::runtime_error("dart: the world's constraint solver is not the boxed LCP solver");
+    if (s_.lcp_solver == "dantzig") {
+      solver->setBoxedLcpSolver(std::make_shared<dc::DantzigBoxedLcpSolver>());
+      solver->setSecondaryBoxedLcpSolver(s_.secondary_pgs ? std::make_shared<dc::PgsBoxedLcpSolver>() : nullptr);
+    } else {
+      solver->setBoxedLcpSolver(std::make_shared<dc::PgsBoxedLcpSolver>());
+      solver->setSecondaryBoxedLcpSolver(nullptr);
+    }
+    if (s_.collision == "fcl") {
+      auto fcl = dl::FCLCollisionDetector::create();
+      fcl->setPrimitiveShapeType(s_.fcl_primitives ? dl::FCLCollisionDetector::PRIMITIVE
+                                                   : dl::FCLCollisionDetector::MESH);
+      solver->setCollisionDetector(fcl);
+    } else {
+      solver->setCollisionDetector(dl::DARTCollisionDetector::create());
+    }
+    ground_ = dd::Skeleton::create("ground");
+    auto& opt = solver->getCollisionOption();
+    opt.enableContact = true;
+    opt.maxNumContacts = size_t(s_.max_contacts);
+    opt.collisionFilter = std::make_shared<GroundOnlyFilter>(ground_.get());
+  }
+
+  const EngineInfo& info() const override { return info_; }
+  OptionMap options() const override { return dart_options().values(s_); }
+
+  int add_character(const CharacterModel& model, const std::vector<BodyState>& pose) override {
+    check_usable();
+    if (pose.size() != model.bodies.size()) throw std::invalid_argument("add_character: one pose state per body");
+    if (chars_.empty()) build_ground(model.ground);
+    DartCharacter ch;
+    ch.model = model;
+    build_skeleton(ch, int(chars_.size()));
+    chars_.push_back(std::move(ch));
+    const int id = int(chars_.size()) - 1;
+    DartCharacter& c = chars_.back();
+    for (size_t i = 0; i < c.body.size(); ++i) body_of_[c.body[i]] = {id, int(i)};
+    world_->addSkeleton(c.skel);
+    c.contacts.reserve(64);
+    set_bodies(id, pose.data());
+    return id;
+  }
+
+  void fix_root(int c, bool fixed) override {
+    check_usable();
+    DartCharacter& ch = at(c);
+    if (ch.fixed == fixed) return;
+    std::vector<BodyState> states(ch.body.size());
+    read_bodies(c, states.data());
+    // a held root stands still
+    states[ch.model.root].velocity.setZero();
+    states[ch.model.root].angular_velocity.setZero();
+    dd::BodyNode* root = ch.body[ch.model.root];
+    if (fixed) {
+      root->changeParentJointType<dd::WeldJoint>();
+    } else {
+      root->changeParentJointType<dd::FreeJoint>();
+    }
+    root->getParentJoint()->setTransformFromChildBodyNode(Eigen::Isometry3d::Identity());
+    ch.fixed = fixed;
+    set_bodies(c, states.data());
+  }
+
+  void set_bodies(int c, const BodyState* in) override {
+    check_usable();
+    DartCharacter& ch = at(c);
+    const CharacterModel& cm = ch.model;
+    const BodyState& r = in[cm.root];
+    const Quat qr = r.orientation.normalized();
+    Eigen::Isometry3d tr = Eigen::Isometry3d::Identity();
+    tr.linear() = qr.toRotationMatrix();
+    tr.translation() = r.position;
+    dd::Joint* rj = ch.body[cm.root]->getParentJoint();
+    if (ch.fixed) {
+      rj->setTransformFromParentBodyNode(tr);
+    } else {
+      auto* fj = static_cast<dd::FreeJoint*>(rj);
+      fj->setTransformFromParentBodyNode(Eigen::Isometry3d::Identity());
+      fj->setTransform(tr);
+      fj->setLinearVelocity(r.velocity);
+      fj->setAngularVelocity(r.angular_velocity);
+    }
+    for (size_t j = 0; j < cm.joints.size(); ++j) {
+      const Joint& jt = cm.joints[j];
+      const Quat qp = in[jt.parent].orientation.normalized(), qc = in[jt.child].orientation.normalized();
+      dd::Joint* dj = ch.joint[j];
+      if (jt.type == JointType::kBall) {
+        // a ball joint's coordinates are the rotation vector of the child in the parent; its velocity the
+        // relative angular velocity in the child frame
+        const Quat q_rel = (qp.conjugate() * qc).normalized();
+        const Vec3 w_c = rotate_inv(qc, in[jt.child].angular_velocity - in[jt.parent].angular_velocity);
+        dj->setPositions(dd::BallJoint::convertToPositions(q_rel.toRotationMatrix()));
+        dj->setVelocities(w_c);
+        continue;
+      }
+      const Vec3 coords = joint_coordinates(cm, int(j), qp, qc);
+      int n = 0, coord[2];
+      Vec3 axes[2];
+      hinge_layout(jt, cm.quirks, &n, axes, coord);
+      // relative angular velocity in the parent frame = sum of the hinge rates times their current axes
+      const Vec3 w_rel = rotate_inv(qp, in[jt.child].angular_velocity - in[jt.parent].angular_velocity);
+      Eigen::Matrix<double, 3, 2> J = Eigen::Matrix<double, 3, 2>::Zero();
+      Quat acc = Quat::Identity();
+      for (int k = 0; k < n; ++k) {
+        const double angle = coords[coord[k]];
+        dj->setPosition(size_t(k), angle);
+        J.col(k) = rotate(acc, axes[k]);
+        acc = acc * axis_angle(angle, axes[k]);
+      }
+      if (n == 1) {
+        dj->setVelocity(0, J.col(0).dot(w_rel));
+      } else {
+        // least squares: a state off the joint's reachable velocities keeps its nearest part
+        const Eigen::Vector2d rates = J.jacobiSvd(Eigen::ComputeThinU | Eigen::ComputeThinV).solve(w_rel);
+        dj->setVelocity(0, rates[0]);
+        dj->setVelocity(1, rates[1]);
+      }
+    }
+    check_state(ch);
+  }
+
+  void read_bodies(int c, BodyState* out) const override {
+    check_usable();
+    const DartCharacter& ch = at(c);
+    for (size_t i = 0; i < ch.body.size(); ++i) {
+      const dd::BodyNode* b = ch.body[i];
+      // the body frame is the CM frame: its origin is the CM, its velocity the CM's
+      const Eigen::Isometry3d& tf = b->getWorldTransform();
+      out[i].position = tf.translation();
+      out[i].orientation = Quat(tf.linear());
+      out[i].velocity = b->getLinearVelocity();
+      out[i].angular_velocity = b->getAngularVelocity();
+    }
+  }
+
+  void add_joint_torques(int c, const Vec3* tau) override {
+    check_usable();
+    DartCharacter& ch = at(c);
+    for (size_t j = 0; j < ch.model.joints.size(); ++j) {
+      const Joint& jt = ch.model.joints[j];
+      ch.body[jt.parent]->addExtTorque(tau[j], /*isLocal=*/false);
+      ch.body[jt.child]->addExtTorque(-tau[j], /*isLocal=*/false);
+    }
+  }
+
+  void add_body_wrench(int c, int body, const Vec3& f, const Vec3& t) override {
+    check_usable();
+    DartCharacter& ch = at(c);
+    if (body < 0 || size_t(body) >= ch.body.size()) throw std::out_of_range("body index out of range");
+    // at the body frame's origin, which is the CM
+    ch.body[body]->addExtForce(f, Eigen::Vector3d::Zero(), /*isForceLocal=*/false, /*isOffsetLocal=*/true);
+    ch.body[body]->addExtTorque(t, /*isLocal=*/false);
+  }
+
+  void step(double dt) override {
+    check_usable();
+    if (!(dt > 0) || !std::isfinite(dt)) throw std::invalid_argument("step: dt must be > 0");
+    if (dt != dt_) {
+      dt_ = dt;
+      world_->setTimeStep(dt);
+    }
+    for (DartCharacter& ch : chars_) apply_soft_stops(ch, dt);
+    // the external forces and torques are cleared after the step (resetCommand)
+    world_->step(true);
+    read_contacts();
+    for (DartCharacter& ch : chars_) check_state(ch);
+  }
+
+  const std::vector<Contact>& contacts(int c) const override { return at(c).contacts; }
+
+  bool read_mass_properties(int c, double* mass, Vec3* inertia) const override {
+    const DartCharacter& ch = at(c);
+    for (size_t i = 0; i < ch.body.size(); ++i) {
+      const dd::Inertia& in = ch.body[i]->getInertia();
+      mass[i] = in.getMass();
+      const Eigen::Matrix3d I = in.getMoment();
+      inertia[i] = Vec3(I(0, 0), I(1, 1), I(2, 2));
+    }
+    return true;
+  }
+
+  int degrees_of_freedom(int c) const override { return int(at(c).skel->getNumDofs()); }
+
+ private:
+  void build_ground(const Ground& g) {
+    // a thin static box, its top face the plane y = 0
+    auto pair = ground_->createJointAndBodyNodePair<dd::WeldJoint>();
+    pair.first->setTransformFromParentBodyNode(translation(Vec3(0, -0.5 * kGroundThickness, 0)));
+    auto shape = std::make_shared<dd::BoxShape>(Eigen::Vector3d(kGroundSize, kGroundThickness, kGroundSize));
+    dd::ShapeNode* sn = pair.second->createShapeNodeWith<dd::CollisionAspect, dd::DynamicsAspect>(shape);
+    // DART combines friction by the minimum and restitution by the product: the ground's restitution is 1
+    // and each character shape carries min(body, ground), so that a contact gets the original's minimum
+    sn->getDynamicsAspect()->setFrictionCoeff(s_.friction >= 0 ? s_.friction : g.friction);
+    sn->getDynamicsAspect()->setRestitutionCoeff(1.0);
+    ground_->setMobile(false);
+    world_->addSkeleton(ground_);
+  }
+
+  void build_skeleton(DartCharacter& ch, int id) {
+    const CharacterModel& cm = ch.model;
+    ch.skel = dd::Skeleton::create("character" + std::to_string(id));
+    ch.skel->setSelfCollisionCheck(false);
+    ch.body.assign(cm.bodies.size(), nullptr);
+    ch.joint.assign(cm.joints.size(), nullptr);
+    auto props = [&](int i) {
+      dd::BodyNode::Properties p;
+      p.mName = cm.bodies[i].name;
+      // the body frame is the CM frame with the principal axes: the CM at the origin, a diagonal inertia
+      const Vec3& I = cm.bodies[i].inertia;
+      p.mInertia = dd::Inertia(cm.bodies[i].mass, Eigen::Vector3d::Zero(), Vec3(I).asDiagonal().toDenseMatrix());
+      return p;
+    };
+    {
+      dd::FreeJoint::Properties jp;
+      jp.mName = "root";
+      auto pair = ch.skel->createJointAndBodyNodePair<dd::FreeJoint>(nullptr, jp, props(cm.root));
+      ch.body[cm.root] = pair.second;
+    }
+    for (int j : cm.breadth_first_joints()) {
+      const Joint& jt = cm.joints[j];
+      dd::BodyNode* parent = ch.body[jt.parent];
+      const Eigen::Isometry3d tp = translation(jt.anchor_parent), tc = translation(jt.anchor_child);
+      std::pair<dd::Joint*, dd::BodyNode*> made;
+      int n = 0, coord[2];
+      Vec3 axes[2];
+      if (jt.type == JointType::kBall) {
+        dd::BallJoint::Properties jp;
+        jp.mName = jt.name;
+        jp.mT_ParentBodyToJoint = tp;
+        jp.mT_ChildBodyToJoint = tc;
+        made = ch.skel->createJointAndBodyNodePair<dd::BallJoint>(parent, jp, props(jt.child));
+      } else if (jt.type == JointType::kHinge) {
+        hinge_layout(jt, cm.quirks, &n, axes, coord);
+        dd::RevoluteJoint::Properties jp;
+        jp.mName = jt.name;
+        jp.mT_ParentBodyToJoint = tp;
+        jp.mT_ChildBodyToJoint = tc;
+        jp.mAxis = axes[0];
+        made = ch.skel->createJointAndBodyNodePair<dd::RevoluteJoint>(parent, jp, props(jt.child));
+      } else {
+        hinge_layout(jt, cm.quirks, &n, axes, coord);
+        dd::UniversalJoint::Properties jp;
+        jp.mName = jt.name;
+        jp.mT_ParentBodyToJoint = tp;
+        jp.mT_ChildBodyToJoint = tc;
+        jp.mAxis[0] = axes[0];
+        jp.mAxis[1] = axes[1];
+        made = ch.skel->createJointAndBodyNodePair<dd::UniversalJoint>(parent, jp, props(jt.child));
+      }
+      ch.joint[j] = made.first;
+      ch.body[jt.child] = made.second;
+      const Eigen::Matrix<double, 3, 2> lim = joint_coordinate_limits(cm, j);
+      if (jt.type == JointType::kBall) {
+        // the original's stops of a ball joint are soft: spring-dampers on its Cardan angles (apply_soft_stops)
+        SoftStops st;
+        st.joint = j;
+        st.erp = jt.limit_erp;
+        st.cfm = jt.limit_cfm;
+        for (int k = 0; k < 3; ++k) {
+          st.lo[k] = lim(k, 0);
+          st.hi[k] = lim(k, 1);
+          st.active[k] = !(st.lo[k] <= -M_PI && st.hi[k] >= M_PI);
+        }
+        ch.stops.push_back(st);
+        continue;
+      }
+      // hinge and universal stops are hard, as ODE's: DART's joint-limit constraint
+      bool any = false;
+      for (int k = 0; k < n; ++k) {
+        const double lo = lim(coord[k], 0), hi = lim(coord[k], 1);
+        if (lo <= -M_PI && hi >= M_PI) continue;  // never binds in ODE's angles: no limit
+        made.first->setPositionLowerLimit(size_t(k), lo);
+        made.first->setPositionUpperLimit(size_t(k), hi);
+        any = true;
+      }
+      made.first->setLimitEnforcement(any);
+    }
+    const Ground& g = cm.ground;
+    for (size_t i = 0; i < cm.bodies.size(); ++i) {
+      const Body& bd = cm.bodies[i];
+      const double mu = s_.friction >= 0 ? s_.friction : std::min(bd.friction, g.friction);
+      const double e = std::min(bd.restitution, g.restitution);
+      auto add_shape = [&](dd::ShapePtr shape, const Eigen::Isometry3d& tf) {
+        dd::ShapeNode* sn = ch.body[i]->createShapeNodeWith<dd::CollisionAspect, dd::DynamicsAspect>(shape);
+        sn->setRelativeTransform(tf);
+        sn->getDynamicsAspect()->setFrictionCoeff(mu);
+        sn->getDynamicsAspect()->setRestitutionCoeff(e);
+      };
+      for (const Shape& sh : bd.shapes) {
+        Eigen::Isometry3d tf = Eigen::Isometry3d::Identity();
+        switch (sh.type) {
+          case ShapeType::kCapsule: {
+            // DART's FCL detector has no capsule: the same solid as a cylinder between two spheres
+            const Vec3 d = sh.p2 - sh.p1;
+            const double len = d.norm();
+            add_shape(std::make_shared<dd::SphereShape>(sh.radius), translation(sh.p1));
+            add_shape(std::make_shared<dd::SphereShape>(sh.radius), translation(sh.p2));
+            if (len > 0) {
+              // DART's cylinder lies along its z axis
+              tf.linear() = Quat::FromTwoVectors(Vec3::UnitZ(), d).toRotationMatrix();
+              tf.translation() = 0.5 * (sh.p1 + sh.p2);
+              add_shape(std::make_shared<dd::CylinderShape>(sh.radius, len), tf);
+            }
+            break;
+          }
+          case ShapeType::kBox:
+            tf.translation() = sh.center;
+            add_shape(std::make_shared<dd::BoxShape>(sh.size), tf);
+            break;
+          case ShapeType::kSphere:
+            tf.translation() = sh.center;
+            add_shape(std::make_shared<dd::SphereShape>(sh.radius), tf);
+            break;
+        }
+      }
+    }
+    // the character's figures exactly
+    for (size_t i = 0; i < cm.bodies.size(); ++i) {
+      const dd::Inertia& in = ch.body[i]->getInertia();
+      if (std::abs(in.getMass() - cm.bodies[i].mass) > 1e-12 || in.getLocalCOM().norm() != 0)
+        throw std::runtime_error("dart: the skeleton differs from the character description: " + cm.bodies[i].name);
+    }
+  }
+
+  /// The original's soft Euler-motor stops: per Cardan coordinate phi_k about its world axis u_k (swing1 in
+  /// the parent, swing2 after phi0, twist in the child), beyond a stop a torque k (stop - phi_k) - c phi_k'
+  /// with k = ERP/(dt CFM), c = (1 - ERP)/CFM along the coordinate's gradient, pushing back, never pulling;
+  /// +tau on the child, -tau on the parent (the mujoco adapter's stops, the same formulas).
+  void apply_soft_stops(DartCharacter& ch, double dt) {
+    for (const SoftStops& st : ch.stops) {
+      const Joint& jt = ch.model.joints[st.joint];
+      dd::BodyNode* bp = ch.body[jt.parent];
+      dd::BodyNode* bc = ch.body[jt.child];
+      const Quat qp(bp->getWorldTransform().linear()), qc(bc->getWorldTransform().linear());
+      Vec3 phi = joint_coordinates(ch.model, st.joint, qp, qc);
+      double over = st.violation(phi);
+      if (over <= 0) continue;
+      // the same rotation as (phi0 + pi, +-pi - phi1, phi2 + pi): take the branch nearer the stops
+      const Vec3 alt(wrap_angle(phi[0] + M_PI), (phi[1] >= 0 ? M_PI : -M_PI) - phi[1], wrap_angle(phi[2] + M_PI));
+      const double over_alt = st.violation(alt);
+      if (over_alt < over) {
+        phi = alt;
+        over = over_alt;
+      }
+      if (over <= 0) continue;
+      const Vec3 w_rel = bc->getAngularVelocity() - bp->getAngularVelocity();
+      const Vec3 u[3] = {rotate(qp, jt.swing1), rotate(qp * axis_angle(phi[0], jt.swing1), jt.swing2),
+                         rotate(qc, jt.twist)};
+      const double kp = st.erp / (dt * st.cfm), kd = (1 - st.erp) / st.cfm;
+      Vec3 g[3] = {u[0], u[1], u[2]};
+      Mat3 U;
+      for (int k = 0; k < 3; ++k) U.col(k) = u[k];
+      if (std::abs(U.determinant()) > 1e-9) {
+        // w_rel = sum_k phi_k' u_k: the rows of U^-1 are the gradients, and a torque along them is conservative
+        const Mat3 inv = U.inverse();
+        for (int k = 0; k < 3; ++k) {
+          g[k] = inv.row(k).transpose();
+          const double n = g[k].norm();
+          if (n > kMaxStopGain) g[k] *= kMaxStopGain / n;
+        }
+      }
+      Vec3 tau = Vec3::Zero();
+      for (int k = 0; k < 3; ++k) {
+        if (!st.active[k]) continue;
+        const double rate = g[k].dot(w_rel);
+        if (phi[k] > st.hi[k])
+          tau += std::min(0.0, -kp * (phi[k] - st.hi[k]) - kd * rate) * g[k];
+        else if (phi[k] < st.lo[k])
+          tau += std::max(0.0, kp * (st.lo[k] - phi[k]) - kd * rate) * g[k];
+      }
+      bc->addExtTorque(tau, false);
+      bp->addExtTorque(-tau, false);
+    }
+  }
+
+  void read_contacts() {
+    for (DartCharacter& ch : chars_) ch.contacts.clear();
+    const dl::CollisionResult& res = world_->getLastCollisionResult();
+    for (size_t i = 0; i < res.getNumContacts(); ++i) {
+      const dl::Contact& con = res.getContact(i);
+      const dd::BodyNode* b1 = con.collisionObject1->getShapeFrame()->asShapeNode()->getBodyNodePtr().get();
+      const dd::BodyNode* b2 = con.collisionObject2->getShapeFrame()->asShapeNode()->getBodyNodePtr().get();
+      // the solver's force acts on the first object's body, its opposite on the second's
+      auto it = body_of_.find(b1);
+      Vec3 f = con.force;
+      if (it == body_of_.end()) {
+        it = body_of_.find(b2);
+        f = -f;
+        if (it == body_of_.end()) continue;
+      }
+      chars_[it->second.first].contacts.push_back({it->second.second, con.point, f});
+    }
+  }
+
+  void check_state(const DartCharacter& ch) {
+    const Eigen::VectorXd& q = ch.skel->getPositions();
+    const Eigen::VectorXd& v = ch.skel->getVelocities();
+    if (!q.allFinite() || !v.allFinite()) {
+      unusable_ = "DART state is not finite";
+      throw SimulationDiverged(unusable_);
+    }
+  }
+
+  void check_usable() const {
+    if (!unusable_.empty()) throw std::runtime_error("the dart engine is unusable after an earlier failure: " + unusable_);
+  }
+
+  DartCharacter& at(int c) {
+    if (c < 0 || size_t(c) >= chars_.size()) throw std::out_of_range("character id out of range");
+    return chars_[c];
+  }
+  const DartCharacter& at(int c) const {
+    if (c < 0 || size_t(c) >= chars_.size()) throw std::out_of_range("character id out of range");
+    return chars_[c];
+  }
+
+  static constexpr double kGroundSize = 1000.0, kGroundThickness = 1.0;
+
+  DartSettings s_;
+  EngineInfo info_;
+  double dt_ = 0.0005;
+  dart::simulation::WorldPtr world_;
+  dd::SkeletonPtr ground_;
+  std::vector<DartCharacter> chars_;
+  std::unordered_map<const dd::BodyNode*, std::pair<int, int>> body_of_;
+  std::string unusable_;
+};
+
+}  // namespace
+
+EngineDescription describe_dart_engine() {
+  EngineDescription d;
+  d.name = "dart";
+  d.library = dart_library();
+  d.solver = "Dantzig boxed LCP (PGS fallback), FCL collision (by default)";
+  d.options = dart_options().specs();
+  d.profile_entry_points = {"dart::simulation::World::step"};
+  d.create = [](const OptionMap& o) -> std::unique_ptr<Engine> { return std::make_unique<DartEngine>(o); };
+  return d;
+}
+
+}  // namespace locotest
