@@ -20,6 +20,8 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
         "default": (1e-9, "against ode, which sets body states verbatim"),
         "mujoco": (1e-6, "reduced coordinates: bipv3's recorded state is a hair outside the reachable set of its "
                          "knees and ankles (its figures are rounded to 6 digits); MuJoCo keeps the reachable part"),
+        "dart": (1e-6, "reduced coordinates, as mujoco: DART keeps the reachable part of bipv3's rounded state "
+                       "(measured: 6e-8)"),
     },
     # -- joints --------------------------------------------------------------------------------------------
     "torque_sign": {
@@ -54,6 +56,9 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                       "the weight per body, 12 % per point)"),
         "bullet": (0.06, "a point whose normal impulse fell back to zero during the PGS sweeps keeps its "
                          "friction impulse (Bullet skips its friction rows then; measured: 4.2 % at most)"),
+        "dart": (0.2, "DART's copy of ODE's Dantzig solver, as ode, but FCL's box-box test gives a foot one to two "
+                      "points where ODE's gives four, so the normal force a friction row was bounded by moves "
+                      "further: measured 17 % of the weight per body (0 with lcp_solver='pgs')"),
     },
     "sliding_deceleration": {
         "default": (0.02, "relative: a box pushed across the ground accelerates at F / m - mu g "
@@ -91,6 +96,8 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                                      "m_splitImpulsePenetrationThreshold, 4 cm; a character's stay shallower "
                                      "(a box set 3 cm into the ground steps the same bits either way, 5 cm not)"},
                    ""),
+        "dart": ({"secondary_pgs": "DART's PGS fallback runs only on a step where Dantzig's pivoting fails, and "
+                                   "none of the check's steps does"}, ""),
     },
     # options that act only in a setting other than the defaults: the check compares both runs in it
     "option_setting": {
@@ -107,6 +114,11 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
            "equal by default; timeconst and dampratio are set together or not at all; a ball joint as three "
            "hinges steps the driven light bodies of the check stably only with armature (docs/engines.md pairs "
            "them)"),
+        "dart": ({
+            "contact_erp": {"contact_error_allowance": 0.0},
+            "contact_max_erv": {"contact_error_allowance": 0.0, "contact_erp": 1.0},
+        }, "DART's hard contacts keep a foot's penetration within the 1 mm allowance, so the error reduction acts "
+           "only without an allowance, and its speed cap only when it corrects all of the error in one step"),
     },
 }
 

@@ -8,12 +8,11 @@
 #include <dart/constraint/BoxedLcpConstraintSolver.hpp>
 #include <dart/constraint/ContactConstraint.hpp>
 #include <dart/constraint/DantzigBoxedLcpSolver.hpp>
-#include <dart/constraint/JointLimitConstraint.hpp>
+#include <dart/constraint/JointConstraint.hpp>
 #include <dart/constraint/PgsBoxedLcpSolver.hpp>
 #include <dart/dynamics/BallJoint.hpp>
 #include <dart/dynamics/BodyNode.hpp>
 #include <dart/dynamics/BoxShape.hpp>
-#include <dart/dynamics/CylinderShape.hpp>
 #include <dart/dynamics/FreeJoint.hpp>
 #include <dart/dynamics/RevoluteJoint.hpp>
 #include <dart/dynamics/ShapeNode.hpp>
@@ -26,6 +25,7 @@
 #include <algorithm>
 #include <cmath>
 #include <mutex>
+#include <shared_mutex>
 #include <unordered_map>
 
 #include <Eigen/SVD>
@@ -45,8 +45,8 @@ struct DartSettings {
   double gravity;
   std::string lcp_solver, collision;
   bool secondary_pgs, fcl_primitives;
-  double friction, contact_erp, contact_error_allowance, contact_max_erv, contact_cfm;
-  double limit_erp, limit_error_allowance, limit_max_erv;
+  double friction, restitution, contact_erp, contact_error_allowance, contact_max_erv, contact_cfm;
+  double limit_error_allowance;
   long max_contacts;
 };
 
@@ -59,12 +59,14 @@ OptionTable<DartSettings> dart_option_table() {
       .flag("secondary_pgs", &S::secondary_pgs, true,
             "DART's fallback: when Dantzig fails on a step, PGS solves it (DART's default)")
       .word("collision", &S::collision, "fcl", {"fcl", "dart"},
-            "FCL handles every shape of the character (a capsule as a cylinder and two spheres); DART's own "
-            "detector has no cylinder-box pair")
+            "FCL's analytic box and sphere pairs (a capsule against the ground is its two end spheres); DART's "
+            "own detector ('dart') has the same pairs")
       .flag("fcl_primitives", &S::fcl_primitives, true,
             "FCL's analytic primitive shapes (box, capsule, sphere), not DART's default mesh approximations")
       .number("friction", &S::friction, -1, Bounds::closed(-1, 1e6),
               "Coulomb friction of every contact; < 0: min(body, ground), the original's rule")
+      .number("restitution", &S::restitution, -1, Bounds::closed(-1, 1),
+              "restitution of every contact; < 0: min(body, ground), the original's rule")
       .number("contact_erp", &S::contact_erp, 0.2, Bounds::closed(0, 1),
               "share of a penetration corrected per step: the original's contact ERP (DART's own is 0.01)")
       .number("contact_error_allowance", &S::contact_error_allowance, 0.001, Bounds::closed(0, 1),
@@ -73,12 +75,8 @@ OptionTable<DartSettings> dart_option_table() {
               "largest velocity (m/s) at which contacts correct penetration: ODE's max correcting velocity")
       .number("contact_cfm", &S::contact_cfm, 1e-5, Bounds::closed(1e-9, 1),
               "relative constraint force mixing of contact rows (DART's default)")
-      .number("limit_erp", &S::limit_erp, 0.2, Bounds::closed(0, 1),
-              "share of a hinge or universal stop violation corrected per step: ODE's world ERP of the original")
       .number("limit_error_allowance", &S::limit_error_allowance, 0.0, Bounds::closed(0, 1),
-              "stop violation (rad) left uncorrected: none, as in ODE")
-      .number("limit_max_erv", &S::limit_max_erv, 1e3, Bounds::closed(0, 1e6),
-              "largest correcting speed (rad/s) of a stop: effectively unbounded, as in ODE")
+              "stop violation (rad) DART's stop lets pass before it acts: none, as in ODE's hard stops")
       .integer("max_contacts", &S::max_contacts, 1000L, Bounds::closed(1, 1000000),
                "contacts the collision detector reports per step, all characters together (DART's default)");
   return t;
@@ -97,29 +95,44 @@ std::string dart_library() {
 #endif
 }
 
-// DART keeps the contact and joint-limit error reduction as process-wide statics: set them under a lock and
-// only when they change, so that worlds with the same options never write while another world steps
-std::mutex& dart_statics_mutex() {
-  static std::mutex m;
+// DART keeps the contact error reduction and the joint-limit allowance as process-wide statics. A world steps
+// holding a shared lock while they carry its values; one that needs other values takes the lock alone to set
+// them. Worlds with the same options (the usual case) step in parallel; others take turns.
+std::shared_mutex& dart_statics_mutex() {
+  static std::shared_mutex m;
   return m;
 }
 
-void apply_dart_statics(const DartSettings& s) {
-  std::lock_guard<std::mutex> lock(dart_statics_mutex());
-  if (dc::ContactConstraint::getErrorReductionParameter() != s.contact_erp)
-    dc::ContactConstraint::setErrorReductionParameter(s.contact_erp);
-  if (dc::ContactConstraint::getErrorAllowance() != s.contact_error_allowance)
-    dc::ContactConstraint::setErrorAllowance(s.contact_error_allowance);
-  if (dc::ContactConstraint::getMaxErrorReductionVelocity() != s.contact_max_erv)
-    dc::ContactConstraint::setMaxErrorReductionVelocity(s.contact_max_erv);
-  if (dc::ContactConstraint::getConstraintForceMixing() != s.contact_cfm)
-    dc::ContactConstraint::setConstraintForceMixing(s.contact_cfm);
-  if (dc::JointLimitConstraint::getErrorReductionParameter() != s.limit_erp)
-    dc::JointLimitConstraint::setErrorReductionParameter(s.limit_erp);
-  if (dc::JointLimitConstraint::getErrorAllowance() != s.limit_error_allowance)
-    dc::JointLimitConstraint::setErrorAllowance(s.limit_error_allowance);
-  if (dc::JointLimitConstraint::getMaxErrorReductionVelocity() != s.limit_max_erv)
-    dc::JointLimitConstraint::setMaxErrorReductionVelocity(s.limit_max_erv);
+bool dart_statics_match(const DartSettings& s) {
+  return dc::ContactConstraint::getErrorReductionParameter() == s.contact_erp &&
+         dc::ContactConstraint::getErrorAllowance() == s.contact_error_allowance &&
+         dc::ContactConstraint::getMaxErrorReductionVelocity() == s.contact_max_erv &&
+         dc::ContactConstraint::getConstraintForceMixing() == s.contact_cfm &&
+         dc::JointConstraint::getErrorAllowance() == s.limit_error_allowance;
+}
+
+void set_dart_statics(const DartSettings& s) {
+  dc::ContactConstraint::setErrorReductionParameter(s.contact_erp);
+  dc::ContactConstraint::setErrorAllowance(s.contact_error_allowance);
+  dc::ContactConstraint::setMaxErrorReductionVelocity(s.contact_max_erv);
+  dc::ContactConstraint::setConstraintForceMixing(s.contact_cfm);
+  dc::JointConstraint::setErrorAllowance(s.limit_error_allowance);
+}
+
+/// Runs fn() with DART's statics set to s and held there.
+template <class F>
+void with_dart_statics(const DartSettings& s, F&& fn) {
+  for (;;) {
+    {
+      std::shared_lock<std::shared_mutex> shared(dart_statics_mutex());
+      if (dart_statics_match(s)) {
+        fn();
+        return;
+      }
+    }
+    std::unique_lock<std::shared_mutex> alone(dart_statics_mutex());
+    if (!dart_statics_match(s)) set_dart_statics(s);
+  }
 }
 
 /// Only pairs of a character shape and the ground collide: no self-collision, no character-character contact.
@@ -192,6 +205,7 @@ struct DartCharacter {
   std::vector<dd::Joint*> joint;    ///< per character joint: the child's parent joint
   std::vector<SoftStops> stops;
   std::vector<Contact> contacts;
+  mutable std::vector<Quat> last_q;  ///< per body: the orientation last read or set (its sign, see read_bodies)
   bool fixed = false;
 };
 
@@ -205,7 +219,6 @@ class DartEngine final : public Engine {
  public:
   explicit DartEngine(const OptionMap& o) {
     s_ = dart_options().parse("dart", o);
-    apply_dart_statics(s_);
     info_.name = "dart";
     info_.library = dart_library();
     info_.solver = std::string(s_.lcp_solver == "dantzig" ? "Dantzig" : "PGS") + " boxed LCP" +
@@ -284,6 +297,7 @@ class DartEngine final : public Engine {
     check_usable();
     DartCharacter& ch = at(c);
     const CharacterModel& cm = ch.model;
+    for (size_t i = 0; i < ch.body.size(); ++i) ch.last_q[i] = in[i].orientation.normalized();
     const BodyState& r = in[cm.root];
     const Quat qr = r.orientation.normalized();
     Eigen::Isometry3d tr = Eigen::Isometry3d::Identity();
@@ -321,7 +335,8 @@ class DartEngine final : public Engine {
       Eigen::Matrix<double, 3, 2> J = Eigen::Matrix<double, 3, 2>::Zero();
       Quat acc = Quat::Identity();
       for (int k = 0; k < n; ++k) {
-        const double angle = coords[coord[k]];
+        // a hinge angle is read from q_p* q_c, whose sign can add 2 pi: DART's stops need (-pi, pi]
+        const double angle = wrap_angle(coords[coord[k]]);
         dj->setPosition(size_t(k), angle);
         J.col(k) = rotate(acc, axes[k]);
         acc = acc * axis_angle(angle, axes[k]);
@@ -346,7 +361,7 @@ class DartEngine final : public Engine {
       // the body frame is the CM frame: its origin is the CM, its velocity the CM's
       const Eigen::Isometry3d& tf = b->getWorldTransform();
       out[i].position = tf.translation();
-      out[i].orientation = Quat(tf.linear());
+      out[i].orientation = orientation(ch, i);
       out[i].velocity = b->getLinearVelocity();
       out[i].angular_velocity = b->getAngularVelocity();
     }
@@ -380,7 +395,7 @@ class DartEngine final : public Engine {
     }
     for (DartCharacter& ch : chars_) apply_soft_stops(ch, dt);
     // the external forces and torques are cleared after the step (resetCommand)
-    world_->step(true);
+    with_dart_statics(s_, [this] { world_->step(true); });
     read_contacts();
     for (DartCharacter& ch : chars_) check_state(ch);
   }
@@ -420,6 +435,7 @@ class DartEngine final : public Engine {
     ch.skel = dd::Skeleton::create("character" + std::to_string(id));
     ch.skel->setSelfCollisionCheck(false);
     ch.body.assign(cm.bodies.size(), nullptr);
+    ch.last_q.assign(cm.bodies.size(), Quat::Identity());
     ch.joint.assign(cm.joints.size(), nullptr);
     auto props = [&](int i) {
       dd::BodyNode::Properties p;
@@ -498,7 +514,7 @@ class DartEngine final : public Engine {
     for (size_t i = 0; i < cm.bodies.size(); ++i) {
       const Body& bd = cm.bodies[i];
       const double mu = s_.friction >= 0 ? s_.friction : std::min(bd.friction, g.friction);
-      const double e = std::min(bd.restitution, g.restitution);
+      const double e = s_.restitution >= 0 ? s_.restitution : std::min(bd.restitution, g.restitution);
       auto add_shape = [&](dd::ShapePtr shape, const Eigen::Isometry3d& tf) {
         dd::ShapeNode* sn = ch.body[i]->createShapeNodeWith<dd::CollisionAspect, dd::DynamicsAspect>(shape);
         sn->setRelativeTransform(tf);
@@ -509,17 +525,12 @@ class DartEngine final : public Engine {
         Eigen::Isometry3d tf = Eigen::Isometry3d::Identity();
         switch (sh.type) {
           case ShapeType::kCapsule: {
-            // DART's FCL detector has no capsule: the same solid as a cylinder between two spheres
-            const Vec3 d = sh.p2 - sh.p1;
-            const double len = d.norm();
+            // DART's FCL detector has no capsule. Against the ground (a plane: only its top face is ever
+            // reached) a capsule touches at the bottom of one or both of its end spheres, so the two spheres
+            // give its contacts exactly; a cylinder between them would only add duplicate points where it
+            // meets them, which make the contact LCP singular
             add_shape(std::make_shared<dd::SphereShape>(sh.radius), translation(sh.p1));
             add_shape(std::make_shared<dd::SphereShape>(sh.radius), translation(sh.p2));
-            if (len > 0) {
-              // DART's cylinder lies along its z axis
-              tf.linear() = Quat::FromTwoVectors(Vec3::UnitZ(), d).toRotationMatrix();
-              tf.translation() = 0.5 * (sh.p1 + sh.p2);
-              add_shape(std::make_shared<dd::CylinderShape>(sh.radius, len), tf);
-            }
             break;
           }
           case ShapeType::kBox:
@@ -550,7 +561,7 @@ class DartEngine final : public Engine {
       const Joint& jt = ch.model.joints[st.joint];
       dd::BodyNode* bp = ch.body[jt.parent];
       dd::BodyNode* bc = ch.body[jt.child];
-      const Quat qp(bp->getWorldTransform().linear()), qc(bc->getWorldTransform().linear());
+      const Quat qp = orientation(ch, size_t(jt.parent)), qc = orientation(ch, size_t(jt.child));
       Vec3 phi = joint_coordinates(ch.model, st.joint, qp, qc);
       double over = st.violation(phi);
       if (over <= 0) continue;
@@ -590,6 +601,16 @@ class DartEngine final : public Engine {
       bc->addExtTorque(tau, false);
       bp->addExtTorque(-tau, false);
     }
+  }
+
+  /// DART keeps rotation matrices, and the quaternion of one has either sign. ODE integrates its quaternions
+  /// continuously, and the joint angles read from q_p* q_c depend on the sign: each body's quaternion is kept
+  /// in the hemisphere of the one last read or set.
+  static Quat orientation(const DartCharacter& ch, size_t i) {
+    Quat q(ch.body[i]->getWorldTransform().linear());
+    if (q.coeffs().dot(ch.last_q[i].coeffs()) < 0) q.coeffs() = -q.coeffs();
+    ch.last_q[i] = q;
+    return q;
   }
 
   void read_contacts() {
