@@ -8,8 +8,7 @@ from tolerances import tol
 
 DT = 0.0005
 FALL_SECONDS = 2.0    # on the ground by then in every engine
-SETTLE_BY = 5.0       # instant at rest by then (measured: 4.2 s at most)...
-REST_SECONDS = 1.0    # ... and staying there this long
+REST_SECONDS = 1.0    # instant at rest by tol("ragdoll_settle_by") and staying there this long
 REST_KE = 0.5         # J: what a limb swinging freely on an undamped joint keeps (the shoulders have no stops)
 # hinge and universal stops are hard (ERP 0.2, CFM 1e-10); the ball-joint stops are soft (CFM 0.1) as in the
 # original, so a falling body may push them further
@@ -50,7 +49,7 @@ def drops():
     def get(engine, character):
         if (engine, character) not in cache:
             # instant's drop is long enough to come to rest; bipv3's only falls
-            seconds = SETTLE_BY + REST_SECONDS if character == "instant" else FALL_SECONDS
+            seconds = tol("ragdoll_settle_by", engine) + REST_SECONDS if character == "instant" else FALL_SECONDS
             cache[engine, character] = _drop(engine, character, seconds)
         return cache[engine, character]
     return get
@@ -93,7 +92,7 @@ def test_ragdoll_comes_to_rest_on_the_ground_and_stays(drops, engine):
     t = np.array([f["t"] for f in frames])
     moving = np.nonzero(ke >= REST_KE)[0]
     rest_from = t[moving[-1] + 1] if len(moving) else t[0]
-    assert rest_from <= SETTLE_BY, f"still moving at {t[moving[-1]]:.2f} s (kinetic energy {ke[moving[-1]]:.2f} J)"
+    assert rest_from <= tol("ragdoll_settle_by", engine), f"still moving at {t[moving[-1]]:.2f} s (kinetic energy {ke[moving[-1]]:.2f} J)"
     window = t >= rest_from
     drift = np.abs(root[window] - root[window][0]).max()
     assert drift < 0.01, f"the root moved {drift:.4f} m while lying on the ground"

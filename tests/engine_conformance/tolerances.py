@@ -47,6 +47,9 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
     },
     "weight_carried": {
         "default": (0.05, "relative: the ground force averaged over a walk against the weight (measured within 3.1 %)"),
+        "dart": (0.08, "the check samples every fifth step, and DART's hard contacts chatter (the support of one "
+                       "step ranges from 0 to 7 mg during a stance): sampled, 0.933 mg; averaged over every step "
+                       "of the walk, 1.0045 mg (measured)"),
     },
     "friction_bound": {
         "default": (1e-3, "of the weight: the tangential force on a body, per friction direction, beyond mu "
@@ -59,6 +62,12 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
         "dart": (0.2, "DART's copy of ODE's Dantzig solver, as ode, but FCL's box-box test gives a foot one to two "
                       "points where ODE's gives four, so the normal force a friction row was bounded by moves "
                       "further: measured 17 % of the weight per body (0 with lcp_solver='pgs')"),
+    },
+    "ragdoll_settle_by": {
+        "default": (5.0, "s: the dropped instant is at rest by then (measured: 4.2 s at most)"),
+        "dart": (6.0, "s: DART's contacts are hard, with no contact damping, and bounce down to its 0.1 m/s "
+                      "threshold, so the lying ragdoll rocks longer (measured: at rest from 5.5 s; 4.0 s with "
+                      "lcp_solver='pgs')"),
     },
     "sliding_deceleration": {
         "default": (0.02, "relative: a box pushed across the ground accelerates at F / m - mu g "

@@ -13,6 +13,7 @@
 #include <dart/dynamics/BallJoint.hpp>
 #include <dart/dynamics/BodyNode.hpp>
 #include <dart/dynamics/BoxShape.hpp>
+#include <dart/dynamics/DegreeOfFreedom.hpp>
 #include <dart/dynamics/FreeJoint.hpp>
 #include <dart/dynamics/RevoluteJoint.hpp>
 #include <dart/dynamics/ShapeNode.hpp>
@@ -24,6 +25,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <mutex>
 #include <shared_mutex>
 #include <unordered_map>
@@ -135,6 +137,11 @@ void with_dart_statics(const DartSettings& s, F&& fn) {
   }
 }
 
+std::mutex& cerr_mutex() {
+  static std::mutex m;
+  return m;
+}
+
 /// Only pairs of a character shape and the ground collide: no self-collision, no character-character contact.
 class GroundOnlyFilter final : public dl::CollisionFilter {
  public:
@@ -240,8 +247,16 @@ class DartEngine final : public Engine {
     }
     if (s_.collision == "fcl") {
       auto fcl = dl::FCLCollisionDetector::create();
-      fcl->setPrimitiveShapeType(s_.fcl_primitives ? dl::FCLCollisionDetector::PRIMITIVE
-                                                   : dl::FCLCollisionDetector::MESH);
+      if (s_.fcl_primitives) {
+        // DART warns on stderr, for every world, that FCL's primitives were incomplete before FCL 0.4; Debian's
+        // is 0.7: keep that line out of every run's output
+        std::lock_guard<std::mutex> lock(cerr_mutex());
+        std::streambuf* old = std::cerr.rdbuf(nullptr);
+        fcl->setPrimitiveShapeType(dl::FCLCollisionDetector::PRIMITIVE);
+        std::cerr.rdbuf(old);
+      } else {
+        fcl->setPrimitiveShapeType(dl::FCLCollisionDetector::MESH);
+      }
       solver->setCollisionDetector(fcl);
     } else {
       solver->setCollisionDetector(dl::DARTCollisionDetector::create());
@@ -268,7 +283,10 @@ class DartEngine final : public Engine {
     DartCharacter& c = chars_.back();
     for (size_t i = 0; i < c.body.size(); ++i) body_of_[c.body[i]] = {id, int(i)};
     world_->addSkeleton(c.skel);
-    c.contacts.reserve(64);
+    // at most four points per shape pair with the ground
+    size_t shapes = 0;
+    for (const Body& b : model.bodies) shapes += 2 * b.shapes.size();
+    c.contacts.reserve(4 * shapes);
     set_bodies(id, pose.data());
     return id;
   }
@@ -322,8 +340,11 @@ class DartEngine final : public Engine {
         // relative angular velocity in the child frame
         const Quat q_rel = (qp.conjugate() * qc).normalized();
         const Vec3 w_c = rotate_inv(qc, in[jt.child].angular_velocity - in[jt.parent].angular_velocity);
-        dj->setPositions(dd::BallJoint::convertToPositions(q_rel.toRotationMatrix()));
-        dj->setVelocities(w_c);
+        const Eigen::Vector3d rv = dd::BallJoint::convertToPositions(q_rel.toRotationMatrix());
+        for (size_t k = 0; k < 3; ++k) {
+          dj->setPosition(k, rv[k]);
+          dj->setVelocity(k, w_c[k]);
+        }
         continue;
       }
       const Vec3 coords = joint_coordinates(cm, int(j), qp, qc);
@@ -633,9 +654,13 @@ class DartEngine final : public Engine {
   }
 
   void check_state(const DartCharacter& ch) {
-    const Eigen::VectorXd& q = ch.skel->getPositions();
-    const Eigen::VectorXd& v = ch.skel->getVelocities();
-    if (!q.allFinite() || !v.allFinite()) {
+    // dof by dof: Skeleton::getPositions() returns a new vector
+    bool finite = true;
+    for (size_t i = 0, n = ch.skel->getNumDofs(); i < n; ++i) {
+      const dd::DegreeOfFreedom* d = ch.skel->getDof(i);
+      finite = finite && std::isfinite(d->getPosition()) && std::isfinite(d->getVelocity());
+    }
+    if (!finite) {
       unusable_ = "DART state is not finite";
       throw SimulationDiverged(unusable_);
     }
