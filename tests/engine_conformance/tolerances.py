@@ -59,8 +59,8 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                       "the weight per body, 12 % per point)"),
         "bullet": (0.06, "a point whose normal impulse fell back to zero during the PGS sweeps keeps its "
                          "friction impulse (Bullet skips its friction rows then; measured: 4.2 % at most)"),
-        "dart": (0.2, "DART's copy of ODE's Dantzig solver, as ode, but FCL's box-box test gives a foot one to two "
-                      "points where ODE's gives four, so the normal force a friction row was bounded by moves "
+        "dart": (0.2, "DART's copy of ODE's Dantzig solver, as ode, but FCL's box-box test gives fewer points (2.3 "
+                      "a step over a walk, ode 3.3), so the normal force a friction row was bounded by moves "
                       "further: measured 17 % of the weight per body (0 with lcp_solver='pgs')"),
     },
     "ragdoll_settle_by": {

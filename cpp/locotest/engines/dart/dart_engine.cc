@@ -64,7 +64,7 @@ OptionTable<DartSettings> dart_option_table() {
             "FCL's analytic box and sphere pairs (a capsule against the ground is its two end spheres); DART's "
             "own detector ('dart') has the same pairs")
       .flag("fcl_primitives", &S::fcl_primitives, true,
-            "FCL's analytic primitive shapes (box, capsule, sphere), not DART's default mesh approximations")
+            "FCL's analytic boxes and spheres, not the mesh approximations DART uses by default")
       .number("friction", &S::friction, -1, Bounds::closed(-1, 1e6),
               "Coulomb friction of every contact; < 0: min(body, ground), the original's rule")
       .number("restitution", &S::restitution, -1, Bounds::closed(-1, 1),
