@@ -125,3 +125,94 @@ def test_pushes_allocate_nothing(counts):
 def test_step_worlds_allocates_per_call_not_per_step(counts):
     few, many = counts["step_worlds"]
     assert few == many and few < 50
+
+
+# The same counter, each call attributed to the first frame of its stack outside the C and C++ runtimes: the
+# extension (our code: World, controller, adapter) or a library (the engine's). For an engine whose library
+# allocates while stepping, ours must still be zero.
+WHO_SHIM = r"""
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <errno.h>
+#include <execinfo.h>
+#include <stddef.h>
+#include <string.h>
+extern void* __libc_malloc(size_t);
+extern void* __libc_calloc(size_t, size_t);
+extern void* __libc_realloc(void*, size_t);
+extern void* __libc_memalign(size_t, size_t);
+extern void __libc_free(void*);
+static long calls, ours, library, other;
+static __thread int inside;
+static int tracing;
+void trace(int on) { __atomic_store_n(&tracing, on, __ATOMIC_RELAXED); }
+static int skip(const char* f) {
+  return strstr(f, "libc.so") || strstr(f, "libstdc++") || strstr(f, "libwho.so") || strstr(f, "libgcc");
+}
+static void count(void) {
+  __atomic_add_fetch(&calls, 1, __ATOMIC_RELAXED);
+  if (inside || !__atomic_load_n(&tracing, __ATOMIC_RELAXED)) return;
+  inside = 1;
+  void* fr[24];
+  int n = backtrace(fr, 24);
+  int kind = 3;
+  for (int i = 1; i < n; ++i) {
+    Dl_info d;
+    if (!dladdr(fr[i], &d) || !d.dli_fname) continue;
+    if (skip(d.dli_fname)) continue;
+    if (strstr(d.dli_fname, "_core")) kind = 1;
+    else kind = 2;
+    break;
+  }
+  __atomic_add_fetch(kind == 1 ? &ours : kind == 2 ? &library : &other, 1, __ATOMIC_RELAXED);
+  inside = 0;
+}
+void* malloc(size_t s) { count(); return __libc_malloc(s); }
+void* calloc(size_t a, size_t b) { count(); return __libc_calloc(a, b); }
+void* realloc(void* p, size_t s) { count(); return __libc_realloc(p, s); }
+void* memalign(size_t a, size_t s) { count(); return __libc_memalign(a, s); }
+void* aligned_alloc(size_t a, size_t s) { count(); return __libc_memalign(a, s); }
+int posix_memalign(void** out, size_t a, size_t s) { count(); void* p = __libc_memalign(a, s); if (!p) return ENOMEM; *out = p; return 0; }
+void free(void* p) { __libc_free(p); }
+long alloc_ours(void) { return ours; }
+long alloc_library(void) { return library; }
+long alloc_other(void) { return other; }
+"""
+
+WHO_PROBE = textwrap.dedent("""
+    import ctypes, json, sys, locotest
+    lib = ctypes.CDLL(None)
+    f = [getattr(lib, n) for n in ("alloc_ours", "alloc_library", "alloc_other")]
+    for x in f:
+        x.restype = ctypes.c_long
+    out = {}
+    for e in sys.argv[1:]:
+        w = locotest.World(e)
+        w.add_character("bipv3", controller="normal")
+        w.step(1200)  # past the first steps of walking, feet on the ground
+        a = [x() for x in f]
+        lib.trace(1)  # each call traced costs a backtrace
+        w.step(100)
+        lib.trace(0)
+        out[e] = [g() - y for g, y in zip(f, a)]
+    print(json.dumps(out))
+""")
+
+
+def test_an_engine_library_that_allocates_does_so_alone(tmp_path):
+    engines = [e for e in LIBRARY_ALLOCATES if e in __import__("locotest").engines()]
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if not engines or cc is None or not sys.platform.startswith("linux"):
+        pytest.skip("needs an engine whose library allocates, a C compiler and glibc")
+    (tmp_path / "who.c").write_text(WHO_SHIM)
+    subprocess.run([cc, "-O2", "-shared", "-fPIC", str(tmp_path / "who.c"), "-o", str(tmp_path / "libwho.so"), "-ldl"],
+                   check=True)
+    env = dict(os.environ, LD_PRELOAD=str(tmp_path / "libwho.so"))
+    r = subprocess.run([sys.executable, "-c", WHO_PROBE, *engines], env=env, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    counts = json.loads(r.stdout.strip().splitlines()[-1])
+    for e in engines:
+        ours, library, other = counts[e]
+        assert library > 0, f"{e}: the attributing counter saw none of the library's allocations"
+        assert ours == 0 and other == 0, f"{e}: {ours} allocations from our code, {other} unattributed, in 100 steps"
