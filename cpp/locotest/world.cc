@@ -103,7 +103,15 @@ void World::set_controller(int c, const ControllerSpec& spec) {
   check_usable();
   character(c);
   CharacterSlot& s = chars_[c];
-  s.controller = std::make_unique<WalkController>(s.model, spec);
+  std::shared_ptr<const CompiledStyle> style;
+  if (s.model.fingerprint != 0 && spec.fingerprint != 0) {
+    std::shared_ptr<const CompiledStyle>& cached = styles_[{s.model.fingerprint, spec.fingerprint}];
+    if (!cached) cached = CompiledStyle::compile(s.model, spec);
+    style = cached;
+  } else {
+    style = CompiledStyle::compile(s.model, spec);
+  }
+  s.controller = std::make_unique<WalkController>(std::move(style));
   s.controller->reset(s.state.data());
 }
 

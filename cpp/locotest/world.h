@@ -3,9 +3,11 @@
 
 #include <exception>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "locotest/core/character_model.h"
@@ -16,6 +18,7 @@
 namespace locotest {
 
 class WalkController;
+struct CompiledStyle;
 struct ControllerSpec;
 
 /// One recording of a character, sampled at a fixed rate. Frames are appended into buffers reserved
@@ -111,6 +114,8 @@ class World {
   /// `offset` then translates the whole pose (e.g. to place many characters apart).
   int add_character(const CharacterModel& model, const std::optional<Vec3>& position, double heading,
                     bool use_start_state, const Vec3& offset = Vec3::Zero());
+  /// Gives character c a WalkController for this style. The style is compiled once per character model and
+  /// style (by the fingerprints of the texts they were parsed from) and shared by every character using it.
   void set_controller(int c, const ControllerSpec& spec);
   WalkController* controller(int c);
   size_t n_characters() const { return chars_.size(); }
@@ -193,6 +198,7 @@ class World {
   long block_first_ = 0, block_length_ = 0;
   bool block_stop_on_fall_ = false;
   std::vector<CharacterSlot> chars_;
+  std::map<std::pair<uint64_t, uint64_t>, std::shared_ptr<const CompiledStyle>> styles_;  // by model, style fingerprint
   std::vector<Recording> recordings_;
   std::vector<bool> recording_active_;
   double time_ = 0;

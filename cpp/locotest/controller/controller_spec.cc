@@ -122,6 +122,7 @@ ControllerSpec parse_controller(const std::string& json_text, const std::string&
                  "trajectories", "swing_foot_delta"});
   ControllerSpec spec;
   spec.source = source;
+  spec.fingerprint = text_fingerprint(json_text);
 
   const SpecNode format = top["format"];
   if (format.str() != kControllerFormat)

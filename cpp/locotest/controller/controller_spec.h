@@ -3,6 +3,7 @@
 #pragma once
 
 #include <map>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -67,6 +68,8 @@ struct StyleDefaults {
 
 struct ControllerSpec {
   std::string source;  ///< the file it was loaded from (error messages)
+  /// text_fingerprint of the text it was parsed from; 0 when built in code (reset it after editing a parsed one)
+  uint64_t fingerprint = 0;
   std::string name;
   std::string description;
   std::string origin;  ///< where the figures come from (provenance, free text)

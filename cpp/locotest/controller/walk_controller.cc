@@ -42,9 +42,8 @@ constexpr double kPanicSagittalInner = 0.3, kPanicSagittalOuter = 0.4;
 constexpr double kPanicCoronalInner = 0.2, kPanicCoronalOuter = 0.3;
 constexpr double kPanicHeight = 0.05;
 // 12.2: upper-body pose multipliers (sagittal, coronal, twist) for root, pelvis_lowerback, lowerback_torso,
-// torso_head, written into components 2 (x), 1 (z) and 0 (y)
+// torso_head (CompiledStyle::pose_traj), written into components 2 (x), 1 (z) and 0 (y)
 constexpr double kPoseMultipliers[4][3] = {{1.0, 1.0, 0.0}, {1.5, 1.5, 1.5}, {2.5, 2.5, 1.0}, {3.0, 1.0, 3.0}};
-constexpr const char* kPoseJoints[4] = {"root", "pelvis_lowerback", "lowerback_torso", "torso_head"};
 // 12.6: turning
 constexpr double kTurnRate = 2.0;  // rad/s, times the behaviour dt
 constexpr double kTwistRateFactor = 4.0, kTwistClamp = 0.5, kHeadTwistFactor = 3.0;
@@ -109,184 +108,35 @@ void check_finite(double v, const char* what) {
 
 }  // namespace
 
-WalkController::WalkController(const CharacterModel& model, const ControllerSpec& spec) {
-  const std::string where = "controller '" + spec.name + "' (" + spec.source + ") on character '" + model.name + "'";
-  auto fail = [&](const std::string& what) { throw std::invalid_argument(where + ": " + what); };
+WalkController::WalkController(const CharacterModel& model, const ControllerSpec& spec)
+    : WalkController(CompiledStyle::compile(model, spec)) {}
 
-  n_bodies_ = int(model.bodies.size());
-  n_joints_ = int(model.joints.size());
-  root_ = model.root;
-  style_name_ = spec.name;
-  if (root_ < 0 || root_ >= n_bodies_) fail("root body index " + std::to_string(root_) + " out of range");
-
-  // topology: every body but the root is the child of exactly one joint
-  mass_.resize(n_bodies_);
-  for (int b = 0; b < n_bodies_; ++b) {
-    mass_[b] = model.bodies[b].mass;
-    total_mass_ += mass_[b];
-  }
-  std::vector<int> body_parent_joint(size_t(n_bodies_), -1);  // per body: the joint it is the child of
-  parent_.resize(n_joints_);
-  child_.resize(n_joints_);
-  anchor_parent_.resize(n_joints_);
-  anchor_child_.resize(n_joints_);
-  for (int j = 0; j < n_joints_; ++j) {
-    const Joint& jt = model.joints[j];
-    if (jt.parent < 0 || jt.parent >= n_bodies_ || jt.child < 0 || jt.child >= n_bodies_)
-      fail("joint '" + jt.name + "' has a body index out of range");
-    if (jt.child == root_ || body_parent_joint[jt.child] >= 0)
-      fail("body '" + model.bodies[jt.child].name + "' is the child of more than one joint (or the root)");
-    parent_[j] = jt.parent;
-    child_[j] = jt.child;
-    anchor_parent_[j] = jt.anchor_parent;
-    anchor_child_[j] = jt.anchor_child;
-    body_parent_joint[jt.child] = j;
-  }
-  for (int b = 0; b < n_bodies_; ++b)
-    if (b != root_ && body_parent_joint[b] < 0)
-      fail("body '" + model.bodies[b].name + "' is not attached by any joint");
-  // bubbling and gravity compensation walk towards the root through lower joint indices
-  joint_above_.resize(n_joints_);
-  for (int j = 0; j < n_joints_; ++j) {
-    const int up = body_parent_joint[parent_[j]];
-    joint_above_[j] = parent_[j] == root_ ? -1 : up;
-    if (up >= j)
-      fail("joint '" + model.joints[j].name + "' comes before its parent joint; joints must be ordered parent first");
-  }
-
-  auto joint = [&](const std::string& name) {
-    const int j = model.joint_index(name);
-    if (j < 0) fail("the controller needs a joint named '" + name + "'");
-    return j;
-  };
-  const char* side_prefix[2] = {"l", "r"};
-  for (int s = 0; s < 2; ++s) {
-    const std::string p = side_prefix[s];
-    hip_[s] = joint(p + "Hip");
-    knee_[s] = joint(p + "Knee");
-    ankle_[s] = joint(p + "Ankle");
-    thigh_[s] = child_[hip_[s]];
-    shin_[s] = child_[knee_[s]];
-    foot_[s] = child_[ankle_[s]];
-    if (parent_[hip_[s]] != root_) fail("joint '" + p + "Hip' must attach the leg to the root body");
-    if (parent_[knee_[s]] != thigh_[s]) fail("joint '" + p + "Knee' must hang from the child of '" + p + "Hip'");
-    if (parent_[ankle_[s]] != shin_[s]) fail("joint '" + p + "Ankle' must hang from the child of '" + p + "Knee'");
-  }
-  pelvis_lowerback_ = joint("pelvis_lowerback");
-  lowerback_torso_ = joint("lowerback_torso");
-  lower_back_ = child_[pelvis_lowerback_];
-  torso_ = child_[lowerback_torso_];
-  if (parent_[pelvis_lowerback_] != root_) fail("joint 'pelvis_lowerback' must hang from the root body");
-  if (parent_[lowerback_torso_] != lower_back_)
-    fail("joint 'lowerback_torso' must hang from the child of 'pelvis_lowerback'");
-  for (int j = 0; j < n_joints_; ++j)
-    if (parent_[j] == root_) pelvis_joints_.push_back(j);
-  for (int s = 0; s < 2; ++s)
-    chain_mass_[s] = mass_[shin_[s]] + mass_[thigh_[s]] + mass_[root_] + mass_[lower_back_] + mass_[torso_];
-
-  // a foot is the ankle's child or any body below it (the toes), 3.7
-  foot_side_.assign(n_bodies_, -1);
-  for (int b = 0; b < n_bodies_; ++b)
-    for (int walk = b; walk != root_; walk = parent_[body_parent_joint[walk]]) {
-      if (walk == foot_[0]) foot_side_[b] = 0;
-      if (walk == foot_[1]) foot_side_[b] = 1;
-      if (foot_side_[b] >= 0) break;
-    }
-
-  // gains: exactly the character's joints
-  root_gains_ = spec.root_gains;
-  gains_.resize(n_joints_);
-  for (int j = 0; j < n_joints_; ++j) {
-    auto it = spec.joint_gains.find(model.joints[j].name);
-    if (it == spec.joint_gains.end()) fail("no gains for joint '" + model.joints[j].name + "'");
-    gains_[j] = it->second;
-  }
-  for (const auto& kv : spec.joint_gains)
-    if (model.joint_index(kv.first) < 0) fail("gains name joint '" + kv.first + "', which the character does not have");
-
-  // trajectories, resolved for both stances
-  for (const JointTrajectory& t : spec.trajectories) {
-    Trajectory tr;
-    for (int s = 0; s < 2; ++s) {
-      if (t.joint == "root") {
-        tr.joint[s] = -1;
-      } else {
-        const std::string name = resolve_joint_name(t.joint, s);
-        tr.joint[s] = model.joint_index(name);
-        if (tr.joint[s] < 0)
-          fail("trajectory '" + t.joint + "' names joint '" + name + "', which the character does not have");
-      }
-    }
-    tr.frame = t.frame;
-    auto span = [this](const std::vector<Knot>& k) {
-      const KnotSpan out{int(knots_.size()), int(k.size())};
-      knots_.insert(knots_.end(), k.begin(), k.end());
-      return out;
-    };
-    tr.strength = span(t.strength);
-    tr.first = int(components_.size());
-    tr.n = int(t.components.size());
-    for (const TrajectoryComponent& c : t.components) {
-      Component comp;
-      ComponentRotation rot;
-      rot.axis = c.axis;
-      rot.feedback = c.feedback.value_or(LinearFeedback());
-      comp.d_scale = span(c.d_scale);
-      comp.v_scale = span(c.v_scale);
-      comp.base = span(c.base);
-      comp.reverse_on = c.reverse_on;
-      comp.has_feedback = c.feedback.has_value();
-      comp.is_constant = comp.base.n <= 1 && comp.d_scale.empty() && comp.v_scale.empty() && !comp.has_feedback;
-      comp.constant = comp.base.n == 1 ? knots_[size_t(comp.base.first)].value : 0.0;
-      components_.push_back(comp);
-      rotations_.push_back(rot);
-    }
-    offsets_.resize(components_.size(), 0.0);
-    const int k = int(trajectories_.size());
-    if (t.joint == "root") root_traj_ = k;
-    if (t.joint == "STANCE_Knee") stance_knee_traj_ = k;
-    for (int i = 0; i < 4; ++i)
-      if (t.joint == kPoseJoints[i]) pose_traj_[i] = k;
-    trajectories_.push_back(std::move(tr));
-  }
-  delta_sagittal_ = spec.swing_delta_sagittal;
-  delta_coronal_ = spec.swing_delta_coronal;
-  delta_height_ = spec.swing_delta_height;
-  stance_hip_damping_ = spec.stance_hip_damping;
-  stance_hip_max_velocity_ = spec.stance_hip_max_velocity;
-  defaults_ = spec.defaults;
-  file_state_duration_ = spec.state_duration;
-
-  joints_ = JointBatch(gains_, anchor_parent_);
-  q_target_.assign(n_joints_, Quat::Identity());
-  omega_d_.assign(n_joints_, Vec3::Zero());
-  character_frame_.assign(n_joints_, 0);
-  tau_.assign(n_joints_, Vec3::Zero());
-  gravity_.assign(n_joints_, Vec3::Zero());
-  // per stance: the mass each joint's child adds to the sums (none for the stance hip, knee and ankle), and
-  // the mass each joint carries, summed from the leaves up as gravity_compensation sums the moments
-  for (int st = 0; st < 2; ++st) {
-    below_weight_[st].assign(n_joints_, 0.0);
-    below_mass_[st].assign(n_joints_, 0.0);
-    for (int j = 0; j < n_joints_; ++j)
-      if (j != hip_[st] && j != knee_[st] && j != ankle_[st]) below_weight_[st][j] = below_mass_[st][j] = mass_[child_[j]];
-    for (int j = n_joints_ - 1; j >= 0; --j)
-      if (joint_above_[j] >= 0) below_mass_[st][joint_above_[j]] += below_mass_[st][j];
-  }
+WalkController::WalkController(std::shared_ptr<const CompiledStyle> style) : style_(std::move(style)) {
+  if (!style_) throw std::invalid_argument("WalkController: expected a compiled style, got null");
+  const int nj = style_->n_joints;
+  offsets_.assign(style_->components.size(), 0.0);
+  component_memo_.assign(style_->components.size(), ComponentMemo());
+  trajectory_memo_.assign(style_->trajectories.size(), TrajectoryMemo());
+  joints_ = JointBatch(style_->gains, style_->anchor_parent);
+  q_target_.assign(nj, Quat::Identity());
+  omega_d_.assign(nj, Vec3::Zero());
+  character_frame_.assign(nj, 0);
+  tau_.assign(nj, Vec3::Zero());
+  gravity_.assign(nj, Vec3::Zero());
   s_ = initial_state();
 }
 
 WalkControllerState WalkController::initial_state() const {
   WalkControllerState s;
-  s.strength.assign(n_joints_, 1.0);
-  s.applied.assign(n_joints_, Vec3::Zero());
-  s.state_duration = file_state_duration_;
-  s.requests.speed = defaults_.speed;
-  s.requests.sideways_speed = defaults_.sideways_speed;
-  s.requests.cycle_duration = defaults_.cycle_duration;
-  s.requests.step_width = defaults_.step_width;
-  s.requests.heading = defaults_.heading;
-  s.requests.step_height = defaults_.step_height;
+  s.strength.assign(style_->n_joints, 1.0);
+  s.applied.assign(style_->n_joints, Vec3::Zero());
+  s.state_duration = style_->file_state_duration;
+  s.requests.speed = style_->defaults.speed;
+  s.requests.sideways_speed = style_->defaults.sideways_speed;
+  s.requests.cycle_duration = style_->defaults.cycle_duration;
+  s.requests.step_width = style_->defaults.step_width;
+  s.requests.heading = style_->defaults.heading;
+  s.requests.step_height = style_->defaults.step_height;
   return s;
 }
 
@@ -347,11 +197,13 @@ void WalkController::set_duck_foot(double angle) {
   s_.requests.duck_foot = angle;
 }
 
+Vec3 WalkController::leg_plane_normal(double angle) { return rotate(yaw_quat(angle), kDefaultLegPlaneNormal); }
+
 double WalkController::heading_now() const { return heading_angle(s_.heading_frame); }
 
 void WalkController::set_state(const WalkControllerState& s) {
-  if (int(s.strength.size()) != n_joints_ || int(s.applied.size()) != n_joints_)
-    throw std::invalid_argument("WalkController::set_state: expected " + std::to_string(n_joints_) +
+  if (int(s.strength.size()) != style_->n_joints || int(s.applied.size()) != style_->n_joints)
+    throw std::invalid_argument("WalkController::set_state: expected " + std::to_string(style_->n_joints) +
                                 " joints in strength and applied, got " + std::to_string(s.strength.size()) + " and " +
                                 std::to_string(s.applied.size()));
   if (s.stance != 0 && s.stance != 1)
@@ -364,7 +216,7 @@ void WalkController::set_state(const WalkControllerState& s) {
 
 void WalkController::set_trace(WalkControllerTrace* trace) {
   trace_ = trace;
-  if (trace_) trace_->resize(n_joints_);
+  if (trace_) trace_->resize(style_->n_joints);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -372,15 +224,15 @@ void WalkController::set_trace(WalkControllerTrace* trace) {
 
 // 1.4: character frame, whole-body COM, d and v
 void WalkController::refresh(const BodyState* bodies) {
-  s_.heading_frame = heading_of(bodies[root_].orientation);
+  s_.heading_frame = heading_of(bodies[style_->root].orientation);
   Vec3 com = Vec3::Zero(), vel = Vec3::Zero();
-  for (int b = 0; b < n_bodies_; ++b) {
-    com += bodies[b].position * mass_[b];
-    vel += bodies[b].velocity * mass_[b];
+  for (int b = 0; b < style_->n_bodies; ++b) {
+    com += bodies[b].position * style_->mass[b];
+    vel += bodies[b].velocity * style_->mass[b];
   }
-  s_.com = com / total_mass_;
-  s_.com_velocity = vel / total_mass_;
-  s_.d = rotate_inv(s_.heading_frame, s_.com - bodies[foot_[s_.stance]].position);
+  s_.com = com / style_->total_mass;
+  s_.com_velocity = vel / style_->total_mass;
+  s_.d = rotate_inv(s_.heading_frame, s_.com - bodies[style_->foot[s_.stance]].position);
   s_.v = rotate_inv(s_.heading_frame, s_.com_velocity);
 }
 
@@ -390,11 +242,11 @@ void WalkController::read_contacts(const BodyState* bodies, const Contact* conta
   heel_[0] = heel_[1] = toe_[0] = toe_[1] = false;
   for (int i = 0; i < n; ++i) {
     const Contact& c = contacts[i];
-    if (c.body < 0 || c.body >= n_bodies_) continue;
-    const int side = foot_side_[c.body];
+    if (c.body < 0 || c.body >= style_->n_bodies) continue;
+    const int side = style_->foot_side[c.body];
     if (side < 0) continue;
     foot_force_[side] += c.force;
-    const BodyState& foot = bodies[foot_[side]];
+    const BodyState& foot = bodies[style_->foot[side]];
     const double z = rotate_inv(foot.orientation, c.point - foot.position).z();
     if (z < 0) heel_[side] = true;
     if (z > 0) toe_[side] = true;
@@ -403,17 +255,7 @@ void WalkController::read_contacts(const BodyState* bodies, const Contact* conta
   const int st = s_.stance;
   const double fs = foot_force_[st].y(), fw = foot_force_[1 - st].y();
   weight_ratio_ = std::abs(fs + fw) < kWeightRatioEps ? -1.0 : fs / (fs + fw);
-  if (trace_) {
-    WalkControllerTrace& t = *trace_;
-    t.n_contacts = n;
-    t.stance_foot_force = foot_force_[st];
-    t.swing_foot_force = foot_force_[1 - st];
-    t.stance_heel = heel_[st];
-    t.stance_toe = toe_[st];
-    t.swing_heel = heel_[1 - st];
-    t.swing_toe = toe_[1 - st];
-    t.weight_ratio = weight_ratio_;
-  }
+  if (trace_) trace_contacts(n);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -422,8 +264,8 @@ void WalkController::read_contacts(const BodyState* bodies, const Contact* conta
 void WalkController::set_pose_offsets(double lean_sagittal, double lean_coronal, double twist) {
   const double sigma = s_.stance == 0 ? -1.0 : 1.0;
   for (int i = 0; i < 4; ++i) {
-    if (pose_traj_[i] < 0) continue;
-    const Trajectory& tr = trajectories_[pose_traj_[i]];
+    if (style_->pose_traj[i] < 0) continue;
+    const CompiledStyle::Trajectory& tr = style_->trajectories[size_t(style_->pose_traj[i])];
     const double values[3] = {kPoseMultipliers[i][2] * twist * sigma, kPoseMultipliers[i][1] * lean_coronal * sigma,
                               kPoseMultipliers[i][0] * lean_sagittal};
     for (int c = 0; c < 3 && c < tr.n; ++c) offsets_[size_t(tr.first + c)] = values[c];
@@ -458,10 +300,10 @@ double WalkController::coronal_step(double step_x) {
 // 8.5: does the straight swing path cross the stance foot's outward ray?
 bool WalkController::leg_crossing(const BodyState* bodies, const Vec3& step) const {
   const int st = s_.stance;
-  const BodyState& stance_foot = bodies[foot_[st]];
+  const BodyState& stance_foot = bodies[style_->foot[st]];
   const Vec3 final_pos = rotate(s_.heading_frame, step) + s_.com;
   const Vec3 out = rotate(stance_foot.orientation, Vec3(st == 0 ? 1.0 : -1.0, 0.0, 0.0));
-  return segment_distance(flat(bodies[foot_[1 - st]].position), flat(final_pos), flat(stance_foot.position),
+  return segment_distance(flat(bodies[style_->foot[1 - st]].position), flat(final_pos), flat(stance_foot.position),
                           flat(stance_foot.position + kSafetyRayLength * out)) < kCrossingDistance;
 }
 
@@ -469,13 +311,13 @@ bool WalkController::leg_crossing(const BodyState* bodies, const Vec3& step) con
 Vec3 WalkController::swing_estimate(const BodyState* bodies, const Vec3& com, double phase, SwingEstimateTrace* tr) {
   const int st = s_.stance;
   const Vec3& v = s_.v;
-  const double h = std::abs(s_.com.y() - bodies[foot_[st]].position.y());
-  Vec3 step = ip_step(v, h);
-  if (tr) tr->ip_step_raw = step;
-  step.z() -= s_.desired_sagittal_speed / kSpeedStepDivisor;
-  if (tr) tr->after_speed_adjust = step;
-  step.x() = coronal_step(step.x());
-  if (tr) tr->after_coronal_width_adjust = step;
+  const double h = std::abs(s_.com.y() - bodies[style_->foot[st]].position.y());
+  const Vec3 raw = ip_step(v, h);
+  Vec3 speed_adjusted = raw;
+  speed_adjusted.z() -= s_.desired_sagittal_speed / kSpeedStepDivisor;
+  Vec3 width_adjusted = speed_adjusted;
+  width_adjusted.x() = coronal_step(width_adjusted.x());
+  Vec3 step = width_adjusted;
   const double lim = kStepClampFraction * kLegLength;
   step.x() = clampd(step.x(), -lim, lim);
   step.z() = clampd(step.z(), -lim, lim);
@@ -488,7 +330,7 @@ Vec3 WalkController::swing_estimate(const BodyState* bodies, const Vec3& com, do
   Vec3 result, via = Vec3::Zero();
   if (crossing) {
     // via point 5 cm medial of the stance foot; its phase from the distances to both ends (Q7 for C)
-    const BodyState& stance_foot = bodies[foot_[st]];
+    const BodyState& stance_foot = bodies[style_->foot[st]];
     const Vec3 out = unit_or_zero(flat(rotate(stance_foot.orientation, Vec3(st == 0 ? 1.0 : -1.0, 0.0, 0.0))));
     via = rotate_inv(s_.heading_frame, stance_foot.position - kViaMedialOffset * out - s_.com);
     via.y() = 0.0;
@@ -506,19 +348,9 @@ Vec3 WalkController::swing_estimate(const BodyState* bodies, const Vec3& com, do
     result = step * (1 - t) + initial * t;
   }
   result.y() = 0.0;
-  if (tr) {
-    tr->com_used = com;
-    tr->phase_used = phase;
-    tr->ip_height = h;
-    tr->after_clamp = step;
-    tr->initial_offset = initial;
-    tr->blend_t = t;
-    tr->panic_level = panic;
-    tr->crossing_test_done = test;
-    tr->crossing_predicted = crossing;
-    tr->via_point = via;
-    tr->result = result;
-  }
+  if (tr)
+    *tr = SwingEstimateTrace{com,  phase, h,     raw,  speed_adjusted, width_adjusted, step,
+                             initial, t, panic, test, crossing,       via,            result};
   return result;
 }
 
@@ -526,9 +358,9 @@ Vec3 WalkController::swing_estimate(const BodyState* bodies, const Vec3& com, do
 void WalkController::behaviour_step(const BodyState* bodies) {
   const int st = s_.stance, sw = 1 - st;
   const double phase = s_.phase;
-  if (trace_) trace_->swing_start_before = s_.swing_start;
+  const Vec3 swing_start_before = s_.swing_start;
   const bool refresh_start = phase <= kSwingStartRefreshPhase;
-  if (refresh_start) s_.swing_start = joint_position_from_child(bodies, ankle_[sw]);
+  if (refresh_start) s_.swing_start = joint_position_from_child(bodies, style_->ankle[sw]);
 
   const Vec3 now = swing_estimate(bodies, s_.com, phase, trace_ ? &trace_->estimate[0] : nullptr);
   const Vec3 ahead = swing_estimate(bodies, s_.com + kLookAhead * s_.com_velocity, phase + kLookAhead,
@@ -538,8 +370,8 @@ void WalkController::behaviour_step(const BodyState* bodies) {
 
   const WalkRequests& rq = s_.requests;
   set_pose_offsets(rq.lean_sagittal, rq.lean_coronal, rq.twist);
-  if (stance_knee_traj_ >= 0 && trajectories_[stance_knee_traj_].n > 0)
-    offsets_[size_t(trajectories_[stance_knee_traj_].first)] = rq.knee_bend;
+  if (style_->stance_knee_traj >= 0 && style_->trajectories[style_->stance_knee_traj].n > 0)
+    offsets_[size_t(style_->trajectories[style_->stance_knee_traj].first)] = rq.knee_bend;
   s_.leg_plane_angle = st == 0 ? -rq.duck_foot : rq.duck_foot;
   s_.desired_heading = s_.settled_heading;
   s_.desired_sagittal_speed = rq.speed;
@@ -548,35 +380,14 @@ void WalkController::behaviour_step(const BodyState* bodies) {
   panic_height_ = kPanicHeight * (4 * phase - 4 * phase * phase) * panic_level();
   if (s_.turning) turn_step();
 
-  if (trace_) {
-    WalkControllerTrace& t = *trace_;
-    t.swing_start = s_.swing_start;
-    t.swing_start_refreshed = refresh_start;
-    for (int i = 0; i < 2; ++i) {
-      t.swing_sagittal[i] = s_.swing_sagittal[i];
-      t.swing_coronal[i] = s_.swing_coronal[i];
-    }
-    for (int i = 0; i < 3; ++i) t.swing_height[i] = s_.swing_height[i];
-    t.coronal_com_offset = s_.coronal_com_offset;
-    t.panic_height = panic_height_;
-    t.unplanned_height = 0.0;
-    t.leg_plane_normal = rotate(yaw_quat(s_.leg_plane_angle), kDefaultLegPlaneNormal);
-    t.desired_heading = s_.desired_heading;
-    t.desired_sagittal_speed = s_.desired_sagittal_speed;
-    t.desired_coronal_speed = s_.desired_coronal_speed;
-    t.requested_step_width = rq.step_width;
-    t.requested_step_duration = rq.cycle_duration;
-    t.stance_hip_damping = stance_hip_damping_;
-    t.stance_hip_max_velocity = stance_hip_max_velocity_;
-    t.total_mass = total_mass_;
-  }
+  if (trace_) trace_plan(swing_start_before, refresh_start);
 }
 
 // 12.3: at every stance change (and once at start-up)
 void WalkController::transition_plan(const BodyState* bodies) {
   const int sw = 1 - s_.stance;
   s_.state_duration = s_.requests.cycle_duration;
-  s_.swing_start = bodies[foot_[sw]].position;
+  s_.swing_start = bodies[style_->foot[sw]].position;
   const double mid = kAnkleBaseHeight + kSwingMidAboveBase + s_.requests.step_height;
   s_.swing_height = {Knot{0.0, kAnkleBaseHeight}, Knot{0.5, mid}, Knot{1.0, kSwingEndHeight}};
   s_.swing_sagittal = {Knot{0.0, 0.0}, Knot{1.0, 0.0}};
@@ -677,7 +488,7 @@ void WalkController::evaluate_targets() {
   const double phase = std::min(s_.phase, 1.0);
   const Vec3& d = s_.d;
   const Vec3& v = s_.v;
-  for (int j = 0; j < n_joints_; ++j) {
+  for (int j = 0; j < style_->n_joints; ++j) {
     q_target_[j] = Quat::Identity();
     omega_d_[j] = Vec3::Zero();
     character_frame_[j] = 0;
@@ -685,19 +496,23 @@ void WalkController::evaluate_targets() {
   root_target_ = Quat::Identity();
   root_strength_ = 1.0;
   bool swing_hip_has_trajectory = false;
-  const int swing_hip = hip_[1 - st];
-  const Knot* knots = knots_.data();
+  const int swing_hip = style_->hip[1 - st];
+  const Knot* knots = style_->knots.data();
   const ReverseOn reversed_by = st == 0 ? ReverseOn::kLeft : ReverseOn::kRight;
-  for (Trajectory& tr : trajectories_) {
+  const int n_trajectories = int(style_->trajectories.size());
+  for (int k = 0; k < n_trajectories; ++k) {
+    const CompiledStyle::Trajectory& tr = style_->trajectories[size_t(k)];
+    TrajectoryMemo& memo = trajectory_memo_[size_t(k)];
     // the target is a pure function of the components' angles: when none changed since the last step,
     // the last product is the answer, bit for bit
-    bool same = tr.has_last_target;
-    Component* comps = components_.data() + tr.first;
-    ComponentRotation* rots = rotations_.data() + tr.first;
+    bool same = memo.has_last_target;
+    const CompiledStyle::Component* comps = style_->components.data() + tr.first;
+    const CompiledStyle::ComponentRotation* rots = style_->rotations.data() + tr.first;
+    ComponentMemo* last = component_memo_.data() + tr.first;
     const double* offsets = offsets_.data() + tr.first;
     const int n = tr.n;
     for (int i = 0; i < n; ++i) {
-      Component& comp = comps[i];
+      const CompiledStyle::Component& comp = comps[i];
       double theta = offsets[i];
       if (comp.is_constant) {
         if (!comp.base.empty()) theta += comp.constant;  // the one knot's value, times a scale of 1
@@ -715,20 +530,20 @@ void WalkController::evaluate_targets() {
       }
       uint64_t bits;
       std::memcpy(&bits, &theta, sizeof bits);
-      if (!comp.has_last || bits != comp.last_theta_bits) {
-        comp.has_last = true;
-        comp.last_theta_bits = bits;
-        rots[i].last_rotation = axis_angle(theta, rots[i].axis);
+      if (!last[i].has_last || bits != last[i].last_theta_bits) {
+        last[i].has_last = true;
+        last[i].last_theta_bits = bits;
+        last[i].last_rotation = axis_angle(theta, rots[i].axis);
         same = false;
       }
     }
     if (!same) {
-      Quat q = n > 0 ? rots[0].last_rotation : Quat::Identity();
-      for (int i = 1; i < n; ++i) q = rots[i].last_rotation * q;
-      tr.last_target = q;
-      tr.has_last_target = true;
+      Quat q = n > 0 ? last[0].last_rotation : Quat::Identity();
+      for (int i = 1; i < n; ++i) q = last[i].last_rotation * q;
+      memo.last_target = q;
+      memo.has_last_target = true;
     }
-    const Quat& q = tr.last_target;
+    const Quat& q = memo.last_target;
     const double strength = tr.strength.empty() ? 1.0 : catmull_rom(knots + tr.strength.first, tr.strength.n, phase);
     const int j = tr.joint[st];
     if (j < 0) {
@@ -741,25 +556,7 @@ void WalkController::evaluate_targets() {
       if (j == swing_hip) swing_hip_has_trajectory = true;
     }
   }
-  if (trace_) {
-    WalkControllerTrace& t = *trace_;
-    t.heading_frame = s_.heading_frame;
-    t.heading_angle = heading_angle(s_.heading_frame);
-    t.com = s_.com;
-    t.com_velocity = s_.com_velocity;
-    t.d = d;
-    t.v = v;
-    t.phase_used = phase;
-    t.root_target = root_target_;
-    t.root_strength = root_strength_;
-    for (int j = 0; j < n_joints_; ++j) {
-      t.target_before_ik[j] = q_target_[j];
-      t.character_frame_before_ik[j] = character_frame_[j];
-      t.strength[j] = s_.strength[j];
-    }
-    // the original marks the swing hip as character-frame before its IK resets it (6.4)
-    if (swing_hip_has_trajectory) t.character_frame_before_ik[hip_[1 - st]] = 1;
-  }
+  if (trace_) trace_targets(phase, swing_hip_has_trajectory);
 }
 
 // 8.6: swing-ankle target at phase t for a COM position
@@ -770,27 +567,25 @@ Vec3 WalkController::swing_target(double t, const Vec3& com) const {
   p.y() = catmull_rom(s_.swing_height.data(), 3, t) + panic_height_;
   // Q6: the style deltas are world-axis offsets; the coronal one mirrors with the stance
   const double sigma = s_.stance == 0 ? 1.0 : -1.0;
-  p += Vec3(sigma * catmull_rom(delta_coronal_, t), catmull_rom(delta_height_, t), catmull_rom(delta_sagittal_, t));
+  p += Vec3(sigma * catmull_rom(style_->delta_coronal, t), catmull_rom(style_->delta_height, t), catmull_rom(style_->delta_sagittal, t));
   return p;
 }
 
 void WalkController::swing_leg_ik(const BodyState* bodies) {
   const int sw = 1 - s_.stance;
-  const int hip = hip_[sw], knee = knee_[sw], ankle = ankle_[sw];
+  const int hip = style_->hip[sw], knee = style_->knee[sw], ankle = style_->ankle[sw];
   const double phase = std::min(s_.phase, 1.0);
   const Vec3 now = swing_target(phase, s_.com);
   const Vec3 future = swing_target(std::min(phase + kLookAhead, 1.0), s_.com + kLookAhead * s_.com_velocity);
 
-  const BodyState& pelvis = bodies[root_];
-  const Vec3& hip_anchor = anchor_parent_[hip];
+  const BodyState& pelvis = bodies[style_->root];
+  const Vec3& hip_anchor = style_->anchor_parent[hip];
   const Vec3 p = rotate_inv(pelvis.orientation, now - pelvis.position);
   const Vec3 u_hip = pelvis.velocity + pelvis.angular_velocity.cross(rotate(pelvis.orientation, hip_anchor));
   const Vec3 p_future = rotate_inv(pelvis.orientation, future - kLookAhead * u_hip - pelvis.position);
-  const Vec3& normal = leg_plane_normal_.get(s_.leg_plane_angle, [](double a) {
-    return rotate(yaw_quat(a), kDefaultLegPlaneNormal);
-  });
-  const Vec3 thigh = anchor_parent_[knee] - anchor_child_[hip];
-  const Vec3 shin = anchor_parent_[ankle] - anchor_child_[knee];
+  const Vec3& normal = leg_plane_normal_.get(s_.leg_plane_angle, leg_plane_normal);
+  const Vec3 thigh = style_->anchor_parent[knee] - style_->anchor_child[hip];
+  const Vec3 shin = style_->anchor_parent[ankle] - style_->anchor_child[knee];
 
   const Vec3 targets[2] = {p, p_future};
   Quat q_hips[2], q_knees[2];
@@ -807,34 +602,13 @@ void WalkController::swing_leg_ik(const BodyState* bodies) {
   omega_d_[knee] = omega_knee;
   character_frame_[hip] = character_frame_[knee] = 0;
 
-  if (trace_) {
-    WalkControllerTrace& t = *trace_;
-    t.swing_hip = hip;
-    t.swing_knee = knee;
-    t.target_now_world = now;
-    t.target_future_world = future;
-    const double sigma = s_.stance == 0 ? 1.0 : -1.0;
-    t.style_delta = Vec3(sigma * catmull_rom(delta_coronal_, phase), catmull_rom(delta_height_, phase),
-                         catmull_rom(delta_sagittal_, phase));
-    t.height_curve_value = catmull_rom(s_.swing_height.data(), 3, phase);
-    t.target_in_pelvis = p;
-    t.future_target_in_pelvis = p_future;
-    t.hip_point_velocity = u_hip;
-    t.hip_anchor = hip_anchor;
-    t.thigh_vector = thigh;
-    t.shin_vector = shin;
-    t.plane_normal = normal;
-    t.q_hip = q_hip;
-    t.q_knee = q_knee;
-    t.omega_hip = omega_hip;
-    t.omega_knee = omega_knee;
-  }
+  if (trace_) trace_swing_leg_ik(phase, now, future, p, p_future, u_hip, normal);
 }
 
 // 9.4: what of the virtual-force torque the stance ankle may take
 Vec3 WalkController::ankle_filter(const BodyState* bodies, const Vec3& tau) const {
   const int st = s_.stance;
-  const BodyState& foot = bodies[foot_[st]];
+  const BodyState& foot = bodies[style_->foot[st]];
   Vec3 t = rotate_inv(foot.orientation, tau);
   const Vec3 w = rotate_inv(foot.orientation, foot.angular_velocity);
   if (!toe_[st] || s_.phase < kAnklePhaseMin || s_.phase > kAnklePhaseMax) t.x() = 0.0;
@@ -853,25 +627,25 @@ void WalkController::virtual_force(const BodyState* bodies) {
   const double ax = kVfCoronalPositionGain * (-d.x() + s_.coronal_com_offset) +
                     kVfCoronalVelocityGain * (s_.desired_coronal_speed - v.x());
   const double az = kVfSagittalVelocityGain * (s_.desired_sagittal_speed - v.z());
-  Vec3 f_char(total_mass_ * ax, 0.0, total_mass_ * az);
+  Vec3 f_char(style_->total_mass * ax, 0.0, style_->total_mass * az);
   f_char.x() = clampd(f_char.x(), -kVfClampX, kVfClampX);
   f_char.z() = clampd(f_char.z(), -kVfClampZ, kVfClampZ);
   const Vec3 f = rotate(s_.heading_frame, f_char);
 
-  const int shin = shin_[st], thigh = thigh_[st];
-  const Vec3 a = joint_position_from_child(bodies, ankle_[st]);
-  const Vec3 k = joint_position_from_child(bodies, knee_[st]);
-  const Vec3 p = joint_position_from_child(bodies, hip_[st]);
-  const Vec3 l = joint_position_from_child(bodies, pelvis_lowerback_);
-  const Vec3 t = joint_position_from_child(bodies, lowerback_torso_);
-  const double mb = chain_mass_[st];
-  auto moment = [&](int b, const Vec3& origin) -> Vec3 { return mass_[b] * (bodies[b].position - origin); };
+  const int shin = style_->shin[st], thigh = style_->thigh[st];
+  const Vec3 a = joint_position_from_child(bodies, style_->ankle[st]);
+  const Vec3 k = joint_position_from_child(bodies, style_->knee[st]);
+  const Vec3 p = joint_position_from_child(bodies, style_->hip[st]);
+  const Vec3 l = joint_position_from_child(bodies, style_->pelvis_lowerback);
+  const Vec3 t = joint_position_from_child(bodies, style_->lowerback_torso);
+  const double mb = style_->chain_mass[st];
+  auto moment = [&](int b, const Vec3& origin) -> Vec3 { return style_->mass[b] * (bodies[b].position - origin); };
   const Vec3 f1 =
-      (moment(shin, a) + moment(thigh, a) + moment(root_, a) + moment(lower_back_, a) + moment(torso_, a)) / mb;
-  const Vec3 f2 = (moment(thigh, k) + moment(root_, k) + moment(lower_back_, k) + moment(torso_, k)) / mb;
-  const Vec3 f3 = (moment(root_, p) + moment(lower_back_, p) + moment(torso_, p)) / mb;
-  const Vec3 f4 = (moment(lower_back_, l) + moment(torso_, l)) / mb;
-  const Vec3 f5 = moment(torso_, t) / mb;
+      (moment(shin, a) + moment(thigh, a) + moment(style_->root, a) + moment(style_->lower_back, a) + moment(style_->torso, a)) / mb;
+  const Vec3 f2 = (moment(thigh, k) + moment(style_->root, k) + moment(style_->lower_back, k) + moment(style_->torso, k)) / mb;
+  const Vec3 f3 = (moment(style_->root, p) + moment(style_->lower_back, p) + moment(style_->torso, p)) / mb;
+  const Vec3 f4 = (moment(style_->lower_back, l) + moment(style_->torso, l)) / mb;
+  const Vec3 f5 = moment(style_->torso, t) / mb;
 
   const Vec3 ankle_raw = f1.cross(f);
   const Vec3 ankle = ankle_filter(bodies, ankle_raw);
@@ -879,45 +653,30 @@ void WalkController::virtual_force(const BodyState* bodies) {
   const Vec3 hip = f3.cross(f);
   const Vec3 back = -kVfPelvisLowerbackFactor * f4.cross(f);
   const Vec3 chest = -kVfLowerbackTorsoFactor * f5.cross(f);
-  tau_[ankle_[st]] += ankle;
-  tau_[knee_[st]] += knee;
-  tau_[hip_[st]] += hip;
-  tau_[pelvis_lowerback_] += back;
-  tau_[lowerback_torso_] += chest;
+  const Vec3 added[5] = {ankle, knee, hip, back, chest};
+  const int joints[5] = {style_->ankle[st], style_->knee[st], style_->hip[st], style_->pelvis_lowerback,
+                         style_->lowerback_torso};
+  for (int i = 0; i < 5; ++i) tau_[joints[i]] += added[i];
   root_feedforward_ = -hip;
 
-  if (trace_) {
-    WalkControllerTrace& tr = *trace_;
-    tr.virtual_force_world = f;
-    tr.virtual_force_character = f_char;
-    tr.chain_mass = mb;
-    tr.stance_ankle_position = a;
-    tr.f1 = f1;
-    tr.ankle_torque_unfiltered = ankle_raw;
-    tr.ankle_torque_filtered = ankle;
-    tr.virtual_force_added[ankle_[st]] += ankle;
-    tr.virtual_force_added[knee_[st]] += knee;
-    tr.virtual_force_added[hip_[st]] += hip;
-    tr.virtual_force_added[pelvis_lowerback_] += back;
-    tr.virtual_force_added[lowerback_torso_] += chest;
-  }
+  if (trace_) trace_virtual_force(f, f_char, a, f1, ankle_raw, joints, added);
 }
 
 // 10: root torque redistributed onto the hips, stance-hip damping, hip clamps
 void WalkController::root_control(const BodyState* bodies) {
   const int st = s_.stance;
-  const int stance_hip = hip_[st], swing_hip = hip_[1 - st];
-  const BodyState& pelvis = bodies[root_];
+  const int stance_hip = style_->hip[st], swing_hip = style_->hip[1 - st];
+  const BodyState& pelvis = bodies[style_->root];
   const Quat target = desired_heading_q_.get(s_.desired_heading, yaw_quat) * root_target_;
   const Vec3 root_pd =
       rotate(pelvis.orientation, pd_torque_child(pelvis.orientation, target,
                                                  rotate_inv(pelvis.orientation, pelvis.angular_velocity),
-                                                 Vec3::Zero(), root_gains_, 1.0));
+                                                 Vec3::Zero(), style_->root_gains, 1.0));
   const Vec3 root = root_pd + root_feedforward_;
   double strength = clampd(root_strength_, 0.0, 1.0);
   if (weight_ratio_ < 0) strength = 0.0;
   Vec3 attached = Vec3::Zero();
-  for (int j : pelvis_joints_) attached += tau_[j];
+  for (int j : style_->pelvis_joints) attached += tau_[j];
   const Vec3 makeup = -attached - root;
   const double r = weight_ratio_;
   tau_[stance_hip] += r * strength * makeup;
@@ -925,44 +684,28 @@ void WalkController::root_control(const BodyState* bodies) {
   const Vec3 stance_before_damping = tau_[stance_hip];
 
   // Q9: the damping grows with the square of the relative velocity
-  Vec3 w = pelvis.angular_velocity - bodies[thigh_[st]].angular_velocity;
+  Vec3 w = pelvis.angular_velocity - bodies[style_->thigh[st]].angular_velocity;
   const double lambda = w.norm();
-  if (lambda > stance_hip_max_velocity_) w *= stance_hip_max_velocity_ / lambda;
-  const Vec3 damping = -stance_hip_damping_ * lambda * w;
+  if (lambda > style_->stance_hip_max_velocity) w *= style_->stance_hip_max_velocity / lambda;
+  const Vec3 damping = -style_->stance_hip_damping * lambda * w;
   tau_[stance_hip] += damping;
 
   Vec3 in_thigh[2];
   const int hips[2] = {stance_hip, swing_hip};
   for (int i = 0; i < 2; ++i) {
     const int j = hips[i];
-    const Quat& q = bodies[child_[j]].orientation;
+    const Quat& q = bodies[style_->child[j]].orientation;
     Vec3 tc = rotate_inv(q, tau_[j]);
     in_thigh[i] = tc;
     for (int a = 0; a < 3; ++a) {
-      const double lim = gains_[j].scale[a] * gains_[j].torque_limit;
+      const double lim = style_->gains[j].scale[a] * style_->gains[j].torque_limit;
       tc[a] = clampd(tc[a], -lim, lim);
     }
     tau_[j] = rotate(q, tc);
   }
 
-  if (trace_) {
-    WalkControllerTrace& t = *trace_;
-    t.stance_hip = stance_hip;
-    t.swing_hip_joint = swing_hip;
-    t.root_strength_used = strength;
-    t.root_target_world = target;
-    t.root_pd_torque = root_pd;
-    t.root_torque = root;
-    t.makeup_torque = makeup;
-    t.stance_hip_before_damping = stance_before_damping;
-    t.swing_hip_before_clamp = rotate(bodies[child_[swing_hip]].orientation, in_thigh[1]);
-    t.stance_hip_damping_term = damping;
-    t.stance_hip_before_clamp = rotate(bodies[child_[stance_hip]].orientation, in_thigh[0]);
-    t.stance_hip_before_clamp_thigh = in_thigh[0];
-    t.swing_hip_before_clamp_thigh = in_thigh[1];
-    t.stance_hip_after_clamp = tau_[stance_hip];
-    t.swing_hip_after_clamp = tau_[swing_hip];
-  }
+  if (trace_)
+    trace_root_control(bodies, strength, target, root_pd, root, makeup, stance_before_damping, damping, in_thigh);
 }
 
 // 7: PD torque of every joint, world frame. The law runs in the child frame (CONTROLLER.md 7.2 clamps there):
@@ -970,11 +713,11 @@ void WalkController::root_control(const BodyState* bodies) {
 // together (JointBatch): gather, one pass over all joints, scatter
 void WalkController::pd_torques(const BodyState* bodies) {
   const int st = s_.stance;
-  const int swing_hip = hip_[1 - st], swing_knee = knee_[1 - st];
+  const int swing_hip = style_->hip[1 - st], swing_knee = style_->knee[1 - st];
   const Quat& h = s_.heading_frame;
-  for (int j = 0; j < n_joints_; ++j) {
-    const BodyState& p = bodies[parent_[j]];
-    const BodyState& c = bodies[child_[j]];
+  for (int j = 0; j < style_->n_joints; ++j) {
+    const BodyState& p = bodies[style_->parent[j]];
+    const BodyState& c = bodies[style_->child[j]];
     if (character_frame_[j])
       joints_.set_pd_inputs(j, p.orientation, c.orientation, p.orientation.conjugate() * h * q_target_[j],
                             c.angular_velocity, Vec3::Zero(), s_.strength[j]);
@@ -985,42 +728,23 @@ void WalkController::pd_torques(const BodyState* bodies) {
   // the swing hip and knee are the only joints with a desired velocity (parent frame, from the IK)
   for (int j : {swing_hip, swing_knee}) {
     if (character_frame_[j]) continue;
-    const Quat q_r = bodies[parent_[j]].orientation.conjugate() * bodies[child_[j]].orientation;
+    const Quat q_r = bodies[style_->parent[j]].orientation.conjugate() * bodies[style_->child[j]].orientation;
     joints_.set_desired_velocity(j, rotate_inv(q_r, omega_d_[j]));
   }
   joints_.pd();
-  for (int j = 0; j < n_joints_; ++j) tau_[j] = joints_.pd_torque(j);
-  if (trace_) {
-    for (int j = 0; j < n_joints_; ++j) {
-      const BodyState& p = bodies[parent_[j]];
-      const BodyState& c = bodies[child_[j]];
-      PdTrace& t = trace_->pd[j];
-      t.character_frame = character_frame_[j];
-      t.q_r = joints_.q_r(j);
-      t.q_d = joints_.q_d(j);
-      t.omega_r = character_frame_[j] ? rotate_inv(p.orientation, c.angular_velocity)
-                                      : rotate_inv(p.orientation, c.angular_velocity - p.angular_velocity);
-      t.omega_d = character_frame_[j] ? Vec3::Zero() : omega_d_[j];
-      t.q_err = joints_.q_err(j);
-      t.kp = gains_[j].kp;
-      t.kd = gains_[j].kd;
-      t.torque_limit = gains_[j].torque_limit;
-      t.scale = gains_[j].scale;
-      t.strength = s_.strength[j];
-      trace_->pd_torque[j] = tau_[j];
-    }
-  }
+  for (int j = 0; j < style_->n_joints; ++j) tau_[j] = joints_.pd_torque(j);
+  if (trace_) trace_pd(bodies);
 }
 
 // 9.1: bubbling, except through the stance hip and stance knee
 void WalkController::bubble_torques() {
   const int st = s_.stance;
-  const int stance_hip = hip_[st], stance_knee = knee_[st];
-  for (int j = n_joints_ - 1; j >= 0; --j) {
-    if (j == stance_hip || j == stance_knee || joint_above_[j] < 0) continue;
-    tau_[joint_above_[j]] += tau_[j];
+  const int stance_hip = style_->hip[st], stance_knee = style_->knee[st];
+  for (int j = style_->n_joints - 1; j >= 0; --j) {
+    if (j == stance_hip || j == stance_knee || style_->joint_above[j] < 0) continue;
+    tau_[style_->joint_above[j]] += tau_[j];
   }
-  if (trace_) trace_->after_bubbling = tau_;
+  if (trace_) trace_torques(TorqueStage::kBubbled);
 }
 
 // 9.2: gravity compensation of every body below a non-stance-leg joint (Q10: the stance toes count). A joint
@@ -1028,18 +752,18 @@ void WalkController::bubble_torques() {
 // gather from the leaves up (joints are ordered parents first), then one cross product per joint
 void WalkController::gravity_compensation(const BodyState* bodies) {
   const int st = s_.stance;
-  const double* weight = below_weight_[st].data();
-  const double* mass = below_mass_[st].data();
+  const double* weight = style_->below_weight[st].data();
+  const double* mass = style_->below_mass[st].data();
   // the sums of m_b p_b, x and z only (the torque does not depend on y), straight into the batch, whose
   // parent orientations are there since pd_torques
-  for (int j = 0; j < n_joints_; ++j) {
-    const Vec3& p = bodies[child_[j]].position;
+  for (int j = 0; j < style_->n_joints; ++j) {
+    const Vec3& p = bodies[style_->child[j]].position;
     const bool carried = weight[j] != 0.0;
-    joints_.set_gravity_inputs(j, bodies[parent_[j]].position, carried ? weight[j] * p.x() : 0.0,
+    joints_.set_gravity_inputs(j, bodies[style_->parent[j]].position, carried ? weight[j] * p.x() : 0.0,
                                carried ? weight[j] * p.z() : 0.0, mass[j]);
   }
-  for (int j = n_joints_ - 1; j >= 0; --j) {
-    const int k = joint_above_[j];
+  for (int j = style_->n_joints - 1; j >= 0; --j) {
+    const int k = style_->joint_above[j];
     if (k < 0) continue;
     JointPair& below = joints_.pair(j);
     JointPair& above = joints_.pair(k);
@@ -1047,26 +771,23 @@ void WalkController::gravity_compensation(const BodyState* bodies) {
     above.mz[k & 1] += below.mz[j & 1];
   }
   joints_.gravity();
-  for (int j = 0; j < n_joints_; ++j) {
+  for (int j = 0; j < style_->n_joints; ++j) {
     const Vec3 g = joints_.gravity_torque(j);
     gravity_[j] = g;
     tau_[j] += g;
   }
-  if (trace_) {
-    trace_->gravity_terms = gravity_;
-    trace_->after_gravity = tau_;
-  }
+  if (trace_) trace_torques(TorqueStage::kGravity);
 }
 
 // 11: rate limit against the torques applied last step
 void WalkController::rate_limit(Vec3* torques_out) {
   if (s_.has_applied)
-    rate_limit_toward(s_.applied.data()->data(), tau_.data()->data(), 3 * n_joints_, kRateLimit);
+    rate_limit_toward(s_.applied.data()->data(), tau_.data()->data(), 3 * style_->n_joints, kRateLimit);
   else
     std::copy(tau_.begin(), tau_.end(), s_.applied.begin());
   std::copy(s_.applied.begin(), s_.applied.end(), torques_out);
   s_.has_applied = true;
-  if (trace_) trace_->applied = s_.applied;
+  if (trace_) trace_torques(TorqueStage::kApplied);
 }
 
 void WalkController::compute(const BodyState* bodies, const Contact* contacts, int n_contacts, Vec3* torques_out,
@@ -1079,25 +800,15 @@ void WalkController::compute(const BodyState* bodies, const Contact* contacts, i
   pd_torques(bodies);
   bubble_torques();
   gravity_compensation(bodies);
-  if (trace_) {
-    for (int j = 0; j < n_joints_; ++j) trace_->virtual_force_added[j] = Vec3::Zero();
-    trace_->virtual_force_applied = has_contacts_;
-  }
+  if (trace_) trace_torques(TorqueStage::kBeforeVirtualForce);
 
   // 9.3 (Q14: any contact of the previous step switches it on)
   root_feedforward_ = Vec3::Zero();
   if (has_contacts_) virtual_force(bodies);
-  if (trace_) {
-    trace_->after_virtual_force = tau_;
-    trace_->root_feedforward = root_feedforward_;
-  }
+  if (trace_) trace_torques(TorqueStage::kAfterVirtualForce);
 
   root_control(bodies);
-  if (trace_) {
-    trace_->final_torque = tau_;
-    trace_->previous_applied = s_.applied;
-    trace_->has_previous_applied = s_.has_applied;
-  }
+  if (trace_) trace_torques(TorqueStage::kFinal);
 
   rate_limit(torques_out);
 }
@@ -1110,7 +821,7 @@ void WalkController::post_step(const BodyState* bodies, const Contact* contacts,
   double swing_force = 0.0;
   for (int i = 0; i < n_contacts; ++i) {
     const int b = contacts[i].body;
-    if (b >= 0 && b < n_bodies_ && foot_side_[b] == sw) swing_force += contacts[i].force.y();
+    if (b >= 0 && b < style_->n_bodies && style_->foot_side[b] == sw) swing_force += contacts[i].force.y();
   }
   const bool transition =
       (s_.phase > kMinTransitionPhase && std::abs(swing_force) > kMinSwingFootForce) || s_.phase >= 1.0;

@@ -10,9 +10,11 @@
 #include <array>
 #include <cstdint>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "locotest/controller/compiled_style.h"
 #include "locotest/controller/control_math.h"
 #include "locotest/controller/controller_spec.h"
 #include "locotest/controller/controller_trace.h"
@@ -81,6 +83,9 @@ class WalkController {
   /// @throws std::invalid_argument when a joint of the style is missing in the character, a joint of the
   ///         character has no gains in the style, or a joint or body the controller needs is missing
   WalkController(const CharacterModel& model, const ControllerSpec& spec);
+  /// Binds a style compiled once (CompiledStyle::compile) and shared with other characters of the same model.
+  /// @throws std::invalid_argument if style is null
+  explicit WalkController(std::shared_ptr<const CompiledStyle> style);
 
   /// Start-up (CONTROLLER.md 14 steps 5-6): left stance, phase 0, the style's default requests, one
   /// transition plan. @param bodies n_bodies() states in the character's body order
@@ -131,10 +136,11 @@ class WalkController {
   const Vec3& d() const { return s_.d; }
   const Vec3& v() const { return s_.v; }
 
-  int n_bodies() const { return n_bodies_; }
-  int n_joints() const { return n_joints_; }
-  const std::string& style_name() const { return style_name_; }
-  double total_mass() const { return total_mass_; }
+  int n_bodies() const { return style_->n_bodies; }
+  int n_joints() const { return style_->n_joints; }
+  const std::string& style_name() const { return style_->style_name; }
+  double total_mass() const { return style_->total_mass; }
+  const std::shared_ptr<const CompiledStyle>& style() const { return style_; }
 
   WalkControllerState state() const { return s_; }
   /// @throws std::invalid_argument if the per-joint vectors do not have n_joints() entries
@@ -144,28 +150,17 @@ class WalkController {
   void set_trace(WalkControllerTrace* trace);
 
  private:
-  // The style's curves, laid out flat for the step loop: every knot in one array, every component in
-  // another, in trajectory order, so that evaluating the targets reads memory front to back.
-  struct KnotSpan {
-    int first = 0, n = 0;  // knots_[first, first + n)
-    bool empty() const { return n == 0; }
-  };
-  // A component is split in two: what every step reads (48 bytes, so that the step loop reads few cache
-  // lines) and what it reads only when the angle changed or has feedback (ComponentRotation, same index).
-  struct Component {
-    KnotSpan base, d_scale, v_scale;
-    double constant = 0.0;  // with is_constant: the angle is the offset plus this
-    // the last angle's bits: most curves are a single knot, so the angle repeats step after step
+  // the last angle of one trajectory component, and the rotation by it: most curves are a single knot, so the
+  // angle repeats step after step
+  struct ComponentMemo {
     uint64_t last_theta_bits = 0;
-    ReverseOn reverse_on = ReverseOn::kNever;
-    bool has_feedback = false;
-    bool is_constant = false;  // no scale, no feedback, at most one knot
     bool has_last = false;
+    Quat last_rotation = Quat::Identity();
   };
-  struct ComponentRotation {
-    Vec3 axis;
-    LinearFeedback feedback;
-    Quat last_rotation = Quat::Identity();  // the rotation by the last angle
+  // the product of a trajectory's components' last rotations
+  struct TrajectoryMemo {
+    Quat last_target = Quat::Identity();
+    bool has_last_target = false;
   };
   // the last value of a pure function of one angle (most steps ask for the same one again)
   template <typename T>
@@ -185,16 +180,25 @@ class WalkController {
     bool valid = false;
     T value{};
   };
-  struct Trajectory {
-    int joint[2];  // per stance: joint index, or -1 for the root
-    TargetFrame frame;
-    KnotSpan strength;
-    int first = 0, n = 0;  // components_ and offsets_ [first, first + n)
-    Quat last_target = Quat::Identity();  // the product of its components' last rotations
-    bool has_last_target = false;
-  };
 
   WalkControllerState initial_state() const;  // left stance, phase 0, the style's default requests
+  static Vec3 leg_plane_normal(double angle);  // the swing leg's plane, turned by `angle` about +y
+
+  // the trace (set_trace): each stage hands what it computed, in one call, to one of these
+  // (walk_controller_trace.cc); nothing here runs without a trace attached
+  enum class TorqueStage { kBubbled, kGravity, kBeforeVirtualForce, kAfterVirtualForce, kFinal, kApplied };
+  void trace_torques(TorqueStage stage);
+  void trace_contacts(int n_contacts);
+  void trace_plan(const Vec3& swing_start_before, bool swing_start_refreshed);
+  void trace_targets(double phase, bool swing_hip_has_trajectory);
+  void trace_swing_leg_ik(double phase, const Vec3& now, const Vec3& future, const Vec3& target_in_pelvis,
+                          const Vec3& future_target_in_pelvis, const Vec3& hip_point_velocity, const Vec3& normal);
+  void trace_pd(const BodyState* bodies);
+  void trace_virtual_force(const Vec3& f_world, const Vec3& f_character, const Vec3& ankle_position, const Vec3& f1,
+                           const Vec3& ankle_unfiltered, const int (&joints)[5], const Vec3 (&added)[5]);
+  void trace_root_control(const BodyState* bodies, double strength, const Quat& target, const Vec3& root_pd,
+                          const Vec3& root, const Vec3& makeup, const Vec3& stance_before_damping,
+                          const Vec3& damping, const Vec3 (&in_thigh)[2]);
 
   // behaviour layer (12)
   void behaviour_step(const BodyState* bodies);
@@ -222,42 +226,21 @@ class WalkController {
   Vec3 ankle_filter(const BodyState* bodies, const Vec3& tau) const;
   void root_control(const BodyState* bodies);
   Vec3 joint_position_from_parent(const BodyState* bodies, int j) const {
-    const BodyState& p = bodies[parent_[j]];
-    return p.position + rotate(p.orientation, anchor_parent_[j]);
+    const BodyState& p = bodies[style_->parent[j]];
+    return p.position + rotate(p.orientation, style_->anchor_parent[j]);
   }
   Vec3 joint_position_from_child(const BodyState* bodies, int j) const {
-    const BodyState& c = bodies[child_[j]];
-    return c.position + rotate(c.orientation, anchor_child_[j]);
+    const BodyState& c = bodies[style_->child[j]];
+    return c.position + rotate(c.orientation, style_->anchor_child[j]);
   }
 
-  // character data, resolved once
-  int n_bodies_ = 0, n_joints_ = 0, root_ = 0;
-  std::string style_name_;
-  std::vector<double> mass_;
-  double total_mass_ = 0.0;
-  std::vector<int> parent_, child_;
-  std::vector<int> joint_above_;  // per joint: the joint of its parent body, -1 when the parent is the root
-  std::vector<Vec3> anchor_parent_, anchor_child_;
-  std::vector<int> foot_side_;  // per body: 0 left foot or its toes, 1 right, -1 other
-  int hip_[2], knee_[2], ankle_[2], thigh_[2], shin_[2], foot_[2];
-  int pelvis_lowerback_ = -1, lowerback_torso_ = -1, lower_back_ = -1, torso_ = -1;
-  std::vector<int> pelvis_joints_;  // joints whose parent is the root
-  double chain_mass_[2] = {0.0, 0.0};  // stance shin, thigh, pelvis, lower back, torso (9.3)
+  // the style compiled for this character's model, shared with every character that walks it
+  std::shared_ptr<const CompiledStyle> style_;
 
-  // style data, resolved once
-  PdGains root_gains_;
-  std::vector<PdGains> gains_;
-  std::vector<Trajectory> trajectories_;
-  std::vector<Component> components_;
-  std::vector<ComponentRotation> rotations_;  // per component
-  std::vector<Knot> knots_;
-  std::vector<double> offsets_;  // per component, written by the behaviour layer
-  int root_traj_ = -1, stance_knee_traj_ = -1;
-  int pose_traj_[4] = {-1, -1, -1, -1};  // root, pelvis_lowerback, lowerback_torso, torso_head
-  std::vector<Knot> delta_sagittal_, delta_coronal_, delta_height_;
-  double stance_hip_damping_ = 0.0, stance_hip_max_velocity_ = 0.0;
-  StyleDefaults defaults_;
-  double file_state_duration_ = 0.6;
+  // written by the behaviour layer: per component, the offset added to its angle
+  std::vector<double> offsets_;
+  std::vector<ComponentMemo> component_memo_;    // per component
+  std::vector<TrajectoryMemo> trajectory_memo_;  // per trajectory
 
   // state carried between steps
   WalkControllerState s_;
@@ -268,7 +251,6 @@ class WalkController {
   std::vector<Vec3> omega_d_;
   std::vector<char> character_frame_;
   std::vector<Vec3> tau_, gravity_;
-  std::vector<double> below_weight_[2], below_mass_[2];  // per stance (gravity_compensation)
   AngleMemo<Vec3> leg_plane_normal_;
   AngleMemo<Quat> desired_heading_q_;
   Quat root_target_ = Quat::Identity();

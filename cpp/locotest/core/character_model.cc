@@ -164,6 +164,7 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
   if (top["version"].number() != 1) top["version"].fail("expected 1 (the only version this build reads)");
 
   CharacterModel m;
+  m.fingerprint = text_fingerprint(text);
   m.source = source;
   m.name = top["name"].str();
   m.height = top["height"].positive();

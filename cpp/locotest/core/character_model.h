@@ -1,6 +1,7 @@
 // The engine-neutral description of an articulated character: bodies, shapes, joints, ground, start state.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -110,6 +111,8 @@ struct BodyState {
 struct CharacterModel {
   std::string name;
   std::string source;  ///< the file it was loaded from
+  /// text_fingerprint of the text it was parsed from; 0 when built in code (reset it after editing a parsed one)
+  uint64_t fingerprint = 0;
   std::vector<Body> bodies;
   std::vector<Joint> joints;
   int root = 0;

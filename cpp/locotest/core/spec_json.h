@@ -2,6 +2,7 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <cstdint>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -117,6 +118,17 @@ inline nlohmann::json parse_json_text(const std::string& text, const std::string
   } catch (const nlohmann::json::parse_error& e) {
     throw std::invalid_argument(source + ": not valid JSON: " + e.what());
   }
+}
+
+/// FNV-1a of a text: the fingerprint of what a model or style was parsed from (World shares what it
+/// compiles from the same texts).
+inline uint64_t text_fingerprint(const std::string& text) {
+  uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ULL;
+  }
+  return h | 1;  // never 0, which means "built in code"
 }
 
 /// Reads a whole file; a missing file is an invalid_argument naming it.
