@@ -294,6 +294,17 @@ void expose_world(py::module_& m) {
              return n;
            },
            py::arg("character"))
+      .def("foot_bodies",
+           [](const World& w, int c) {
+             std::vector<int> feet;
+             const CharacterModel& m = w.character(c).model;
+             for (size_t b = 0; b < m.bodies.size(); ++b)
+               if (foot_of(m, int(b)) >= 0) feet.push_back(int(b));
+             return feet;
+           },
+           py::arg("character"),
+           "Indices of the bodies that are feet (lFoot, rFoot and the bodies below them, the toes), ascending: the "
+           "bodies whose contacts count as ground reaction forces and whose ground contact is not a fall.")
       .def("joint_names",
            [](const World& w, int c) {
              std::vector<std::string> n;

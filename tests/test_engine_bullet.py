@@ -126,7 +126,7 @@ def test_no_contact_before_touching_and_feet_only_while_walking():
     c = w.add_character("instant", controller="normal")
     w.step(1)  # the soles start 7 mm above the ground
     assert len(w.contacts(c)["body"]) == 0
-    feet = {w.body_names(c).index(n) for n in ("lFoot", "rFoot", "lToes", "rToes")}
+    feet = set(w.foot_bodies(c))
     total = []
     for _ in range(400):
         w.step(10)

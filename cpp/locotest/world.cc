@@ -92,8 +92,7 @@ int World::add_character(const CharacterModel& model, const std::optional<Vec3>&
   slot.engine->read_bodies(slot.engine_id, slot.state.data());
   slot.torques.assign(model.joints.size(), Vec3::Zero());
   slot.extra_torques.assign(model.joints.size(), Vec3::Zero());
-  slot.foot_left = model.body_index("lFoot");
-  slot.foot_right = model.body_index("rFoot");
+  slot.foot_side = foot_sides(model);
   slot.pushes.reserve(8);
   chars_.push_back(std::move(slot));
   return int(chars_.size()) - 1;
@@ -302,7 +301,7 @@ void World::after_step(CharacterSlot& s, int index, long step) {
   if (s.fall_time < 0) {
     bool fell = s.state[s.model.root].position.y() < fall_height;
     for (const Contact& ct : now)
-      if (!s.model.bodies[ct.body].is_foot) fell = true;
+      if (s.foot_side[size_t(ct.body)] < 0) fell = true;
     if (fell) s.fall_time = t;
   }
   for (int r : s.recordings)
@@ -520,13 +519,9 @@ void World::sample(Recording& r, double time) {
   }
   Vec3 f[2] = {Vec3::Zero(), Vec3::Zero()};
   for (const Contact& ct : s.engine->contacts(s.engine_id)) {
-    // walk up to the foot this body belongs to (toes count with their foot)
-    int b = ct.body;
-    while (b >= 0 && b != s.foot_left && b != s.foot_right) {
-      const int pj = s.model.bodies[b].parent_joint;
-      b = pj < 0 ? -1 : s.model.joints[pj].parent;
-    }
-    if (b >= 0) f[b == s.foot_left ? 0 : 1] += ct.force;
+    // toes count with their foot
+    const int side = ct.body >= 0 ? s.foot_side[size_t(ct.body)] : -1;
+    if (side >= 0) f[side] += ct.force;
   }
   for (int side = 0; side < 2; ++side)
     for (int k = 0; k < 3; ++k) r.grf.push_back(f[side][k]);

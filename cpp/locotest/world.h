@@ -78,7 +78,7 @@ struct CharacterSlot {
   bool capturing = false;
   size_t replay_pos = 0;
   double fall_time = -1;
-  int foot_left = -1, foot_right = -1;
+  std::vector<int> foot_side;  // per body: foot_of (0 left, 1 right, -1 not a foot)
   CharacterSlot();
   ~CharacterSlot();
   CharacterSlot(CharacterSlot&&) noexcept;

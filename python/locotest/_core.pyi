@@ -161,6 +161,10 @@ class World:
         ...
     def fix_root(self, character: typing.SupportsInt | typing.SupportsIndex, fixed: bool = True) -> None:
         ...
+    def foot_bodies(self, character: typing.SupportsInt | typing.SupportsIndex) -> list[int]:
+        """
+        Indices of the bodies that are feet (lFoot, rFoot and the bodies below them, the toes), ascending: the bodies whose contacts count as ground reaction forces and whose ground contact is not a fall.
+        """
     def hold_pose(self, character: typing.SupportsInt | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex = 30.0, damping_ratio: typing.SupportsFloat | typing.SupportsIndex = 1.0) -> None:
         """
         Holds every joint at the identity pose with a PD sized to the inertia it carries (kp = I w^2, kd = 2 zeta I w).

@@ -12,9 +12,8 @@ constexpr const char* kPoseJoints[4] = {"root", "pelvis_lowerback", "lowerback_t
 
 using Fail = std::function<void(const std::string&)>;
 
-// every body but the root is the child of exactly one joint; joints come parent first.
-// @returns per body: the joint it is the child of (-1 for the root)
-std::vector<int> check_topology(CompiledStyle& k, const CharacterModel& model, const Fail& fail) {
+// every body but the root is the child of exactly one joint; joints come parent first
+void check_topology(CompiledStyle& k, const CharacterModel& model, const Fail& fail) {
   std::vector<int> body_parent_joint(size_t(k.n_bodies), -1);
   k.parent.resize(k.n_joints);
   k.child.resize(k.n_joints);
@@ -42,7 +41,6 @@ std::vector<int> check_topology(CompiledStyle& k, const CharacterModel& model, c
     if (up >= j)
       fail("joint '" + model.joints[j].name + "' comes before its parent joint; joints must be ordered parent first");
   }
-  return body_parent_joint;
 }
 
 // the biped's named joints: hips on the root, knees below them, ankles below the knees, the lower back
@@ -76,15 +74,14 @@ void find_named_joints(CompiledStyle& k, const CharacterModel& model, const Fail
     if (k.parent[j] == k.root) k.pelvis_joints.push_back(j);
 }
 
-// a foot is the ankle's child or any body below it (the toes), 3.7
-void detect_feet(CompiledStyle& k, const std::vector<int>& body_parent_joint) {
-  k.foot_side.assign(k.n_bodies, -1);
-  for (int b = 0; b < k.n_bodies; ++b)
-    for (int walk = b; walk != k.root; walk = k.parent[body_parent_joint[walk]]) {
-      if (walk == k.foot[0]) k.foot_side[b] = 0;
-      if (walk == k.foot[1]) k.foot_side[b] = 1;
-      if (k.foot_side[b] >= 0) break;
-    }
+// the feet as core/ defines them (foot_of: a foot body and the toes below it, 3.7); each ankle must carry its foot
+void detect_feet(CompiledStyle& k, const CharacterModel& model, const Fail& fail) {
+  k.foot_side = foot_sides(model);
+  const char* ankle[2] = {"lAnkle", "rAnkle"};
+  for (int s = 0; s < 2; ++s)
+    if (model.bodies[size_t(k.foot[s])].name != kFootBodies[s])
+      fail("joint '" + std::string(ankle[s]) + "' must carry the body '" + kFootBodies[s] + "', not '" +
+           model.bodies[size_t(k.foot[s])].name + "'");
 }
 
 // gains: exactly the character's joints
@@ -195,9 +192,9 @@ std::shared_ptr<const CompiledStyle> CompiledStyle::compile(const CharacterModel
   if (k->root < 0 || k->root >= k->n_bodies) fail("root body index " + std::to_string(k->root) + " out of range");
 
   body_masses(*k, model);
-  const std::vector<int> body_parent_joint = check_topology(*k, model, fail);
+  check_topology(*k, model, fail);
   find_named_joints(*k, model, fail);
-  detect_feet(*k, body_parent_joint);
+  detect_feet(*k, model, fail);
   resolve_gains(*k, model, spec, fail);
   flatten_curves(*k, model, spec, fail);
   mass_tables(*k);

@@ -51,7 +51,7 @@ struct CompiledStyle {
   std::vector<int> parent, child;
   std::vector<int> joint_above;  ///< per joint: the joint of its parent body, -1 when the parent is the root
   std::vector<Vec3> anchor_parent, anchor_child;
-  std::vector<int> foot_side;  ///< per body: 0 left foot or its toes, 1 right, -1 other
+  std::vector<int> foot_side;  ///< per body: foot_of (0 left foot or its toes, 1 right, -1 other)
   int hip[2], knee[2], ankle[2], thigh[2], shin[2], foot[2];
   int pelvis_lowerback = -1, lowerback_torso = -1, lower_back = -1, torso = -1;
   std::vector<int> pelvis_joints;  ///< joints whose parent is the root

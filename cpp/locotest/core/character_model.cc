@@ -22,6 +22,27 @@ int CharacterModel::body_index(const std::string& n) const {
   return -1;
 }
 
+int foot_of(const CharacterModel& m, int body) {
+  if (body < 0 || size_t(body) >= m.bodies.size())
+    throw std::out_of_range("foot_of: body index " + std::to_string(body) + " out of range (character '" + m.name +
+                            "' has " + std::to_string(m.bodies.size()) + " bodies)");
+  // walk up the tree to a foot; at most one body per level
+  int b = body;
+  for (size_t level = 0; b >= 0 && level <= m.bodies.size(); ++level) {
+    for (int side = 0; side < 2; ++side)
+      if (m.bodies[size_t(b)].name == kFootBodies[side]) return side;
+    const int pj = m.bodies[size_t(b)].parent_joint;
+    b = pj < 0 ? -1 : m.joints[size_t(pj)].parent;
+  }
+  return -1;
+}
+
+std::vector<int> foot_sides(const CharacterModel& m) {
+  std::vector<int> out(m.bodies.size());
+  for (size_t b = 0; b < m.bodies.size(); ++b) out[b] = foot_of(m, int(b));
+  return out;
+}
+
 int CharacterModel::joint_index(const std::string& n) const {
   for (size_t i = 0; i < joints.size(); ++i)
     if (joints[i].name == n) return int(i);
@@ -289,19 +310,6 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
       joints.fail("body '" + m.bodies[i].name + "' is not the child of any joint (the character must be one tree)");
   if (m.breadth_first_joints().size() != m.joints.size())
     joints.fail("the joints do not form one tree rooted at '" + m.bodies[m.root].name + "' (a cycle?)");
-
-  // feet are the bodies named lFoot/rFoot and their descendants (the toes)
-  for (size_t i = 0; i < m.bodies.size(); ++i) {
-    int b = int(i);
-    while (b >= 0) {
-      if (m.bodies[b].name == "lFoot" || m.bodies[b].name == "rFoot") {
-        m.bodies[i].is_foot = true;
-        break;
-      }
-      const int pj = m.bodies[b].parent_joint;
-      b = pj < 0 ? -1 : m.joints[pj].parent;
-    }
-  }
 
   // the identity-pose positions must put every joint's two anchors in the same place
   for (size_t i = 0; i < m.joints.size(); ++i) {

@@ -32,7 +32,6 @@ struct Body {
   double soft_erp = 0.2;
   std::vector<Shape> shapes;
   int parent_joint = -1;  ///< index of the joint whose child this body is; -1 for the root
-  bool is_foot = false;   ///< a foot or a child of a foot (toes): counts toward ground reaction forces
 };
 
 enum class JointType { kBall, kHinge, kUniversal };
@@ -131,6 +130,17 @@ struct CharacterModel {
   /// Body states of a reduced state (the original's restore rule, re-heading included).
   std::vector<BodyState> pose_from_state(const ReducedState& s) const;
 };
+
+/// The bodies that are the feet, left then right.
+inline constexpr const char* kFootBodies[2] = {"lFoot", "rFoot"};
+
+/// The foot a body belongs to: 0 left, 1 right, -1 none. A foot is the body named lFoot or rFoot with every
+/// body below it (the toes). This is the one definition of a foot: the controller's contact reading and step
+/// transitions, the World's ground forces and fall test, and Python's World.foot_bodies all use it.
+/// @throws std::out_of_range if body is not a body index of m
+int foot_of(const CharacterModel& m, int body);
+/// foot_of of every body, in body order.
+std::vector<int> foot_sides(const CharacterModel& m);
 
 /// The lowest world height (y) of a body's collision shapes in the given state.
 double lowest_shape_point(const Body& body, const BodyState& state);

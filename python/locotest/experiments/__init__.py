@@ -22,7 +22,6 @@ from .jobs import distance, run_timing, run_walk, walk_config, walk_measures
 from .runner import Sweep
 
 STUDY_STYLES = ["inplace", "normal", "happy", "sneak", "chicken", "drunken", "jump", "snake", "wire"]
-FEET = ("lFoot", "rFoot", "lToes", "rToes")
 
 
 def _engines(engines):
@@ -172,7 +171,7 @@ def push_recovery(character: str = "instant", engines: Sequence[str] | None = No
     for e, r in zip(engines, _sweep(sweep).run(run_walk, cfgs, "pushes")):
         row = dict(engine=e, character=character, body=body, force=tuple(force), cycle=cycle, recovers=not r["fell"],
                    fall_time=r["fall_time"])
-        feet = [r["body_names"].index(b) for b in FEET if b in r["body_names"]]
+        feet = list(r["foot_bodies"])
         rec = r["recording"]
         before, after, later = (onset - 2, onset - 1), (onset, onset + 1), (onset + 4, onset + 5)
         for name, idx in (("feet", feet), ("all", None)):

@@ -46,7 +46,7 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
         setattr(ctl, k, v)
     rec = w.record(c, hz=cfg["hz"])
     out: dict[str, Any] = dict(config=cfg, diverged=False, error=None, height=w.character_height(c),
-                               body_names=w.body_names(c), joint_names=w.joint_names(c),
+                               body_names=w.body_names(c), joint_names=w.joint_names(c), foot_bodies=w.foot_bodies(c),
                                shapes=w.character_shapes(c))
     t0 = time.perf_counter()
     try:
