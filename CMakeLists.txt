@@ -28,6 +28,8 @@ set(LOCOTEST_ENGINE_SOURCES
     cpp/locotest/engine/engine.cc
     cpp/locotest/engines/builtin.cc
     cpp/locotest/world.cc
+    cpp/locotest/actuation.cc
+    cpp/locotest/recording.cc
     cpp/locotest/step_pool.cc)
 add_library(locotest_engines STATIC ${LOCOTEST_ENGINE_SOURCES})
 find_package(Threads REQUIRED)

@@ -47,7 +47,7 @@ py::dict from_options(const OptionMap& o) {
 }
 
 Array body_array(const World& w, int c, int width, const std::function<void(const BodyState&, double*)>& fill) {
-  const CharacterSlot& s = w.character(c);
+  const CharacterData& s = w.character(c);
   Array a({py::ssize_t(s.state.size()), py::ssize_t(width)});
   auto r = a.mutable_unchecked<2>();
   for (size_t i = 0; i < s.state.size(); ++i) fill(s.state[i], r.mutable_data(py::ssize_t(i), 0));
@@ -406,7 +406,7 @@ void expose_world(py::module_& m) {
            "Degrees of freedom of the character as the engine built it (-1 if the engine cannot tell).")
       .def("lowest_points",
            [](const World& w, int c) {
-             const CharacterSlot& s = w.character(c);
+             const CharacterData& s = w.character(c);
              std::vector<double> low;
              for (size_t i = 0; i < s.state.size(); ++i) low.push_back(lowest_shape_point(s.model.bodies[i], s.state[i]));
              return vec_to_array(low, {py::ssize_t(low.size())});
@@ -414,7 +414,7 @@ void expose_world(py::module_& m) {
            py::arg("character"), "(n_bodies,) lowest height (m) of each body's collision shapes.")
       .def("joint_angles",
            [](const World& w, int c) {
-             const CharacterSlot& s = w.character(c);
+             const CharacterData& s = w.character(c);
              Array a({py::ssize_t(s.model.joints.size()), py::ssize_t(3)});
              auto r = a.mutable_unchecked<2>();
              for (size_t j = 0; j < s.model.joints.size(); ++j) {
@@ -427,7 +427,7 @@ void expose_world(py::module_& m) {
            py::arg("character"))
       .def("joint_limits",
            [](const World& w, int c) {
-             const CharacterSlot& s = w.character(c);
+             const CharacterData& s = w.character(c);
              Array a({py::ssize_t(s.model.joints.size()), py::ssize_t(3), py::ssize_t(2)});
              auto r = a.mutable_unchecked<3>();
              for (size_t j = 0; j < s.model.joints.size(); ++j) {
@@ -442,7 +442,7 @@ void expose_world(py::module_& m) {
            py::arg("character"))
       .def("joint_torques",
            [](const World& w, int c) {
-             const CharacterSlot& s = w.character(c);
+             const CharacterData& s = w.character(c);
              Array a({py::ssize_t(s.torques.size()), py::ssize_t(3)});
              auto r = a.mutable_unchecked<2>();
              for (size_t j = 0; j < s.torques.size(); ++j) put3(r.mutable_data(py::ssize_t(j), 0), s.torques[j]);

@@ -9,30 +9,6 @@
 
 namespace locotest {
 
-CharacterSlot::CharacterSlot() = default;
-CharacterSlot::~CharacterSlot() = default;
-CharacterSlot::CharacterSlot(CharacterSlot&&) noexcept = default;
-CharacterSlot& CharacterSlot::operator=(CharacterSlot&&) noexcept = default;
-
-void Recording::reserve(size_t extra) {
-  // grow geometrically, so many short runs do not reallocate every time
-  size_t f = frames() + extra;
-  if (f <= time.capacity()) return;
-  f = std::max(f, 2 * time.capacity());
-  time.reserve(f);
-  com_world.reserve(f * n_bodies * 3);
-  com_root.reserve(f * n_bodies * 3);
-  orientation.reserve(f * n_bodies * 4);
-  root_position.reserve(f * 3);
-  root_orientation.reserve(f * 4);
-  heading.reserve(f);
-  stance.reserve(f);
-  phase.reserve(f);
-  cycle.reserve(f);
-  grf.reserve(f * 6);
-  joint_angles.reserve(f * n_joints * 3);
-}
-
 World::World(const std::string& engine, double dt, const OptionMap& options, const WorldLayout& layout)
     : engine_name_(engine), dt_(dt), engine_options_(options), layout_(layout) {
   if (!std::isfinite(dt) || !(dt > 0))
@@ -48,11 +24,16 @@ World::World(const std::string& engine, double dt, const OptionMap& options, con
 
 World::~World() = default;
 
-const CharacterSlot& World::character(int c) const {
+const CharacterData& World::character(int c) const {
   if (c < 0 || size_t(c) >= chars_.size())
     throw std::out_of_range("character handle " + std::to_string(c) + " out of range (world has " +
                             std::to_string(chars_.size()) + ")");
-  return chars_[c];
+  return chars_[c].data;
+}
+
+const std::vector<Vec3>& World::captured_torques(int c) const {
+  character(c);
+  return chars_[size_t(c)].actuation.capture.captured;
 }
 
 void World::check_usable() const {
@@ -65,7 +46,8 @@ int World::add_character(const CharacterModel& model, const std::optional<Vec3>&
   if (!std::isfinite(heading)) throw std::invalid_argument("heading must be finite");
   if (position && !position->allFinite()) throw std::invalid_argument("position must be finite");
   CharacterSlot slot;
-  slot.model = model;
+  CharacterData& d = slot.data;
+  d.model = model;
   std::vector<BodyState> pose;
   if (use_start_state && model.start_state) {
     ReducedState s = *model.start_state;
@@ -81,19 +63,18 @@ int World::add_character(const CharacterModel& model, const std::optional<Vec3>&
   if (!offset.allFinite()) throw std::invalid_argument("offset must be finite");
   for (auto& b : pose) b.position += offset;
   if (layout_.shared || !first_engine_used_) {
-    slot.engine = engines_.front().get();
+    d.engine = engines_.front().get();
   } else {
     engines_.push_back(EngineRegistry::builtin().create(engine_name_, engine_options_));
-    slot.engine = engines_.back().get();
+    d.engine = engines_.back().get();
   }
   first_engine_used_ = true;
-  slot.engine_id = slot.engine->add_character(slot.model, pose);
-  slot.state.resize(model.bodies.size());
-  slot.engine->read_bodies(slot.engine_id, slot.state.data());
-  slot.torques.assign(model.joints.size(), Vec3::Zero());
-  slot.extra_torques.assign(model.joints.size(), Vec3::Zero());
-  slot.foot_side = foot_sides(model);
-  slot.pushes.reserve(8);
+  d.engine_id = d.engine->add_character(d.model, pose);
+  d.state.resize(model.bodies.size());
+  d.engine->read_bodies(d.engine_id, d.state.data());
+  d.torques.assign(model.joints.size(), Vec3::Zero());
+  d.foot_side = foot_sides(model);
+  slot.actuation.extra.tau.assign(model.joints.size(), Vec3::Zero());
   chars_.push_back(std::move(slot));
   return int(chars_.size()) - 1;
 }
@@ -101,27 +82,28 @@ int World::add_character(const CharacterModel& model, const std::optional<Vec3>&
 void World::set_controller(int c, const ControllerSpec& spec) {
   check_usable();
   character(c);
-  CharacterSlot& s = chars_[c];
+  CharacterData& d = chars_[c].data;
+  std::unique_ptr<WalkController>& controller = chars_[c].actuation.controller;
   std::shared_ptr<const CompiledStyle> style;
-  if (s.model.fingerprint != 0 && spec.fingerprint != 0) {
-    std::shared_ptr<const CompiledStyle>& cached = styles_[{s.model.fingerprint, spec.fingerprint}];
-    if (!cached) cached = CompiledStyle::compile(s.model, spec);
+  if (d.model.fingerprint != 0 && spec.fingerprint != 0) {
+    std::shared_ptr<const CompiledStyle>& cached = styles_[{d.model.fingerprint, spec.fingerprint}];
+    if (!cached) cached = CompiledStyle::compile(d.model, spec);
     style = cached;
   } else {
-    style = CompiledStyle::compile(s.model, spec);
+    style = CompiledStyle::compile(d.model, spec);
   }
-  s.controller = std::make_unique<WalkController>(std::move(style));
-  s.controller->reset(s.state.data());
+  controller = std::make_unique<WalkController>(std::move(style));
+  controller->reset(d.state.data());
 }
 
 WalkController* World::controller(int c) {
   character(c);
-  return chars_[c].controller.get();
+  return chars_[c].actuation.controller.get();
 }
 
 void World::fix_root(int c, bool fixed) {
   character(c);
-  chars_[c].engine->fix_root(chars_[c].engine_id, fixed);
+  chars_[c].data.engine->fix_root(chars_[c].data.engine_id, fixed);
 }
 
 void World::hold_pose(int c, double frequency, double damping_ratio, const std::vector<Quat>& targets) {
@@ -130,55 +112,35 @@ void World::hold_pose(int c, double frequency, double damping_ratio, const std::
   if (!(frequency > 0) || !std::isfinite(frequency)) throw std::invalid_argument("hold_pose: frequency must be > 0 rad/s");
   if (!(damping_ratio >= 0) || !std::isfinite(damping_ratio))
     throw std::invalid_argument("hold_pose: damping_ratio must be >= 0");
-  const CharacterModel& m = s.model;
+  const CharacterModel& m = s.data.model;
   if (!targets.empty() && targets.size() != m.joints.size())
     throw std::invalid_argument("hold_pose expects one target rotation per joint (" + std::to_string(m.joints.size()) +
                                 "), got " + std::to_string(targets.size()));
-  s.hold_kp.assign(m.joints.size(), Vec3::Zero());
-  s.hold_kd.assign(m.joints.size(), Vec3::Zero());
-  for (size_t j = 0; j < m.joints.size(); ++j) {
-    const Vec3 at = m.bodies[m.joints[j].parent].position + m.joints[j].anchor_parent;
-    Mat3 inertia = Mat3::Zero();
-    for (size_t b = 0; b < m.bodies.size(); ++b) {
-      // is body b in the subtree hanging from joint j?
-      int k = int(b);
-      while (k >= 0 && k != m.joints[j].child) k = m.bodies[k].parent_joint < 0 ? -1 : m.joints[m.bodies[k].parent_joint].parent;
-      if (k < 0) continue;
-      const Vec3 r = m.bodies[b].position - at;
-      inertia += Mat3(m.bodies[b].inertia.asDiagonal()) +
-                 m.bodies[b].mass * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
-    }
-    s.hold_kp[j] = inertia.diagonal() * frequency * frequency;
-    s.hold_kd[j] = 2.0 * damping_ratio * frequency * inertia.diagonal();
-    // explicit damping is stable only while kd dt / I < 2 for the lightest body it acts on
-    const Vec3 own = m.bodies[m.joints[j].child].inertia.cwiseMin(m.bodies[m.joints[j].parent].inertia);
-    s.hold_kd[j] = s.hold_kd[j].cwiseMin(0.25 * own / dt_);
-  }
-  s.hold_target = targets.empty() ? std::vector<Quat>(m.joints.size(), Quat::Identity()) : targets;
-  s.hold = true;
+  s.actuation.hold.set(m, frequency, damping_ratio, targets, dt_);
 }
 
-void World::release_pose(int c) { chars_.at(size_t(c)).hold = false; }
+void World::release_pose(int c) { chars_.at(size_t(c)).actuation.hold.active = false; }
 
 void World::set_joint_torques(int c, const std::vector<Vec3>& tau) {
   CharacterSlot& s = chars_.at(size_t(c));
+  ExtraTorques& extra = s.actuation.extra;
   if (tau.empty()) {
-    s.has_extra_torques = false;
-    std::fill(s.extra_torques.begin(), s.extra_torques.end(), Vec3::Zero());
+    extra.active = false;
+    std::fill(extra.tau.begin(), extra.tau.end(), Vec3::Zero());
     return;
   }
-  if (tau.size() != s.model.joints.size())
-    throw std::invalid_argument("expected one torque per joint (" + std::to_string(s.model.joints.size()) + "), got " +
-                                std::to_string(tau.size()));
+  if (tau.size() != s.data.model.joints.size())
+    throw std::invalid_argument("expected one torque per joint (" + std::to_string(s.data.model.joints.size()) +
+                                "), got " + std::to_string(tau.size()));
   for (const auto& t : tau)
     if (!t.allFinite()) throw std::invalid_argument("joint torques must be finite");
-  s.extra_torques = tau;
-  s.has_extra_torques = true;
+  extra.tau = tau;
+  extra.active = true;
 }
 
 void World::set_state(int c, const std::vector<BodyState>& bodies) {
   check_usable();
-  CharacterSlot& s = chars_.at(size_t(c));
+  CharacterData& s = chars_.at(size_t(c)).data;
   if (bodies.size() != s.model.bodies.size()) throw std::invalid_argument("expected one state per body");
   s.engine->set_bodies(s.engine_id, bodies.data());
   s.engine->read_bodies(s.engine_id, s.state.data());
@@ -187,7 +149,7 @@ void World::set_state(int c, const std::vector<BodyState>& bodies) {
 
 void World::push(int c, int body, const Vec3& force, const Vec3& torque, double duration) {
   CharacterSlot& s = chars_.at(size_t(c));
-  if (body < 0 || size_t(body) >= s.model.bodies.size()) throw std::out_of_range("push: body index out of range");
+  if (body < 0 || size_t(body) >= s.data.model.bodies.size()) throw std::out_of_range("push: body index out of range");
   if (!force.allFinite() || !torque.allFinite()) throw std::invalid_argument("push: force must be finite");
   if (!std::isfinite(duration) || duration <= 0) throw std::invalid_argument("push: duration must be > 0 seconds");
   Push p;
@@ -195,88 +157,47 @@ void World::push(int c, int body, const Vec3& force, const Vec3& torque, double 
   p.force = force;
   p.torque = torque;
   p.steps_left = std::max(1L, std::lround(duration / dt_));
-  s.pushes.push_back(p);
+  s.actuation.pushes.active.push_back(p);
 }
-
-namespace {
-
-// the PD of a joint towards a target rotation, per child-frame axis, in the joint convention (+tau on the parent)
-Vec3 hold_torque(const BodyState& p, const BodyState& c, const Quat& target, const Vec3& kp, const Vec3& kd) {
-  const Quat qr = p.orientation.conjugate() * c.orientation;
-  Quat qe = qr.conjugate() * target;
-  if (qe.w() < 0) qe.coeffs() *= -1;
-  const Vec3 v(qe.x(), qe.y(), qe.z());
-  const double s = v.norm();
-  const Vec3 e = s < 1e-12 ? Vec3::Zero() : Vec3(2.0 * std::asin(std::min(s, 1.0)) * v / s);
-  const Vec3 w_rel = rotate_inv(c.orientation, c.angular_velocity - p.angular_velocity);
-  const Vec3 on_child = kp.cwiseProduct(e) - kd.cwiseProduct(w_rel);
-  return -rotate(c.orientation, on_child);
-}
-
-}  // namespace
 
 void World::capture_torques(int c, long steps) {
   character(c);
   if (steps < 0) throw std::invalid_argument("capture_torques: steps must be >= 0");
   CharacterSlot& s = chars_[c];
-  s.captured.clear();
-  s.captured.reserve(size_t(steps) * s.model.joints.size());
-  s.capturing = true;
+  s.actuation.capture.start(steps, s.data.model.joints.size());
 }
 
 void World::replay_torques(int c, std::vector<Vec3> torques) {
   character(c);
   CharacterSlot& s = chars_[c];
-  if (torques.size() % s.model.joints.size() != 0)
+  if (torques.size() % s.data.model.joints.size() != 0)
     throw std::invalid_argument("replay_torques: expected a whole number of steps of " +
-                                std::to_string(s.model.joints.size()) + " joint torques");
-  s.replay = std::move(torques);
-  s.replay_pos = 0;
+                                std::to_string(s.data.model.joints.size()) + " joint torques");
+  s.actuation.replay.torques = std::move(torques);
+  s.actuation.replay.pos = 0;
 }
 
-void World::control(CharacterSlot& s) {
+void World::control(CharacterSlot& slot) {
+  CharacterData& s = slot.data;
+  Actuation& a = slot.actuation;
   Engine& e = *s.engine;
   const std::vector<Contact>& prev = e.contacts(s.engine_id);
-  if (!s.replay.empty()) {
-    const size_t nj = s.torques.size();
-    if (s.replay_pos + nj <= s.replay.size()) {
-      std::copy(s.replay.begin() + long(s.replay_pos), s.replay.begin() + long(s.replay_pos + nj), s.torques.begin());
-      s.replay_pos += nj;
-    } else {
-      std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
-    }
-  } else if (s.controller) {
-    s.controller->compute(s.state.data(), prev.data(), int(prev.size()), s.torques.data(), s.state_seen);
-  } else {
+  if (a.replay.active())
+    a.replay.next(s.torques);
+  else if (a.controller)
+    a.controller->compute(s.state.data(), prev.data(), int(prev.size()), s.torques.data(), s.state_seen);
+  else
     std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
-  }
-  if (s.hold)
-    for (size_t j = 0; j < s.model.joints.size(); ++j) {
-      const Joint& jt = s.model.joints[j];
-      s.torques[j] += hold_torque(s.state[jt.parent], s.state[jt.child], s.hold_target[j], s.hold_kp[j], s.hold_kd[j]);
-    }
-  if (s.has_extra_torques)
-    for (size_t j = 0; j < s.torques.size(); ++j) s.torques[j] += s.extra_torques[j];
-  if (s.capturing) {
-    if (s.captured.size() + s.torques.size() <= s.captured.capacity())
-      s.captured.insert(s.captured.end(), s.torques.begin(), s.torques.end());
-    else
-      s.capturing = false;  // the reserved steps are done
-  }
+  if (a.hold.active) a.hold.add_torques(s.model, s.state, s.torques);
+  if (a.extra.active) a.extra.add_to(s.torques);
+  a.capture.record(s.torques);
   e.add_joint_torques(s.engine_id, s.torques.data());
-  for (size_t k = 0; k < s.pushes.size();) {
-    Push& p = s.pushes[k];
-    e.add_body_wrench(s.engine_id, p.body, p.force, p.torque);
-    if (--p.steps_left <= 0) {
-      s.pushes[k] = s.pushes.back();
-      s.pushes.pop_back();
-    } else {
-      ++k;
-    }
-  }
+  a.pushes.apply(e, s.engine_id);
 }
 
-void World::after_step(CharacterSlot& s, int index, long step) {
+void World::after_step(CharacterSlot& slot, int index, long step) {
+  CharacterData& s = slot.data;
+  WalkController* controller = slot.actuation.controller.get();
   const double t = double(step) * dt_;  // the time at the end of this step
   s.engine->read_bodies(s.engine_id, s.state.data());
   s.state_seen = false;
@@ -285,7 +206,7 @@ void World::after_step(CharacterSlot& s, int index, long step) {
     const bool finite = st.position.allFinite() && st.orientation.coeffs().allFinite() && st.velocity.allFinite() &&
                         st.angular_velocity.allFinite();
     if (!finite || st.velocity.norm() > max_speed) {
-      s.error = "simulation diverged at t = " + std::to_string(t) + " s (step " + std::to_string(step) +
+      s.failure.error = "simulation diverged at t = " + std::to_string(t) + " s (step " + std::to_string(step) +
                 "): body '" + s.model.bodies[b].name + "' of character " + std::to_string(index) +
                 (finite ? " moves at " + std::to_string(st.velocity.norm()) + " m/s (limit " +
                               std::to_string(max_speed) + ")"
@@ -294,8 +215,8 @@ void World::after_step(CharacterSlot& s, int index, long step) {
     }
   }
   const std::vector<Contact>& now = s.engine->contacts(s.engine_id);
-  if (s.controller) {
-    s.controller->post_step(s.state.data(), now.data(), int(now.size()), dt_);
+  if (controller) {
+    controller->post_step(s.state.data(), now.data(), int(now.size()), dt_);
     s.state_seen = true;
   }
   if (s.fall_time < 0) {
@@ -306,33 +227,37 @@ void World::after_step(CharacterSlot& s, int index, long step) {
   }
   for (int r : s.recordings)
     if (recording_active_[size_t(r)] && t >= recordings_[size_t(r)].next_time - 1e-9 * dt_)
-      sample(recordings_[size_t(r)], t);
+      sample(recordings_[size_t(r)], s, controller, t);
 }
 
 void World::advance_character(int i, long first, long m) {
-  CharacterSlot& s = chars_[size_t(i)];
+  CharacterSlot& slot = chars_[size_t(i)];
+  CharacterData& s = slot.data;
+  StepFailure& f = s.failure;
   long step = first;
   try {
     for (long k = 0; k < m; ++k) {
       ++step;
-      control(s);
+      control(slot);
       s.engine->step(dt_);
-      after_step(s, i, step);
-      if (!s.error.empty() || (block_stop_on_fall_ && s.fall_time >= 0)) break;
+      after_step(slot, i, step);
+      if (!f.error.empty() || (block_stop_on_fall_ && s.fall_time >= 0)) break;
     }
   } catch (const SimulationDiverged& e) {
-    s.error = "character " + std::to_string(i) + ", step " + std::to_string(step) + ": " + e.what();
+    f.error = "character " + std::to_string(i) + ", step " + std::to_string(step) + ": " + e.what();
   } catch (...) {
-    s.failure = std::current_exception();
+    f.failure = std::current_exception();
   }
-  if (!s.error.empty() || s.failure) s.failed_at = step;
+  if (f.any()) f.failed_at = step;
   s.block_steps = step - first;
 }
 
 void World::raise_failures() {
-  const CharacterSlot* first = nullptr;
-  for (const CharacterSlot& s : chars_)
-    if ((!s.error.empty() || s.failure) && (!first || s.failed_at < first->failed_at)) first = &s;
+  const StepFailure* first = nullptr;
+  for (const CharacterSlot& slot : chars_) {
+    const StepFailure& s = slot.data.failure;
+    if (s.any() && (!first || s.failed_at < first->failed_at)) first = &s;
+  }
   if (!first) return;
   // the world stays at the last step every character completed: it is unusable from here on
   if (first->failure) {
@@ -361,7 +286,7 @@ void World::shared_step() {
     throw;
   }
   for (CharacterSlot& s : chars_)
-    if (!s.error.empty()) s.failed_at = steps_;
+    if (!s.data.failure.error.empty()) s.data.failure.failed_at = steps_;
   raise_failures();
 }
 
@@ -374,7 +299,7 @@ long World::advance_block(long m, bool pooled, bool stop_on_fall) {
   else
     for (size_t i = 0; i < chars_.size(); ++i) step_task_(int(i));
   // with stop_on_fall there is at most one character, which may have stopped early
-  const long taken = stop_on_fall && !chars_.empty() ? chars_.front().block_steps : m;
+  const long taken = stop_on_fall && !chars_.empty() ? chars_.front().data.block_steps : m;
   steps_ += taken;
   time_ = double(steps_) * dt_;
   raise_failures();
@@ -393,7 +318,7 @@ long World::advance(long m, bool pooled, bool stop_on_fall) {
       advance_block(1, pooled, false);
     if (stop_on_fall)
       for (const CharacterSlot& s : chars_)
-        if (s.fall_time >= 0) return k + 1;
+        if (s.data.fall_time >= 0) return k + 1;
   }
   return m;
 }
@@ -460,7 +385,7 @@ void World::reserve_recordings(long steps) {
 }
 
 int World::record(int c, double hz) {
-  const CharacterSlot& s = character(c);
+  const CharacterData& s = character(c);
   if (!std::isfinite(hz) || hz <= 0) throw std::invalid_argument("record: hz must be > 0");
   Recording r;
   r.character = c;
@@ -470,9 +395,9 @@ int World::record(int c, double hz) {
   r.next_time = time_;
   recordings_.push_back(std::move(r));
   recording_active_.push_back(true);
-  chars_[c].recordings.push_back(int(recordings_.size()) - 1);
+  chars_[c].data.recordings.push_back(int(recordings_.size()) - 1);
   recordings_.back().reserve(64);
-  sample(recordings_.back(), time_);
+  sample(recordings_.back(), s, chars_[c].actuation.controller.get(), time_);
   return int(recordings_.size()) - 1;
 }
 
@@ -486,55 +411,8 @@ void World::stop_recording(int r) {
   recording_active_[r] = false;
 }
 
-void World::sample(Recording& r, double time) {
-  const CharacterSlot& s = chars_[r.character];
-  const BodyState& root = s.state[s.model.root];
-  const Quat H = heading_of(root.orientation);
-  r.time.push_back(time);
-  for (const BodyState& b : s.state) {
-    const Vec3 rel = rotate_inv(H, b.position - root.position);
-    for (int k = 0; k < 3; ++k) {
-      r.com_world.push_back(b.position[k]);
-      r.com_root.push_back(rel[k]);
-    }
-    r.orientation.push_back(b.orientation.w());
-    r.orientation.push_back(b.orientation.x());
-    r.orientation.push_back(b.orientation.y());
-    r.orientation.push_back(b.orientation.z());
-  }
-  for (int k = 0; k < 3; ++k) r.root_position.push_back(root.position[k]);
-  r.root_orientation.push_back(root.orientation.w());
-  r.root_orientation.push_back(root.orientation.x());
-  r.root_orientation.push_back(root.orientation.y());
-  r.root_orientation.push_back(root.orientation.z());
-  r.heading.push_back(heading_angle(root.orientation));
-  if (s.controller) {
-    r.stance.push_back(s.controller->stance());
-    r.phase.push_back(s.controller->phase());
-    r.cycle.push_back(s.controller->cycle());
-  } else {
-    r.stance.push_back(-1);
-    r.phase.push_back(0.0);
-    r.cycle.push_back(0);
-  }
-  Vec3 f[2] = {Vec3::Zero(), Vec3::Zero()};
-  for (const Contact& ct : s.engine->contacts(s.engine_id)) {
-    // toes count with their foot
-    const int side = ct.body >= 0 ? s.foot_side[size_t(ct.body)] : -1;
-    if (side >= 0) f[side] += ct.force;
-  }
-  for (int side = 0; side < 2; ++side)
-    for (int k = 0; k < 3; ++k) r.grf.push_back(f[side][k]);
-  for (size_t j = 0; j < s.model.joints.size(); ++j) {
-    const Joint& jt = s.model.joints[j];
-    const Vec3 a = joint_coordinates(s.model, int(j), s.state[jt.parent].orientation, s.state[jt.child].orientation);
-    for (int k = 0; k < 3; ++k) r.joint_angles.push_back(a[k]);
-  }
-  r.next_time += 1.0 / r.hz;
-}
-
 bool World::engine_mass_properties(int c, std::vector<double>* mass, std::vector<Vec3>* inertia) const {
-  const CharacterSlot& s = character(c);
+  const CharacterData& s = character(c);
   mass->assign(s.model.bodies.size(), 0.0);
   inertia->assign(s.model.bodies.size(), Vec3::Zero());
   return s.engine->read_mass_properties(s.engine_id, mass->data(), inertia->data());
@@ -550,7 +428,7 @@ uint64_t World::state_hash() const {
     }
   };
   for (const auto& s : chars_)
-    for (const auto& b : s.state) {
+    for (const auto& b : s.data.state) {
       const double v[13] = {b.position.x(),    b.position.y(),    b.position.z(),    b.orientation.w(), b.orientation.x(),
                             b.orientation.y(), b.orientation.z(), b.velocity.x(),    b.velocity.y(),    b.velocity.z(),
                             b.angular_velocity.x(), b.angular_velocity.y(), b.angular_velocity.z()};

@@ -1,7 +1,6 @@
 // A World owns one engine, its characters, their controllers and recorders, and the stepping loop.
 #pragma once
 
-#include <exception>
 #include <functional>
 #include <map>
 #include <memory>
@@ -10,9 +9,11 @@
 #include <utility>
 #include <vector>
 
+#include "locotest/actuation.h"
+#include "locotest/character_data.h"
 #include "locotest/core/character_model.h"
-#include "locotest/core/joint_coordinates.h"
 #include "locotest/engine/engine.h"
+#include "locotest/recording.h"
 #include "locotest/step_pool.h"
 
 namespace locotest {
@@ -21,68 +22,11 @@ class WalkController;
 struct CompiledStyle;
 struct ControllerSpec;
 
-/// One recording of a character, sampled at a fixed rate. Frames are appended into buffers reserved
-/// ahead of each run, so the stepping loop does not allocate.
-struct Recording {
-  int character = 0;
-  double hz = 30;
-  size_t n_bodies = 0;
-  double next_time = 0;
-  std::vector<double> time;           // (frames,)
-  std::vector<double> com_world;      // (frames, bodies, 3)
-  std::vector<double> com_root;       // (frames, bodies, 3), pelvis position and heading frame
-  std::vector<double> orientation;    // (frames, bodies, 4) wxyz
-  std::vector<double> root_position;  // (frames, 3)
-  std::vector<double> root_orientation;  // (frames, 4) wxyz
-  std::vector<double> heading;        // (frames,)
-  std::vector<int> stance;            // (frames,) 0 left, 1 right, -1 no controller
-  std::vector<double> phase;          // (frames,)
-  std::vector<int> cycle;             // (frames,)
-  std::vector<double> grf;            // (frames, 2, 3): ground force on left foot+toes, right foot+toes
-  std::vector<double> joint_angles;   // (frames, joints, 3): joint coordinates (joint_coordinates.h)
-  size_t n_joints = 0;
-  size_t frames() const { return time.size(); }
-  void reserve(size_t extra);
-};
-
-struct Push {
-  int body = 0;
-  Vec3 force = Vec3::Zero();
-  Vec3 torque = Vec3::Zero();
-  long steps_left = 0;
-};
-
+/// One character of a World: what it is and how its stepping goes (CharacterData), and what drives it
+/// (Actuation).
 struct CharacterSlot {
-  CharacterModel model;
-  Engine* engine = nullptr;  // the engine world this character lives in (its own unless the world is shared)
-  int engine_id = 0;
-  std::vector<int> recordings;  // indices of this character's recordings
-  std::string error;            // a divergence found while stepping, reported after the step
-  std::exception_ptr failure;   // an exception the engine or controller threw while stepping
-  long failed_at = 0;           // the step (world step count) at which error or failure arose
-  long block_steps = 0;         // steps this character took in the last block
-  std::vector<BodyState> state;  // mirror of the engine's bodies after the last step
-  bool state_seen = false;       // the controller's post_step saw `state` as it is now
-  std::vector<Vec3> torques;     // joint torques applied in the last step
-  std::vector<Vec3> extra_torques;  // constant user joint torques, added every step
-  bool has_extra_torques = false;
-  std::unique_ptr<WalkController> controller;
-  // a plain PD hold of every joint towards target rotations (tests, ragdoll experiments)
-  bool hold = false;
-  std::vector<Vec3> hold_kp, hold_kd;  // per joint, per child-frame axis
-  std::vector<Quat> hold_target;
-  std::vector<Push> pushes;
-  // torque capture and replay (the benchmark's bare-engine floor): a capture appends the torques applied
-  // each step into a buffer reserved up front; a replay applies a buffer instead of computing torques
-  std::vector<Vec3> captured, replay;
-  bool capturing = false;
-  size_t replay_pos = 0;
-  double fall_time = -1;
-  std::vector<int> foot_side;  // per body: foot_of (0 left, 1 right, -1 not a foot)
-  CharacterSlot();
-  ~CharacterSlot();
-  CharacterSlot(CharacterSlot&&) noexcept;
-  CharacterSlot& operator=(CharacterSlot&&) noexcept;
+  CharacterData data;
+  Actuation actuation;
 };
 
 /// How a World lays out its characters and threads.
@@ -119,7 +63,8 @@ class World {
   void set_controller(int c, const ControllerSpec& spec);
   WalkController* controller(int c);
   size_t n_characters() const { return chars_.size(); }
-  const CharacterSlot& character(int c) const;
+  /// @throws std::out_of_range for a bad handle
+  const CharacterData& character(int c) const;
 
   void fix_root(int c, bool fixed);
   /// Holds every joint towards a target rotation (identity if `targets` is empty) with a PD whose
@@ -133,7 +78,7 @@ class World {
   void push(int c, int body, const Vec3& force, const Vec3& torque, double duration);
   /// Records the joint torques applied in each of the next `steps` steps (capacity reserved now).
   void capture_torques(int c, long steps);
-  const std::vector<Vec3>& captured_torques(int c) const { return character(c).captured; }
+  const std::vector<Vec3>& captured_torques(int c) const;
   /// Applies these torques (steps x joints, in order) instead of the character's own; zeros after the end.
   void replay_torques(int c, std::vector<Vec3> torques);
 
@@ -184,7 +129,6 @@ class World {
   void raise_failures();
   void control(CharacterSlot& s);
   void after_step(CharacterSlot& s, int index, long step);
-  void sample(Recording& r, double time);
   void reserve_recordings(long steps);
 
   std::string engine_name_;

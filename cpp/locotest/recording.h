@@ -1,0 +1,41 @@
+// Recordings of a character, sampled at a fixed rate while the World steps.
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+#include "locotest/character_data.h"
+
+namespace locotest {
+
+class WalkController;
+
+/// One recording of a character, sampled at a fixed rate. Frames are appended into buffers reserved
+/// ahead of each run, so the stepping loop does not allocate.
+struct Recording {
+  int character = 0;
+  double hz = 30;
+  size_t n_bodies = 0;
+  double next_time = 0;
+  std::vector<double> time;           // (frames,)
+  std::vector<double> com_world;      // (frames, bodies, 3)
+  std::vector<double> com_root;       // (frames, bodies, 3), pelvis position and heading frame
+  std::vector<double> orientation;    // (frames, bodies, 4) wxyz
+  std::vector<double> root_position;  // (frames, 3)
+  std::vector<double> root_orientation;  // (frames, 4) wxyz
+  std::vector<double> heading;        // (frames,)
+  std::vector<int> stance;            // (frames,) 0 left, 1 right, -1 no controller
+  std::vector<double> phase;          // (frames,)
+  std::vector<int> cycle;             // (frames,)
+  std::vector<double> grf;            // (frames, 2, 3): ground force on left foot+toes, right foot+toes
+  std::vector<double> joint_angles;   // (frames, joints, 3): joint coordinates (joint_coordinates.h)
+  size_t n_joints = 0;
+  size_t frames() const { return time.size(); }
+  void reserve(size_t extra);
+};
+
+/// Appends one frame of character `ch` at `time` to r and moves r's next sampling time on by 1 / hz.
+/// @param controller the character's controller (stance, phase, cycle), or nullptr
+void sample(Recording& r, const CharacterData& ch, const WalkController* controller, double time);
+
+}  // namespace locotest
