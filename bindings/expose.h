@@ -4,6 +4,12 @@
 
 namespace locotest {
 void expose_errors(pybind11::module_& m);
-void expose_world(pybind11::module_& m);
+/// The WalkController class; before expose_world, whose World.controller returns one.
 void expose_controller(pybind11::module_& m);
+/// The World class, step_worlds and the build functions.
+void expose_world(pybind11::module_& m);
+/// character_summary, and the World's character queries (needs expose_world first).
+void expose_character(pybind11::module_& m);
+/// The World's recordings (needs expose_world first).
+void expose_recording(pybind11::module_& m);
 }  // namespace locotest
