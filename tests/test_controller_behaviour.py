@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from locotest import _core
+_testing = pytest.importorskip("locotest._testing", reason="built without LOCOTEST_BUILD_TESTING")
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ROOT / "python" / "locotest" / "data" / "controllers"
@@ -23,7 +23,7 @@ def identity_pose(character="bipv3"):
 
 
 def probe(style="normal", character="bipv3"):
-    p = _core._ControllerProbe(str(CHARACTERS / f"{character}.json"), str(CONTROLLERS / f"{style}.json"))
+    p = _testing._ControllerProbe(str(CHARACTERS / f"{character}.json"), str(CONTROLLERS / f"{style}.json"))
     rows, names = identity_pose(character)
     p.reset(rows)
     return p, rows, names

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from locotest import _core
+_testing = pytest.importorskip("locotest._testing", reason="built without LOCOTEST_BUILD_TESTING")
 
 ABS = 1e-9  # the reference values carry 9 decimals
 
@@ -16,63 +16,63 @@ WALKING_SWING_ANKLE_V_SCALE = [(-0.5, 2.0), (-0.1, 1.0), (0.0, 0.0), (0.1, 1.0),
 
 @pytest.mark.parametrize("phase,value", [(0.1, 0.311111111), (0.35, 0.168750000), (0.7, -0.168750000)])
 def test_catmull_rom_walking_swing_ankle(phase, value):
-    assert _core._catmull_rom(WALKING_SWING_ANKLE_X, phase) == pytest.approx(value, abs=ABS)
+    assert _testing._catmull_rom(WALKING_SWING_ANKLE_X, phase) == pytest.approx(value, abs=ABS)
 
 
 @pytest.mark.parametrize("v_z,value", [(0.0, 0.0), (0.3, 1.75), (1.05, 6.5)])
 def test_linear_v_scale(v_z, value):
-    assert _core._linear_interp(WALKING_SWING_ANKLE_V_SCALE, v_z) == pytest.approx(value, abs=ABS)
+    assert _testing._linear_interp(WALKING_SWING_ANKLE_V_SCALE, v_z) == pytest.approx(value, abs=ABS)
 
 
 def test_component_angle_is_base_times_scale():
-    angle = _core._catmull_rom(WALKING_SWING_ANKLE_X, 0.1) * _core._linear_interp(WALKING_SWING_ANKLE_V_SCALE, 0.3)
+    angle = _testing._catmull_rom(WALKING_SWING_ANKLE_X, 0.1) * _testing._linear_interp(WALKING_SWING_ANKLE_V_SCALE, 0.3)
     assert angle == pytest.approx(0.544444444, abs=ABS)
 
 
 @pytest.mark.parametrize("phase", [0.25, 0.75])
 def test_catmull_rom_happy_stance_knee(phase):
     knots = [(0.0, 0.5675), (0.5, 0.7775), (1.0, 0.5675)]
-    assert _core._catmull_rom(knots, phase) == pytest.approx(0.685625, abs=ABS)
+    assert _testing._catmull_rom(knots, phase) == pytest.approx(0.685625, abs=ABS)
 
 
 @pytest.mark.parametrize("phase,value", [(0.1, 0.2), (0.3, 0.6), (0.5, 1.0)])
 def test_strength_ramp_is_clamped_spline(phase, value):
-    assert _core._catmull_rom([(0.2, 0.2), (0.4, 1.0)], phase) == pytest.approx(value, abs=ABS)
+    assert _testing._catmull_rom([(0.2, 0.2), (0.4, 1.0)], phase) == pytest.approx(value, abs=ABS)
 
 
 @pytest.mark.parametrize("phase,value", [(0.25, 0.10125), (0.5, 0.15), (0.75, 0.106875), (1.0, 0.05)])
 def test_default_swing_height_curve(phase, value):
-    assert _core._catmull_rom([(0.0, 0.04), (0.5, 0.15), (1.0, 0.05)], phase) == pytest.approx(value, abs=ABS)
+    assert _testing._catmull_rom([(0.0, 0.04), (0.5, 0.15), (1.0, 0.05)], phase) == pytest.approx(value, abs=ABS)
 
 
 def test_curve_edge_cases():
-    assert _core._catmull_rom([], 0.3) == 0.0
-    assert _core._catmull_rom([(0.4, 1.5)], 0.0) == 1.5  # one knot: a constant
-    assert _core._catmull_rom([(0.4, 1.5)], 0.9) == 1.5
-    assert _core._linear_interp([(0.0, 1.0), (1.0, 3.0)], -5.0) == 1.0  # clamped ends
-    assert _core._linear_interp([(0.0, 1.0), (1.0, 3.0)], 5.0) == 3.0
-    assert _core._linear_interp([(0.0, 1.0), (1.0, 3.0)], 0.25) == pytest.approx(1.5)
+    assert _testing._catmull_rom([], 0.3) == 0.0
+    assert _testing._catmull_rom([(0.4, 1.5)], 0.0) == 1.5  # one knot: a constant
+    assert _testing._catmull_rom([(0.4, 1.5)], 0.9) == 1.5
+    assert _testing._linear_interp([(0.0, 1.0), (1.0, 3.0)], -5.0) == 1.0  # clamped ends
+    assert _testing._linear_interp([(0.0, 1.0), (1.0, 3.0)], 5.0) == 3.0
+    assert _testing._linear_interp([(0.0, 1.0), (1.0, 3.0)], 0.25) == pytest.approx(1.5)
 
 
 @pytest.mark.parametrize("x,expected", [(-1.0, 1.0), (0.0, 1.0), (0.5, 0.5), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0),
                                         (3.5, 0.5), (4.0, 1.0), (9.0, 1.0)])
 def test_fuzzy_range(x, expected):
-    assert _core._fuzzy_range(x, 0.0, 1.0, 3.0, 4.0) == pytest.approx(expected)
+    assert _testing._fuzzy_range(x, 0.0, 1.0, 3.0, 4.0) == pytest.approx(expected)
 
 
 def test_heading_of_tilted_orientation():
     q = (0.919068651, 0.105828534, 0.351368035, -0.143713742)  # Q(0.7, y) Q(0.3, x) Q(-0.2, z)
-    h, angle = _core._heading(q)
+    h, angle = _testing._heading(q)
     assert h == pytest.approx((0.934065587, 0.0, 0.357101496, 0.0), abs=ABS)
     assert angle == pytest.approx(0.730325881, abs=2e-9)  # the quaternion above is itself rounded to 9 digits
 
 
 def test_inverted_pendulum_step():
-    assert _core._ip_step((0.1, 0.0, 1.0), 0.9) == pytest.approx((0.039401532, 0.0, 0.338041681), abs=ABS)
+    assert _testing._ip_step((0.1, 0.0, 1.0), 0.9) == pytest.approx((0.039401532, 0.0, 0.338041681), abs=ABS)
 
 
 def test_two_link_ik():
-    q_hip, q_knee, knee = _core._two_link_ik(hip=(0.08, -0.03, -0.01), target=(0.10, -0.78, 0.15),
+    q_hip, q_knee, knee = _testing._two_link_ik(hip=(0.08, -0.03, -0.01), target=(0.10, -0.78, 0.15),
                                              normal=(-1.0, 0.0, 0.0), thigh=(0.0, -0.4, 0.0),
                                              shin=(0.01, -0.46, 0.0), knee_axis=(-1.0, 0.0, 0.0))
     assert knee == pytest.approx((0.089121495, -0.331605206, 0.252585411), abs=ABS)
@@ -88,21 +88,21 @@ def _q(angle, axis):
 
 
 def test_pd_torque_about_x():
-    tau = _core._pd_torque(_q(0.2, (1, 0, 0)), _q(0.5, (1, 0, 0)), (0.5, 0, 0), (0, 0, 0), kp=300, kd=35,
+    tau = _testing._pd_torque(_q(0.2, (1, 0, 0)), _q(0.5, (1, 0, 0)), (0.5, 0, 0), (0, 0, 0), kp=300, kd=35,
                            torque_limit=200)
     assert tau == pytest.approx((-72.5, 0.0, 0.0), abs=ABS)  # the child receives +72.5 about x
 
 
 def test_pd_torque_scaled_in_child_frame():
-    tau = _core._pd_torque((1, 0, 0, 0), _q(1.0, (0, 0, 1)), (0, 0, 0), (0, 0, 0), kp=50, kd=15, torque_limit=100,
+    tau = _testing._pd_torque((1, 0, 0, 0), _q(1.0, (0, 0, 1)), (0, 0, 0), (0, 0, 0), kp=50, kd=15, torque_limit=100,
                            scale=(1, 0.2, 0.2))
     assert tau == pytest.approx((0.0, 0.0, -10.0), abs=ABS)
 
 
 def test_pd_torque_is_clamped_and_strength_scaled():
     # 300 N m/rad * 1 rad about x against a 200 N m limit; strength halves it before the clamp
-    full = _core._pd_torque((1, 0, 0, 0), _q(1.0, (1, 0, 0)), (0, 0, 0), (0, 0, 0), kp=300, kd=35, torque_limit=200)
-    half = _core._pd_torque((1, 0, 0, 0), _q(1.0, (1, 0, 0)), (0, 0, 0), (0, 0, 0), kp=300, kd=35, torque_limit=200,
+    full = _testing._pd_torque((1, 0, 0, 0), _q(1.0, (1, 0, 0)), (0, 0, 0), (0, 0, 0), kp=300, kd=35, torque_limit=200)
+    half = _testing._pd_torque((1, 0, 0, 0), _q(1.0, (1, 0, 0)), (0, 0, 0), (0, 0, 0), kp=300, kd=35, torque_limit=200,
                             strength=0.5)
     assert full == pytest.approx((-200.0, 0.0, 0.0))
     assert half == pytest.approx((-150.0, 0.0, 0.0))
@@ -110,7 +110,7 @@ def test_pd_torque_is_clamped_and_strength_scaled():
 
 def test_pd_takes_the_short_way_round():
     # 3.5 rad about +z is 2*pi - 3.5 rad about -z: the child is pulled the short way, about -z
-    tau = _core._pd_torque((1, 0, 0, 0), _q(3.5, (0, 0, 1)), (0, 0, 0), (0, 0, 0), kp=1, kd=0.1, torque_limit=1e6)
+    tau = _testing._pd_torque((1, 0, 0, 0), _q(3.5, (0, 0, 1)), (0, 0, 0), (0, 0, 0), kp=1, kd=0.1, torque_limit=1e6)
     assert tau[2] == pytest.approx(2 * math.pi - 3.5)
 
 
@@ -120,7 +120,7 @@ def test_pd_error_angle_is_exact_at_every_size(angle):
     # identity against a rotation by `angle`: the torque is -kp times the rotation vector, whichever way the
     # controller evaluates 2 asin(|v|) / |v| (a series for small errors, asin beyond)
     axis = (0.48, -0.6, 0.64)
-    tau = _core._pd_torque((1, 0, 0, 0), _q(angle, axis), (0, 0, 0), (0, 0, 0), kp=1, kd=0, torque_limit=1e6)
+    tau = _testing._pd_torque((1, 0, 0, 0), _q(angle, axis), (0, 0, 0), (0, 0, 0), kp=1, kd=0, torque_limit=1e6)
     assert tau == pytest.approx(tuple(-angle * a for a in axis), rel=1e-13, abs=1e-300)
 
 
@@ -144,7 +144,7 @@ def test_two_link_ik_reaches_the_target(target):
     # straight links: the chain's forward kinematics land on the target (the first is in the leg plane, so
     # the knee axis already is the plane normal and the IK's first rotation is the identity)
     hip, thigh, shin = (0.08, -0.03, -0.01), (0.0, -0.4, 0.0), (0.0, -0.45, 0.0)
-    q_hip, q_knee, knee = _core._two_link_ik(hip=hip, target=target, normal=(-1.0, 0.0, 0.0), thigh=thigh,
+    q_hip, q_knee, knee = _testing._two_link_ik(hip=hip, target=target, normal=(-1.0, 0.0, 0.0), thigh=thigh,
                                              shin=shin, knee_axis=(-1.0, 0.0, 0.0))
     assert sum(c * c for c in q_hip) == pytest.approx(1.0, abs=1e-14)
     assert sum(c * c for c in q_knee) == pytest.approx(1.0, abs=1e-14)
@@ -184,12 +184,12 @@ def test_batched_pd_law_is_the_joint_law(n):
         limit.append(float(rng.choice([5.0, 1e4])))
         scale.append(tuple(rng.uniform(0.2, 1.0, size=3)))
         strength.append(float(rng.uniform(0, 1)))
-    batched = _core._pd_batch(parent, child, q_d, omega, omega_d, kp, kd, limit, scale, strength)
+    batched = _testing._pd_batch(parent, child, q_d, omega, omega_d, kp, kd, limit, scale, strength)
     for j in range(n):
         q_r = _mul(_conj(parent[j]), child[j])
         omega_r_parent = _rotate(_conj(parent[j]), omega[j])
         omega_d_parent = _rotate(q_r, omega_d[j])
-        tau_parent = _core._pd_torque(q_r, q_d[j], omega_r_parent, omega_d_parent, kp=kp[j], kd=kd[j],
+        tau_parent = _testing._pd_torque(q_r, q_d[j], omega_r_parent, omega_d_parent, kp=kp[j], kd=kd[j],
                                       torque_limit=limit[j], scale=scale[j], strength=strength[j])
         expected = _rotate(parent[j], tau_parent)
         assert batched[j] == pytest.approx(expected, rel=1e-10, abs=1e-9 * (1 + max(map(abs, expected))))
@@ -199,7 +199,7 @@ def test_two_link_ik_folds_the_knee_for_a_target_at_the_hip():
     # a target 3 cm from the hip cannot be reached with a 0.40 m thigh and a 0.45 m shin: the knee lies on the
     # hip-target line, the two links are antiparallel and the knee turns by pi about its axis (the angle-axis
     # branch, as the original builds it)
-    q_hip, q_knee, knee = _core._two_link_ik(hip=(0.0, 0.0, 0.0), target=(0.0, -0.03, 0.0), normal=(-1.0, 0.0, 0.0),
+    q_hip, q_knee, knee = _testing._two_link_ik(hip=(0.0, 0.0, 0.0), target=(0.0, -0.03, 0.0), normal=(-1.0, 0.0, 0.0),
                                              thigh=(0.0, -0.4, 0.0), shin=(0.0, -0.45, 0.0),
                                              knee_axis=(-1.0, 0.0, 0.0))
     assert q_knee == pytest.approx((math.cos(math.pi / 2), -1.0, 0.0, 0.0), abs=1e-12)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from locotest import _core
+_testing = pytest.importorskip("locotest._testing", reason="built without LOCOTEST_BUILD_TESTING")
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ROOT / "python" / "locotest" / "data" / "controllers"
@@ -33,7 +33,7 @@ def test_exactly_the_nine_study_styles_ship():
 
 @pytest.mark.parametrize("name", sorted(STUDY))
 def test_style_file_contents(name):
-    s = _core._load_controller(str(CONTROLLERS / f"{name}.json"))
+    s = _testing._load_controller(str(CONTROLLERS / f"{name}.json"))
     speed, cycle, width, file_duration = STUDY[name]
     assert s["name"] == name
     assert s["defaults"] == {"speed": speed, "sideways_speed": 0.0, "cycle_duration": cycle, "step_width": width,
@@ -48,7 +48,7 @@ def test_style_file_contents(name):
 @pytest.mark.parametrize("character", ["bipv3", "instant"])
 def test_every_style_binds_to_both_characters(name, character):
     text = (CONTROLLERS / f"{name}.json").read_text()
-    assert _core._bind_controller(str(CHARACTERS / f"{character}.json"), text) == 15
+    assert _testing._bind_controller(str(CHARACTERS / f"{character}.json"), text) == 15
 
 
 def test_figures_carried_over_exactly():
@@ -122,7 +122,7 @@ BAD = [
 def test_loader_rejects_with_a_precise_message(case):
     _, edit, field, expected = case
     with pytest.raises(ValueError) as err:
-        _core._parse_controller(_edit(edit), "styles/normal_edited.json")
+        _testing._parse_controller(_edit(edit), "styles/normal_edited.json")
     msg = str(err.value)
     assert msg.startswith(f"styles/normal_edited.json: {field}: "), msg
     assert expected in msg, msg
@@ -130,10 +130,10 @@ def test_loader_rejects_with_a_precise_message(case):
 
 def test_loader_rejects_invalid_json_and_missing_files(tmp_path):
     with pytest.raises(ValueError, match=r"^x\.json: not valid JSON"):
-        _core._parse_controller('{"format": ', "x.json")
+        _testing._parse_controller('{"format": ', "x.json")
     missing = tmp_path / "nope.json"
     with pytest.raises(ValueError, match="nope.json: cannot open"):
-        _core._load_controller(str(missing))
+        _testing._load_controller(str(missing))
 
 
 def test_binding_checks_joints_against_the_character():
@@ -147,6 +147,6 @@ def test_binding_checks_joints_against_the_character():
         d["trajectories"] = [t for t in d["trajectories"] if not t["joint"].endswith("ToeJoint")]
 
     with pytest.raises(ValueError, match="gains name joint 'tail', which the character does not have"):
-        _core._bind_controller(bipv3, _edit(extra_gain))
+        _testing._bind_controller(bipv3, _edit(extra_gain))
     with pytest.raises(ValueError, match="no gains for joint 'rToeJoint'"):
-        _core._bind_controller(bipv3, _edit(missing_gain))
+        _testing._bind_controller(bipv3, _edit(missing_gain))

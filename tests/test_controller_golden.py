@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from locotest import _core
+_testing = pytest.importorskip("locotest._testing", reason="built without LOCOTEST_BUILD_TESTING")
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = sorted((ROOT / "tests" / "data" / "golden").glob("*.json"))
@@ -52,7 +52,7 @@ def replay(name):
     path = ROOT / "tests" / "data" / "golden" / name
     char, style = path.stem.split("_")[:2]
     text = path.read_text()
-    ours = _core.evaluate_controller_instant(
+    ours = _testing.evaluate_controller_instant(
         str(DATA / "characters" / CHARACTER_FILE[char]), str(DATA / "controllers" / f"{style}.json"), text
     )
     return json.loads(text), json.loads(ours)

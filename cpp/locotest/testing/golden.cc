@@ -1,4 +1,4 @@
-#include "locotest/controller/golden.h"
+#include "locotest/testing/golden.h"
 
 #include <stdexcept>
 #include <vector>
