@@ -41,6 +41,8 @@ target_link_libraries(locotest_engine_api PUBLIC locotest_core)
 add_library(locotest_world STATIC
     cpp/locotest/engine/registry.cc
     cpp/locotest/world.cc
+    cpp/locotest/actuation.cc
+    cpp/locotest/recording.cc
     cpp/locotest/step_pool.cc)
 target_link_libraries(locotest_world PUBLIC locotest_controller locotest_engine_api Threads::Threads ${CMAKE_DL_LIBS})
 
@@ -74,6 +76,8 @@ set_target_properties(_core PROPERTIES INSTALL_RPATH "${LOCOTEST_ENGINE_INSTALL_
                                        BUILD_RPATH "${LOCOTEST_ENGINE_BUILD_RPATH}")
 install(TARGETS _core LIBRARY DESTINATION locotest)
 locotest_install_engine_extras()
+include(cmake/LocotestTesting.cmake)
+
 
 # an engine built as a plugin of its own (docs/engines.md, "A C++ plugin"); the tests load it
 if(LOCOTEST_WITH_ODE)

@@ -104,7 +104,8 @@ void expose_engine(py::module_& m) {
 
   m.def("engines", [] { return EngineRegistry::global().names(); },
         "Engine names this process can create (built in and registered), e.g. ['ode', 'ode-quick'].");
-  m.def("engines_not_built", &engines_not_built, "Engines this source knows but this build left out, with why.");
+  m.def("engines_not_built", [] { return EngineRegistry::global().not_built(); },
+        "Engines this source knows but this build left out, with why.");
   m.def("engine_options", [](const std::string& name) { return option_specs(EngineRegistry::global().find(name)->options); },
         py::arg("engine"),
         "The options an engine declares: a list of dicts with name, type ('number', 'integer', 'flag', 'word'), "

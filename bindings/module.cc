@@ -9,6 +9,8 @@ PYBIND11_MODULE(_core, m) {
   m.doc() = "locotest's C++ core: characters, engines, the walking controller and the stepping loop.";
   locotest::expose_errors(m);
   locotest::expose_engine(m);
-  locotest::expose_world(m);
   locotest::expose_controller(m);
+  locotest::expose_world(m);
+  locotest::expose_character(m);
+  locotest::expose_recording(m);
 }

@@ -197,7 +197,9 @@ py::dict model_to_dict(const CharacterModel& m) {
   d["root"] = m.root;
   d["height"] = m.height;
   py::list bodies;
-  for (const Body& b : m.bodies) {
+  const std::vector<int> feet = foot_sides(m);
+  for (size_t i = 0; i < m.bodies.size(); ++i) {
+    const Body& b = m.bodies[i];
     py::dict e;
     e["name"] = b.name;
     e["mass"] = b.mass;
@@ -208,7 +210,7 @@ py::dict model_to_dict(const CharacterModel& m) {
     e["soft_cfm"] = b.soft_cfm;
     e["soft_erp"] = b.soft_erp;
     e["parent_joint"] = b.parent_joint;
-    e["is_foot"] = b.is_foot;
+    e["is_foot"] = feet[i] >= 0;  // a foot or a body below one (foot_of)
     py::list shapes;
     for (const Shape& s : b.shapes) {
       py::dict sh;
