@@ -6,7 +6,7 @@
 namespace locotest {
 
 /// "mujoco": MuJoCo from the pinned PyPI wheel, linked from C++. Its options (integrator, solver, cone,
-/// iterations, contact and limit softness, ...) are declared once in mujoco_engine.cc; docs/engines.md lists them.
+/// iterations, contact and limit softness, ...) are declared once in mj_options.cc; docs/engines.md lists them.
 EngineDescription describe_mujoco_engine();
 
 }  // namespace locotest
