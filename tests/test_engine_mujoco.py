@@ -1,5 +1,8 @@
 """The MuJoCo adapter: the model is the character description, the state round-trips, the styles walk."""
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -21,10 +24,21 @@ DEFAULTS = {
 
 # -- the engine and its options ---------------------------------------------------------------------------
 
+def pinned_mujoco():
+    """The version pyproject.toml pins, once in build-system.requires and once in dependencies."""
+    pins = set(re.findall(r'"mujoco==([0-9.]+)"', (Path(__file__).parents[1] / "pyproject.toml").read_text()))
+    assert len(pins) == 1, f"pyproject.toml pins mujoco as {sorted(pins)}: build and run must agree"
+    return pins.pop()
+
+
 def test_engine_info():
     info = locotest.World(engine="mujoco").engine_info
     assert info["name"] == "mujoco"
-    assert info["library"] == "MuJoCo 3.3.7"
+    # built against the pinned MuJoCo, and running on it (the stored state hashes are that version's)
+    assert info["library"] == f"MuJoCo {pinned_mujoco()}"
+    assert locotest.build_info()["libraries"]["mujoco"] == f"MuJoCo {pinned_mujoco()}"
+    mujoco = pytest.importorskip("mujoco")
+    assert mujoco.__version__ == pinned_mujoco()
     assert info["precision"] == "double"
     assert info["solver"].startswith("Newton, pyramidal cone, euler")
 
@@ -148,12 +162,17 @@ def test_controller_torques_act_on_the_bodies():
     np.testing.assert_allclose(w.body_positions(c)[0], (0, 2.0, 0), atol=1e-12)
 
 
-def test_a_blow_up_is_reported_and_poisons_the_engine():
+def test_a_blow_up_is_reported_and_poisons_the_engine(tmp_path, monkeypatch, capfd):
+    monkeypatch.chdir(tmp_path)
     w = locotest.World(engine="mujoco")
     c = w.add_character("instant")
     w.set_joint_torques(c, np.full((w.joint_angles(c).shape[0], 3), 1e12))
-    with pytest.raises(locotest.SimulationDivergedError):
+    # the adapter's log handler keeps MuJoCo's warning for the message, off the console and out of MuJoCo's
+    # default log file
+    with pytest.raises(locotest.SimulationDivergedError, match=r"numerical blow-up: .*QACC"):
         w.step(10)
+    out, err = capfd.readouterr()
+    assert "QACC" not in out + err and not (tmp_path / "MUJOCO_LOG.TXT").exists()
     with pytest.raises(RuntimeError, match="unusable"):
         w.step(1)
 

@@ -32,6 +32,15 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install -q --upgrade pip
+# the MuJoCo pin is pyproject.toml's (build-system.requires and dependencies say the same version)
+MUJOCO_PIN=$(grep -o -m 1 '"mujoco==[0-9][0-9.]*"' pyproject.toml | tr -d '"' || true)
+[ -n "$MUJOCO_PIN" ] || { echo "locotest: no mujoco==X.Y.Z pin in pyproject.toml" >&2; exit 1; }
+# MuJoCo 4 split the wheel into mujoco, mujoco-core and mujoco-studio: upgrading a 3.x mujoco in place lets pip
+# delete files mujoco-core has just written, so a 3.x one is uninstalled first
+mujoco_now=$(.venv/bin/python -m pip show mujoco 2>/dev/null | sed -n 's/^Version: //p' || true)
+case "$mujoco_now" in
+  [0-3].*) echo "locotest: uninstalling mujoco $mujoco_now before $MUJOCO_PIN"; .venv/bin/python -m pip uninstall -q -y mujoco ;;
+esac
 # build requirements live in the venv so the build directory can be reused between installs
-.venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11==3.1.0" "mujoco==3.3.7" cmake ninja
+.venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11==3.1.0" "$MUJOCO_PIN" cmake ninja
 .venv/bin/python -m pip install -q --no-build-isolation ".[${LOCOTEST_EXTRAS:-test}]"

@@ -65,7 +65,9 @@ def main(argv=None) -> int:
     stored.setdefault("engines", {}).update(got)
     stored["walks"] = {name: {"character": ch, "style": st, "seconds": s, "push": pu}
                        for name, ch, st, s, pu in WALKS}
-    stored["build"] = {k: v for k, v in locotest.build_info().items() if k in ("version", "engines", "ode", "bullet", "mujoco")}
+    info = locotest.build_info()
+    # the library versions the hashes belong to (a new MuJoCo, say, moves them)
+    stored["build"] = {"version": info["version"], "engines": info["engines"], "libraries": info["libraries"]}
     HASH_FILE.write_text(json.dumps(stored, indent=2, sort_keys=True) + "\n")
     print(f"wrote {HASH_FILE} for {', '.join(engines)}")
     return 0

@@ -81,7 +81,7 @@ def register_engine(name: str, factory: Callable[[dict], Any], *, options: Seque
         options: declarations, each a dict with ``name``, ``type`` ('number', 'integer', 'flag' or 'word'),
             ``default`` and optionally ``min``, ``max``, ``min_open``, ``max_open``, ``choices`` (words) and
             ``doc``; values given to ``World`` are checked against them as for a C++ engine.
-        library: the library and version it runs on, e.g. ``"mujoco 3.3.7 (Python)"``.
+        library: the library and version it runs on, e.g. ``"mujoco 4.1.0 (Python)"``.
         solver: a few words on its solver.
         replace: replace an engine registered earlier at run time under this name.
 

@@ -25,7 +25,7 @@ void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const MjSet
   cc.inertiafromgeom = mjINERTIAFROMGEOM_FALSE;  // inertia exactly as the character gives it
   cc.boundmass = 0;
   cc.boundinertia = 0;
-  cc.settotalmass = -1;
+  // settotalmass (deprecated in MuJoCo 4) keeps its default, off: verify_model() checks every mass
   cc.balanceinertia = 0;
   cc.fusestatic = 0;
   cc.alignfree = 0;

@@ -1,28 +1,33 @@
 #include "locotest/engines/mujoco/mj_errors.h"
 
+#include <atomic>
 #include <csetjmp>
 #include <cstdio>
 #include <cstdlib>
+#include <mutex>
 
 namespace locotest::mj {
 namespace {
 
-// mju_user_error must not return; the handler jumps back to the guard that made the call, which then throws.
+// an error must not return to MuJoCo; the handler jumps back to the guard that made the call, which then throws
 thread_local std::jmp_buf* t_jump = nullptr;
 thread_local char t_error[1024];
 thread_local char t_warning[1024];
+// the handler ours replaced: it gets the errors raised outside a guarded call
+std::atomic<mjfLogHandler> g_previous{nullptr};
 
-extern "C" void locotest_mujoco_error(const char* msg) {
-  std::snprintf(t_error, sizeof(t_error), "%s", msg ? msg : "(no message)");
-  if (t_jump) std::longjmp(*t_jump, 1);
-  // an error outside a guarded call has no frame of ours to return to
-  std::fprintf(stderr, "locotest: MuJoCo error outside a guarded call: %s\n", t_error);
-  std::abort();
-}
-
-// warnings are counted in mjData::warning and checked after each step; keep them off stdout
-extern "C" void locotest_mujoco_warning(const char* msg) {
-  std::snprintf(t_warning, sizeof(t_warning), "%s", msg ? msg : "");
+extern "C" void locotest_mujoco_log(const mjLogMessage* msg) {
+  const char* text = msg && msg->subject[0] ? msg->subject : "(no message)";
+  if (msg && msg->level == mjLOG_ERROR) {
+    std::snprintf(t_error, sizeof(t_error), "%s", text);
+    if (t_jump) std::longjmp(*t_jump, 1);
+    // an error outside a guarded call has no frame of ours to return to
+    if (mjfLogHandler prev = g_previous.load()) prev(msg);
+    std::fprintf(stderr, "locotest: MuJoCo error outside a guarded call: %s\n", t_error);
+    std::abort();
+  }
+  // warnings are counted in mjData::warning and checked after each step; keep them (and info) off stdout
+  if (msg && msg->level == mjLOG_WARNING) std::snprintf(t_warning, sizeof(t_warning), "%s", text);
 }
 
 struct MjCall {
@@ -57,8 +62,9 @@ void call_make_data(void* a) {
 }  // namespace
 
 void install_handlers() {
-  if (mju_user_error != &locotest_mujoco_error) mju_user_error = &locotest_mujoco_error;
-  if (mju_user_warning != &locotest_mujoco_warning) mju_user_warning = &locotest_mujoco_warning;
+  // MuJoCo 4 routes errors, warnings and info through one log handler (mju_user_error/_warning are deprecated)
+  static std::once_flag once;
+  std::call_once(once, [] { g_previous.store(mju_setLogHandler(&locotest_mujoco_log)); });
 }
 
 bool guarded(void (*fn)(void*), void* arg) {

@@ -1,11 +1,12 @@
-// MuJoCo's error and warning handlers for the mujoco adapter: a MuJoCo error never unwinds C++ through C frames.
+// MuJoCo's errors and warnings in the mujoco adapter: a MuJoCo error never unwinds C++ through C frames.
 #pragma once
 
 #include <mujoco/mujoco.h>
 
 namespace locotest::mj {
 
-/// Points MuJoCo's error and warning callbacks at the adapter's (idempotent; every guarded call does it).
+/// Installs the adapter's MuJoCo log handler, once per process (every guarded call makes sure): errors jump back
+/// to the guard, warnings and info are kept off stdout (the Python bindings use their own per-thread handler).
 void install_handlers();
 
 /// Runs fn(arg) with MuJoCo errors caught; false when MuJoCo raised one (last_error() says which). fn must be a
