@@ -116,3 +116,15 @@ def test_cache_key_covers_the_python_sources(tmp_path, monkeypatch):
     jobs_py = copy / "experiments" / "jobs.py"
     jobs_py.write_bytes(jobs_py.read_bytes() + b"\n# an edit\n")
     assert runner.job_key("f", job) != before, "editing a Python source must change the cache key"
+
+
+def test_cache_key_covers_the_engine_libraries(monkeypatch):
+    # moving the MuJoCo pin changes the mujoco walks without touching C++: its cached results must not be reused
+    from locotest.experiments import runner
+
+    job = ex.walk_config("mujoco", "instant", "normal", 1.0)
+    before = runner.job_key("f", job)
+    info = dict(runner._core.build_info())
+    info["libraries"] = {**info["libraries"], "mujoco": "MuJoCo 0.0.0"}
+    monkeypatch.setattr(runner._core, "build_info", lambda: info)
+    assert runner.job_key("f", job) != before, "another engine library must change the cache key"

@@ -51,11 +51,12 @@ def python_source_hash() -> str:
 
 
 def job_key(fn_name: str, job: dict[str, Any]) -> str:
-    """A stable digest of a job: the function, its full configuration, the build (C++ and data) and the
-    package's Python sources (a change to run_walk or the analysis must not reuse a stale result)."""
+    """A stable digest of a job: the function, its full configuration, the build (C++ and data), the engine
+    libraries it links (a new MuJoCo pin moves the walks without a C++ change) and the package's Python sources
+    (a change to run_walk or the analysis must not reuse a stale result)."""
     info = _core.build_info()
     blob = json.dumps({"fn": fn_name, "job": job, "build": info["source_hash"], "version": info["version"],
-                       "python": python_source_hash()}, sort_keys=True, default=str)
+                       "libraries": info["libraries"], "python": python_source_hash()}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 
