@@ -1,6 +1,6 @@
 """MuJoCo through its Python package, as an engine written in Python (``World("mujoco-python")``).
 
-It builds what the C++ ``mujoco`` adapter builds (cpp/locotest/engines/mujoco/mujoco_engine.cc), from the
+It builds what the C++ ``mujoco`` adapter builds (cpp/locotest/engines/mujoco/mj_build.cc), from the
 model dict a Python engine receives: one MuJoCo body per character body with its frame at the centre of
 mass (so MuJoCo's body frame, inertial frame and the project's CM frame coincide), a free root joint,
 hinge chains for hinges and universal joints (the universal axes in the order the character's quirk
@@ -340,7 +340,7 @@ class MujocoPythonEngine:
         c.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE  # inertia as the character gives it
         c.boundmass = 0.0
         c.boundinertia = 0.0
-        c.settotalmass = -1.0
+        # settotalmass (deprecated in MuJoCo 4) keeps its default, off, as in the C++ adapter
         c.balanceinertia = False
         c.fusestatic = False
         c.alignfree = False
