@@ -10,7 +10,6 @@ DT = 0.0005
 FALL_SECONDS = 2.0    # on the ground by then in every engine
 SETTLE_BY = 5.0       # instant at rest by then (measured: 4.2 s at most)...
 REST_SECONDS = 1.0    # ... and staying there this long
-REST_KE = 0.5         # J: what a limb swinging freely on an undamped joint keeps (the shoulders have no stops)
 # hinge and universal stops are hard (ERP 0.2, CFM 1e-10); the ball-joint stops are soft (CFM 0.1) as in the
 # original, so a falling body may push them further
 LIMIT_PAST = {"hinge": 0.05, "universal": 0.05, "ball": 0.2}
@@ -91,7 +90,7 @@ def test_ragdoll_comes_to_rest_on_the_ground_and_stays(drops, engine):
     assert root[-1, 1] < 0.4, f"root still at {root[-1, 1]:.3f} m"
     ke = np.array([f["ke"] for f in frames])
     t = np.array([f["t"] for f in frames])
-    moving = np.nonzero(ke >= REST_KE)[0]
+    moving = np.nonzero(ke >= tol("ragdoll_rest_ke", engine))[0]
     rest_from = t[moving[-1] + 1] if len(moving) else t[0]
     assert rest_from <= SETTLE_BY, f"still moving at {t[moving[-1]]:.2f} s (kinetic energy {ke[moving[-1]]:.2f} J)"
     window = t >= rest_from
