@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 
 #include "expose.h"
+#include "options_convert.h"
 #include "python_engine.h"
 #include "locotest/engine/registry.h"
 
@@ -24,17 +25,13 @@ const char* type_name(OptionType t) {
   return "?";
 }
 
-py::object value(const OptionValue& v) {
-  return std::visit([](const auto& x) { return py::object(py::cast(x)); }, v);
-}
-
 py::list option_specs(const std::vector<OptionSpec>& specs) {
   py::list out;
   for (const auto& s : specs) {
     py::dict d;
     d["name"] = s.name;
     d["type"] = type_name(s.type);
-    d["default"] = value(s.default_value);
+    d["default"] = bindings::option_to_py(s.default_value);
     const bool numeric = s.type == OptionType::kNumber || s.type == OptionType::kInteger;
     d["min"] = numeric && std::isfinite(s.bounds.lo) ? py::object(py::float_(s.bounds.lo)) : py::object(py::none());
     d["max"] = numeric && std::isfinite(s.bounds.hi) ? py::object(py::float_(s.bounds.hi)) : py::object(py::none());

@@ -6,6 +6,7 @@
 
 #include "arrays.h"
 #include "expose.h"
+#include "options_convert.h"
 #include "locotest/controller/controller_spec.h"
 #include "locotest/controller/walk_controller.h"
 #include "locotest/world.h"
@@ -17,33 +18,6 @@ namespace {
 
 using bindings::Array;
 using bindings::put3;
-
-OptionMap to_options(const py::dict& d) {
-  OptionMap o;
-  for (auto kv : d) {
-    const std::string key = py::str(kv.first);
-    py::handle v = kv.second;
-    if (py::isinstance<py::bool_>(v))
-      o[key] = v.cast<bool>();
-    else if (py::isinstance<py::int_>(v))
-      o[key] = v.cast<long>();
-    else if (py::isinstance<py::float_>(v))
-      o[key] = v.cast<double>();
-    else if (py::isinstance<py::str>(v))
-      o[key] = v.cast<std::string>();
-    else
-      throw std::invalid_argument("option '" + key + "' has a value of type " +
-                                  std::string(py::str(v.get_type().attr("__name__"))) +
-                                  "; expected a number, an integer, a bool or a string");
-  }
-  return o;
-}
-
-py::dict from_options(const OptionMap& o) {
-  py::dict d;
-  for (const auto& kv : o) std::visit([&](const auto& v) { d[py::str(kv.first)] = v; }, kv.second);
-  return d;
-}
 
 Vec3 vec3_arg(const std::vector<double>& v, const char* what) {
   if (v.size() != 3) throw std::invalid_argument(std::string(what) + " must have 3 components, got " + std::to_string(v.size()));
@@ -63,7 +37,7 @@ void expose_world(py::module_& m) {
              WorldLayout layout;
              layout.threads = threads;
              layout.shared = shared;
-             return std::make_unique<World>(engine, dt, to_options(options), layout);
+             return std::make_unique<World>(engine, dt, bindings::options_from_py(options), layout);
            }),
            py::arg("engine"), py::arg("dt"), py::arg("options") = py::dict(), py::arg("threads") = 0,
            py::arg("shared") = false)
@@ -73,7 +47,7 @@ void expose_world(py::module_& m) {
       .def_property_readonly("dt", &World::dt)
       .def_property_readonly("time", &World::time)
       .def_property_readonly("steps_taken", &World::steps_taken)
-      .def_property_readonly("options", [](const World& w) { return from_options(w.options()); })
+      .def_property_readonly("options", [](const World& w) { return bindings::options_to_py(w.options()); })
       .def_property_readonly("engine_info", [](const World& w) {
         const EngineInfo& i = w.engine_info();
         py::dict d;

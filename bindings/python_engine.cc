@@ -1,5 +1,7 @@
 #include "python_engine.h"
 
+#include "options_convert.h"
+
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
@@ -18,21 +20,6 @@ const char* shape_type(ShapeType t) {
     case ShapeType::kSphere: return "sphere";
   }
   return "?";
-}
-
-py::dict option_values(const OptionMap& o) {
-  py::dict d;
-  for (const auto& kv : o) std::visit([&](const auto& v) { d[py::str(kv.first)] = v; }, kv.second);
-  return d;
-}
-
-OptionValue to_value(py::handle v, const std::string& key) {
-  if (py::isinstance<py::bool_>(v)) return v.cast<bool>();
-  if (py::isinstance<py::int_>(v)) return v.cast<long>();
-  if (py::isinstance<py::float_>(v)) return v.cast<double>();
-  if (py::isinstance<py::str>(v)) return v.cast<std::string>();
-  throw std::invalid_argument("option '" + key + "' of the Python engine reports a value of type " +
-                              std::string(py::str(v.get_type().attr("__name__"))));
 }
 
 // rows of 13: position (3), orientation wxyz (4), linear velocity (3), angular velocity (3), world frame
@@ -69,7 +56,7 @@ class PythonEngine final : public Engine {
     OptionMap o;
     for (auto kv : py::dict(impl_.attr("options")())) {
       const std::string k = py::str(kv.first);
-      o[k] = to_value(kv.second, k);
+      o[k] = bindings::option_from_py(kv.second, k);
     }
     return o;
   }
@@ -295,7 +282,7 @@ EngineDescription describe_python_engine(const std::string& name, py::object fac
       full[s.name] = it == given.end() ? s.default_value : checked_option_value(info.name, s, it->second);
     }
     py::gil_scoped_acquire gil;
-    py::object impl = (*held)(option_values(full));
+    py::object impl = (*held)(bindings::options_to_py(full));
     for (const char* method : {"add_character", "fix_root", "set_bodies", "read_bodies", "add_joint_torques",
                                "add_body_wrench", "step", "contacts"})
       if (!py::hasattr(impl, method))

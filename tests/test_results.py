@@ -36,6 +36,9 @@ def test_the_stamp_names_build_and_machine():
     text = results.stamp(locotest.build_info(), results.machine())
     for word in ("locotest", "source hash", "ode", "flags", "cores", "Machine"):
         assert word in text
+    # every engine with its library and version, as the registry reports them
+    for engine, library in locotest.build_info()["libraries"].items():
+        assert f"{engine} ({library})" in text
     assert results.machine()["cores"] >= 1
 
 

@@ -57,11 +57,12 @@ def machine() -> dict[str, Any]:
 def stamp(build: dict[str, Any], mach: dict[str, Any]) -> str:
     """Two Markdown lines naming the build and the machine."""
     engines = build.get("engines", [])
+    # each engine's library and version as the registry reports it (older stored runs: one key per library)
+    libraries = build.get("libraries") or {}
     versions = []
     for e in engines:
-        lib = e.split("-")[0]
-        v = build.get(lib)
-        versions.append(f"{e} {v}" if v else e)
+        v = libraries.get(e) or build.get(e.split("-")[0])
+        versions.append(f"{e} ({v})" if v else e)
     flags = (build.get("cxx_flags") or "").strip()
     b = (f"Build: locotest {build.get('version', '?')}, source hash `{str(build.get('source_hash', '?'))[:12]}`, "
          f"engines {', '.join(versions) or '?'}; {build.get('build_type', '?')}, "
