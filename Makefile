@@ -2,7 +2,7 @@
 # `make test-fast` leaves out the tests marked slow (under 2 minutes on a 2-core machine).
 # Each sets everything up itself on a fresh machine (tools/bootstrap.sh) and is safe to run twice.
 
-SOURCES := $(shell find cpp bindings python examples/engine_plugin CMakeLists.txt cmake pyproject.toml -type f 2>/dev/null)
+SOURCES := $(shell find cpp bindings python examples/engine_plugin CMakeLists.txt cmake pyproject.toml -type f -not -path '*/__pycache__/*' 2>/dev/null)
 STAMP := .venv/.locotest-installed
 OUT ?= out
 
