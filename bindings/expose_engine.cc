@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 
 #include "expose.h"
+#include "options_convert.h"
 #include "python_engine.h"
 #include "locotest/engine/registry.h"
 
@@ -24,17 +25,13 @@ const char* type_name(OptionType t) {
   return "?";
 }
 
-py::object value(const OptionValue& v) {
-  return std::visit([](const auto& x) { return py::object(py::cast(x)); }, v);
-}
-
 py::list option_specs(const std::vector<OptionSpec>& specs) {
   py::list out;
   for (const auto& s : specs) {
     py::dict d;
     d["name"] = s.name;
     d["type"] = type_name(s.type);
-    d["default"] = value(s.default_value);
+    d["default"] = bindings::option_to_py(s.default_value);
     const bool numeric = s.type == OptionType::kNumber || s.type == OptionType::kInteger;
     d["min"] = numeric && std::isfinite(s.bounds.lo) ? py::object(py::float_(s.bounds.lo)) : py::object(py::none());
     d["max"] = numeric && std::isfinite(s.bounds.hi) ? py::object(py::float_(s.bounds.hi)) : py::object(py::none());
@@ -104,7 +101,8 @@ void expose_engine(py::module_& m) {
 
   m.def("engines", [] { return EngineRegistry::global().names(); },
         "Engine names this process can create (built in and registered), e.g. ['ode', 'ode-quick'].");
-  m.def("engines_not_built", &engines_not_built, "Engines this source knows but this build left out, with why.");
+  m.def("engines_not_built", [] { return EngineRegistry::global().not_built(); },
+        "Engines this source knows but this build left out, with why.");
   m.def("engine_options", [](const std::string& name) { return option_specs(EngineRegistry::global().find(name)->options); },
         py::arg("engine"),
         "The options an engine declares: a list of dicts with name, type ('number', 'integer', 'flag', 'word'), "

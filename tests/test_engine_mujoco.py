@@ -3,6 +3,9 @@ recorded state's joint coordinates, a blow-up reported rather than reset, and it
 joint models walking. Every engine-generic check (model, torque signs, stops, contacts, set_state, options by
 their effect) is in tests/engine_conformance/."""
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -13,10 +16,21 @@ pytestmark = pytest.mark.skipif("mujoco" not in locotest.engines(), reason="this
 HAVE_ODE = "ode" in locotest.engines()
 
 
+def pinned_mujoco():
+    """The version pyproject.toml pins, once in build-system.requires and once in dependencies."""
+    pins = set(re.findall(r'"mujoco==([0-9.]+)"', (Path(__file__).parents[1] / "pyproject.toml").read_text()))
+    assert len(pins) == 1, f"pyproject.toml pins mujoco as {sorted(pins)}: build and run must agree"
+    return pins.pop()
+
+
 def test_engine_info():
     info = locotest.World(engine="mujoco").engine_info
     assert info["name"] == "mujoco"
-    assert info["library"] == "MuJoCo 3.3.7"
+    # built against the pinned MuJoCo, and running on it (the stored state hashes are that version's)
+    assert info["library"] == f"MuJoCo {pinned_mujoco()}"
+    assert locotest.build_info()["libraries"]["mujoco"] == f"MuJoCo {pinned_mujoco()}"
+    mujoco = pytest.importorskip("mujoco")
+    assert mujoco.__version__ == pinned_mujoco()
     assert info["precision"] == "double"
     assert info["solver"].startswith("Newton, pyramidal cone, euler")
 
@@ -43,13 +57,18 @@ def test_recorded_bipv3_state_keeps_its_joint_coordinates():
     assert d[upper].max() < 1e-12
 
 
-def test_a_blow_up_is_reported_and_poisons_the_engine():
+def test_a_blow_up_is_reported_and_poisons_the_engine(tmp_path, monkeypatch, capfd):
     # MuJoCo would reset the data silently on a bad acceleration; the adapter turns that off and reports it
+    monkeypatch.chdir(tmp_path)
     w = locotest.World(engine="mujoco")
     c = w.add_character("instant")
     w.set_joint_torques(c, np.full((w.joint_angles(c).shape[0], 3), 1e12))
-    with pytest.raises(locotest.SimulationDivergedError):
+    # the adapter's log handler keeps MuJoCo's warning for the message, off the console and out of MuJoCo's
+    # default log file
+    with pytest.raises(locotest.SimulationDivergedError, match=r"numerical blow-up: .*QACC"):
         w.step(10)
+    out, err = capfd.readouterr()
+    assert "QACC" not in out + err and not (tmp_path / "MUJOCO_LOG.TXT").exists()
     with pytest.raises(RuntimeError, match="unusable"):
         w.step(1)
 

@@ -71,4 +71,3 @@ def angular_momentum(w: locotest.World, c: int, bodies, point):
     return (own + m[:, None] * np.cross(x - point, v)).sum(axis=0)
 
 
-FEET = ("lFoot", "rFoot", "lToes", "rToes")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import locotest
-from scenes import FEET, box_character, description
+from scenes import box_character, description
 from tolerances import tol
 
 DT = 0.0005
@@ -31,8 +31,7 @@ def test_a_walk_touches_the_ground_with_the_feet_only(engine):
     c = w.add_character("instant", controller="normal")
     w.step(1)  # the soles start 7 mm above the ground
     assert len(w.contacts(c)["body"]) == 0
-    names = w.body_names(c)
-    feet = {names.index(n) for n in FEET}
+    feet = set(w.foot_bodies(c))
     mg = float(np.sum(w.body_masses(c))) * G
     mu = _mu()
     height, excess, support = 0.0, 0.0, []

@@ -9,7 +9,6 @@ from tolerances import tol
 DT = 0.0005
 FALL_SECONDS = 2.0    # on the ground by then in every engine
 REST_SECONDS = 1.0    # instant at rest by tol("ragdoll_settle_by") and staying there this long
-REST_KE = 0.5         # J: what a limb swinging freely on an undamped joint keeps (the shoulders have no stops)
 # hinge and universal stops are hard (ERP 0.2, CFM 1e-10); the ball-joint stops are soft (CFM 0.1) as in the
 # original, so a falling body may push them further
 LIMIT_PAST = {"hinge": 0.05, "universal": 0.05, "ball": 0.2}
@@ -90,9 +89,10 @@ def test_ragdoll_comes_to_rest_on_the_ground_and_stays(drops, engine):
     assert root[-1, 1] < 0.4, f"root still at {root[-1, 1]:.3f} m"
     ke = np.array([f["ke"] for f in frames])
     t = np.array([f["t"] for f in frames])
-    moving = np.nonzero(ke >= REST_KE)[0]
+    moving = np.nonzero(ke >= tol("ragdoll_rest_ke", engine))[0]
     rest_from = t[moving[-1] + 1] if len(moving) else t[0]
-    assert rest_from <= tol("ragdoll_settle_by", engine), f"still moving at {t[moving[-1]]:.2f} s (kinetic energy {ke[moving[-1]]:.2f} J)"
+    assert rest_from <= tol("ragdoll_settle_by", engine), \
+        f"still moving at {t[moving[-1]]:.2f} s (kinetic energy {ke[moving[-1]]:.2f} J)"
     window = t >= rest_from
     drift = np.abs(root[window] - root[window][0]).max()
     assert drift < 0.01, f"the root moved {drift:.4f} m while lying on the ground"

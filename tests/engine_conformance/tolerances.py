@@ -23,6 +23,21 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
         "dart": (1e-6, "reduced coordinates, as mujoco: DART keeps the reachable part of bipv3's rounded state "
                        "(measured: 6e-8)"),
     },
+    # -- the ragdoll --------------------------------------------------------------------------------------
+    "ragdoll_rest_ke": {
+        "default": (0.5, "J: instant dropped unactuated is at rest when its kinetic energy stays below this, what a "
+                         "limb swinging freely on an undamped shoulder keeps (at rest by 4.2 s on ode, ode-quick, "
+                         "bullet and mujoco 3.3.7)"),
+        "mujoco": (1.6, "J: on MuJoCo 4.1.0 the fall ends with the left upper arm swinging on its shoulder (a ball "
+                        "joint without stops or damping) at 1.51 to 1.53 J for as long as it is simulated (measured to "
+                        "16 s), a pendulum its contacts no longer damp; below 1.6 J from 4.8 s, the root then drifts 6 mm"),
+    },
+    "ragdoll_settle_by": {
+        "default": (5.0, "s: the dropped instant is at rest by then (measured: 4.2 s at most)"),
+        "dart": (6.0, "s: DART's contacts are hard, with no contact damping, and bounce down to its 0.1 m/s "
+                      "threshold, so the lying ragdoll rocks longer (measured: at rest from 5.5 s; 4.0 s with "
+                      "lcp_solver='pgs')"),
+    },
     # -- joints --------------------------------------------------------------------------------------------
     "torque_sign": {
         "default": (0.01, "relative error of the angular momentum a joint torque gives each side of the joint, "
@@ -62,12 +77,6 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
         "dart": (0.2, "DART's copy of ODE's Dantzig solver, as ode, but FCL's box-box test gives fewer points (2.3 "
                       "a step over a walk, ode 3.3), so the normal force a friction row was bounded by moves "
                       "further: measured 17 % of the weight per body (0 with lcp_solver='pgs')"),
-    },
-    "ragdoll_settle_by": {
-        "default": (5.0, "s: the dropped instant is at rest by then (measured: 4.2 s at most)"),
-        "dart": (6.0, "s: DART's contacts are hard, with no contact damping, and bounce down to its 0.1 m/s "
-                      "threshold, so the lying ragdoll rocks longer (measured: at rest from 5.5 s; 4.0 s with "
-                      "lcp_solver='pgs')"),
     },
     "sliding_deceleration": {
         "default": (0.02, "relative: a box pushed across the ground accelerates at F / m - mu g "

@@ -62,9 +62,19 @@ std::shared_ptr<const EngineDescription> EngineRegistry::find(const std::string&
     auto it = engines_.find(name);
     if (it != engines_.end()) return it->second;
   }
-  const std::string missing = joined(engines_not_built());
+  const std::string missing = joined(not_built());
   throw std::invalid_argument("unknown engine '" + name + "'; available: " + joined(names()) +
                               (missing.empty() ? "" : "; not built: " + missing));
+}
+
+void EngineRegistry::add_not_built(const std::string& what) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  not_built_.push_back(what);
+}
+
+std::vector<std::string> EngineRegistry::not_built() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return not_built_;
 }
 
 std::vector<std::string> load_engine_plugin(const std::string& path) {

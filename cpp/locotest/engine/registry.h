@@ -45,10 +45,14 @@ class EngineRegistry {
   std::vector<std::string> names() const;
   /// @throws std::invalid_argument for an unknown name, listing the available ones and those not built
   std::shared_ptr<const EngineDescription> find(const std::string& name) const;
+  /// Engines the registering layer knows of but could not register, with why ("bullet (configured with ...)").
+  void add_not_built(const std::string& what);
+  std::vector<std::string> not_built() const;
 
  private:
   mutable std::mutex mutex_;
   std::map<std::string, std::shared_ptr<const EngineDescription>> engines_;
+  std::vector<std::string> not_built_;
 };
 
 /// The interface a C++ engine plugin registers through (a shared library built against these headers with
@@ -68,9 +72,8 @@ class EnginePluginHost {
 /// @throws std::invalid_argument when the file cannot be loaded, lacks the entry points or has another ABI
 std::vector<std::string> load_engine_plugin(const std::string& path);
 
-/// Registers the adapters compiled into this build (cpp/locotest/engines/builtin.cc).
+/// Registers the adapters compiled into this build (cpp/locotest/engines/builtin.cc), and notes those this
+/// build left out (add_not_built).
 void register_builtin_engines(EngineRegistry& r);
-/// Engines this source knows about but this build left out, with the reason.
-std::vector<std::string> engines_not_built();
 
 }  // namespace locotest

@@ -34,15 +34,9 @@ void register_builtin_engines(EngineRegistry& r) {
 #ifdef LOCOTEST_HAVE_DART
   r.add(describe_dart_engine());
 #endif
-  (void)r;
-}
-
-std::vector<std::string> engines_not_built() {
-  std::vector<std::string> out;
   std::stringstream list(LOCOTEST_ENGINES_NOT_BUILT);  // "name (why);name (why)"
   for (std::string item; std::getline(list, item, ';');)
-    if (!item.empty()) out.push_back(item);
-  return out;
+    if (!item.empty()) r.add_not_built(item);
 }
 
 }  // namespace locotest
