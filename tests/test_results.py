@@ -8,7 +8,8 @@ from locotest import bench, results
 from locotest.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
-STORED = sorted((ROOT / "benchmarks" / "results").glob("*.json"))
+# the stored runs, one per release; latest.json is what the last local `locotest bench` wrote (not kept)
+STORED = sorted(p for p in (ROOT / "benchmarks" / "results").glob("*.json") if p.name != "latest.json")
 
 
 def test_a_section_is_replaced_and_the_others_kept(tmp_path):
