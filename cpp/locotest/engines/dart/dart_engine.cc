@@ -33,6 +33,7 @@
 #include <Eigen/SVD>
 
 #include "locotest/core/joint_coordinates.h"
+#include "locotest/core/soft_stops.h"
 
 namespace locotest {
 namespace {
@@ -159,50 +160,13 @@ class GroundOnlyFilter final : public dl::CollisionFilter {
   const dd::Skeleton* ground_;
 };
 
-// ---- the original's soft Euler-motor stops of ball joints, applied as torques -------------------------
-struct SoftStops {
-  int joint = -1;
-  bool active[3] = {false, false, false};
-  double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
-  double erp = 0.2, cfm = 0.1;
-  double violation(const Vec3& phi) const {
-    double v = 0;
-    for (int k = 0; k < 3; ++k)
-      if (active[k]) v += std::max(0.0, std::max(phi[k] - hi[k], lo[k] - phi[k]));
-    return v;
-  }
-};
-
-// the gradients of phi0 and phi2 grow like 1/cos(phi1) near the Cardan singularity: capped for stability
-constexpr double kMaxStopGain = 3.0;
+// the original's soft Euler-motor stops of ball joints, applied as torques (core/soft_stops.h)
+using SoftStops = SoftBallStops;
 
 double wrap_angle(double a) {
   while (a > M_PI) a -= 2 * M_PI;
   while (a <= -M_PI) a += 2 * M_PI;
   return a;
-}
-
-/// The hinges of a hinge or universal joint in DART's order, and the joint_coordinates() index of each.
-void hinge_layout(const Joint& j, const CharacterQuirks& q, int* n, Vec3 axes[2], int coord[2]) {
-  if (j.type == JointType::kHinge) {
-    *n = 1;
-    axes[0] = j.axis;
-    coord[0] = 0;
-    return;
-  }
-  *n = 2;
-  if (q.universal_axes_reversed) {
-    // docs/controller.md, Q1: q_rel = Q(beta, b) Q(alpha, a): DART's R(axis1, q0) R(axis2, q1) with axis1 = b
-    axes[0] = j.axis_b;
-    coord[0] = 1;
-    axes[1] = j.axis_a;
-    coord[1] = 0;
-  } else {
-    axes[0] = j.axis_a;
-    coord[0] = 0;
-    axes[1] = j.axis_b;
-    coord[1] = 1;
-  }
 }
 
 struct DartCharacter {
@@ -348,9 +312,9 @@ class DartEngine final : public Engine {
         continue;
       }
       const Vec3 coords = joint_coordinates(cm, int(j), qp, qc);
-      int n = 0, coord[2];
-      Vec3 axes[2];
-      hinge_layout(jt, cm.quirks, &n, axes, coord);
+      int n = 0, coord[3];
+      Vec3 axes[3];
+      hinge_chain_layout(jt, cm.quirks, &n, axes, coord);
       // relative angular velocity in the parent frame = sum of the hinge rates times their current axes
       const Vec3 w_rel = rotate_inv(qp, in[jt.child].angular_velocity - in[jt.parent].angular_velocity);
       Eigen::Matrix<double, 3, 2> J = Eigen::Matrix<double, 3, 2>::Zero();
@@ -477,8 +441,8 @@ class DartEngine final : public Engine {
       dd::BodyNode* parent = ch.body[jt.parent];
       const Eigen::Isometry3d tp = translation(jt.anchor_parent), tc = translation(jt.anchor_child);
       std::pair<dd::Joint*, dd::BodyNode*> made;
-      int n = 0, coord[2];
-      Vec3 axes[2];
+      int n = 0, coord[3];
+      Vec3 axes[3];
       if (jt.type == JointType::kBall) {
         dd::BallJoint::Properties jp;
         jp.mName = jt.name;
@@ -486,7 +450,7 @@ class DartEngine final : public Engine {
         jp.mT_ChildBodyToJoint = tc;
         made = ch.skel->createJointAndBodyNodePair<dd::BallJoint>(parent, jp, props(jt.child));
       } else if (jt.type == JointType::kHinge) {
-        hinge_layout(jt, cm.quirks, &n, axes, coord);
+        hinge_chain_layout(jt, cm.quirks, &n, axes, coord);
         dd::RevoluteJoint::Properties jp;
         jp.mName = jt.name;
         jp.mT_ParentBodyToJoint = tp;
@@ -494,7 +458,7 @@ class DartEngine final : public Engine {
         jp.mAxis = axes[0];
         made = ch.skel->createJointAndBodyNodePair<dd::RevoluteJoint>(parent, jp, props(jt.child));
       } else {
-        hinge_layout(jt, cm.quirks, &n, axes, coord);
+        hinge_chain_layout(jt, cm.quirks, &n, axes, coord);
         dd::UniversalJoint::Properties jp;
         jp.mName = jt.name;
         jp.mT_ParentBodyToJoint = tp;
@@ -508,16 +472,7 @@ class DartEngine final : public Engine {
       const Eigen::Matrix<double, 3, 2> lim = joint_coordinate_limits(cm, j);
       if (jt.type == JointType::kBall) {
         // the original's stops of a ball joint are soft: spring-dampers on its Cardan angles (apply_soft_stops)
-        SoftStops st;
-        st.joint = j;
-        st.erp = jt.limit_erp;
-        st.cfm = jt.limit_cfm;
-        for (int k = 0; k < 3; ++k) {
-          st.lo[k] = lim(k, 0);
-          st.hi[k] = lim(k, 1);
-          st.active[k] = !(st.lo[k] <= -M_PI && st.hi[k] >= M_PI);
-        }
-        ch.stops.push_back(st);
+        ch.stops.push_back(soft_ball_stops(cm, int(j)));
         continue;
       }
       // hinge and universal stops are hard, as ODE's: DART's joint-limit constraint
@@ -583,42 +538,10 @@ class DartEngine final : public Engine {
       dd::BodyNode* bp = ch.body[jt.parent];
       dd::BodyNode* bc = ch.body[jt.child];
       const Quat qp = orientation(ch, size_t(jt.parent)), qc = orientation(ch, size_t(jt.child));
-      Vec3 phi = joint_coordinates(ch.model, st.joint, qp, qc);
-      double over = st.violation(phi);
-      if (over <= 0) continue;
-      // the same rotation as (phi0 + pi, +-pi - phi1, phi2 + pi): take the branch nearer the stops
-      const Vec3 alt(wrap_angle(phi[0] + M_PI), (phi[1] >= 0 ? M_PI : -M_PI) - phi[1], wrap_angle(phi[2] + M_PI));
-      const double over_alt = st.violation(alt);
-      if (over_alt < over) {
-        phi = alt;
-        over = over_alt;
-      }
-      if (over <= 0) continue;
       const Vec3 w_rel = bc->getAngularVelocity() - bp->getAngularVelocity();
-      const Vec3 u[3] = {rotate(qp, jt.swing1), rotate(qp * axis_angle(phi[0], jt.swing1), jt.swing2),
-                         rotate(qc, jt.twist)};
-      const double kp = st.erp / (dt * st.cfm), kd = (1 - st.erp) / st.cfm;
-      Vec3 g[3] = {u[0], u[1], u[2]};
-      Mat3 U;
-      for (int k = 0; k < 3; ++k) U.col(k) = u[k];
-      if (std::abs(U.determinant()) > 1e-9) {
-        // w_rel = sum_k phi_k' u_k: the rows of U^-1 are the gradients, and a torque along them is conservative
-        const Mat3 inv = U.inverse();
-        for (int k = 0; k < 3; ++k) {
-          g[k] = inv.row(k).transpose();
-          const double n = g[k].norm();
-          if (n > kMaxStopGain) g[k] *= kMaxStopGain / n;
-        }
-      }
-      Vec3 tau = Vec3::Zero();
-      for (int k = 0; k < 3; ++k) {
-        if (!st.active[k]) continue;
-        const double rate = g[k].dot(w_rel);
-        if (phi[k] > st.hi[k])
-          tau += std::min(0.0, -kp * (phi[k] - st.hi[k]) - kd * rate) * g[k];
-        else if (phi[k] < st.lo[k])
-          tau += std::max(0.0, kp * (st.lo[k] - phi[k]) - kd * rate) * g[k];
-      }
+      Vec3 tau;
+      if (!soft_ball_stop_torque(ch.model, st, qp, qc, w_rel, dt, /*nearest_branch=*/true, /*gradient=*/true, &tau))
+        continue;
       bc->addExtTorque(tau, false);
       bp->addExtTorque(-tau, false);
     }

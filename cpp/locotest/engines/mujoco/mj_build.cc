@@ -150,7 +150,7 @@ void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const MjSet
       for (int k = 0; k < 3; ++k) mb->pos[k] = off[k];
       int n = 0, coord[3];
       Vec3 axes[3];
-      chain_layout(jt, cm.quirks, &n, axes, coord);
+      hinge_chain_layout(jt, cm.quirks, &n, axes, coord);
       Eigen::Matrix<double, 3, 2> lim = joint_coordinate_limits(cm, j);
       if (jt.type == JointType::kBall && s.ball_joint == "ball") {
         // the stops act as ODE's Euler-motor stops do, as torques (apply_soft_stops)
@@ -217,8 +217,8 @@ void assign_ids(const mjModel* m, const std::vector<Built>& built, const MjSetti
       const Joint& jt = cm.joints[j];
       HingeChain& hc = ch.joints[j];
       int coord[3];
-      chain_layout(jt, cm.quirks, &hc.n, hc.axis, coord);
-      if (jt.type == JointType::kBall) ch.stops.push_back(soft_stops_of(cm, int(j)));
+      hinge_chain_layout(jt, cm.quirks, &hc.n, hc.axis, coord);
+      if (jt.type == JointType::kBall) ch.stops.push_back(soft_ball_stops(cm, int(j)));
       if (jt.type == JointType::kBall && s.ball_joint == "ball") {
         const int jid = mjs_getId(b.joints[j][0]->element);
         hc.n = 0;

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "locotest/core/character_model.h"
+#include "locotest/core/soft_stops.h"
 #include "locotest/core/contact.h"
 
 namespace locotest::mj {
@@ -16,15 +17,8 @@ struct HingeChain {
   int ball_qpos = -1, ball_dof = -1;  ///< a MuJoCo ball joint
 };
 
-/// The soft stops of one ball joint, ODE style: per Cardan coordinate a spring-damper acting only past a stop.
-struct SoftStops {
-  int joint = -1;
-  bool active[3] = {false, false, false};
-  double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
-  double erp = 0.2, cfm = 0.1;
-  /// Sum of the excursions of phi beyond the active stops (0 inside them).
-  double violation(const Vec3& phi) const;
-};
+/// The soft stops of one ball joint, ODE style (core/soft_stops.h).
+using SoftStops = SoftBallStops;
 
 struct MjCharacter {
   CharacterModel model;
@@ -36,8 +30,6 @@ struct MjCharacter {
   std::vector<Contact> contacts;
 };
 
-/// Which coordinates of joint_coordinates() each hinge of the joint's chain takes, in chain order: *n hinges
-/// about axes[k] (identity pose), hinge k taking coordinate coord[k].
-void chain_layout(const Joint& j, const CharacterQuirks& q, int* n, Vec3 axes[3], int coord[3]);
+
 
 }  // namespace locotest::mj

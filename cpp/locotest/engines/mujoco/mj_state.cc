@@ -50,7 +50,7 @@ void write_state(mjModel* m, mjData* d, const MjCharacter& ch, const BodyState* 
     const Vec3 coords = joint_coordinates(cm, int(j), qp, qc);
     int n = 0, coord[3];
     Vec3 axes[3];
-    chain_layout(jt, cm.quirks, &n, axes, coord);
+    hinge_chain_layout(jt, cm.quirks, &n, axes, coord);
     // relative angular velocity in the parent frame = sum of hinge rates times their current axes
     const Vec3 w_rel = rotate_inv(qp, in[jt.child].angular_velocity - in[jt.parent].angular_velocity);
     Eigen::Matrix3d J = Eigen::Matrix3d::Zero();

@@ -10,14 +10,8 @@
 
 namespace locotest::mj {
 
-/// The stops of ball joint j: per Cardan coordinate its limits, active unless both lie beyond +-pi, and the
-/// joint's limit ERP and CFM.
-SoftStops soft_stops_of(const CharacterModel& cm, int j);
-
-/// ODE's soft Euler-motor stops, from the body states as ODE computes them: per Cardan coordinate phi_k
-/// about its world axis u_k (swing1 in the parent, swing2 after phi0, twist in the child), beyond a stop
-/// a torque k (stop - phi_k) - c (u_k . w_rel) with k = ERP/(dt CFM), c = (1 - ERP)/CFM that pushes back,
-/// never pulls; +tau on the child, -tau on the parent, like the original's stop rows.
+/// ODE's soft Euler-motor stops of every ball joint (soft_ball_stop_torque in core/soft_stops.h), from the
+/// body states as ODE computes them, added to xfrc_applied: +tau on the child, -tau on the parent.
 void apply_soft_stops(const std::vector<MjCharacter>& chars, const MjSettings& s, mjData* d, double dt);
 
 }  // namespace locotest::mj
