@@ -165,8 +165,7 @@ class PythonEngine final : public Engine {
     std::vector<Contact> contacts;
   };
   const Char& at(int c) const {
-    if (c < 0 || size_t(c) >= chars_.size()) throw std::out_of_range("character id out of range");
-    return chars_[size_t(c)];
+    return character_record(chars_, c);
   }
   Char& at(int c) { return const_cast<Char&>(static_cast<const PythonEngine*>(this)->at(c)); }
 

@@ -69,6 +69,20 @@ class Engine {
   }
 };
 
+/// An adapter's record of character `c` (its own per-character bookkeeping), checked: every adapter's at().
+/// @throws std::out_of_range naming the id and how many characters the engine world holds
+template <class T>
+const T& character_record(const std::vector<T>& records, int c) {
+  if (c < 0 || size_t(c) >= records.size())
+    throw std::out_of_range("character id " + std::to_string(c) + " is out of range: this engine world holds " +
+                            std::to_string(records.size()));
+  return records[size_t(c)];
+}
+template <class T>
+T& character_record(std::vector<T>& records, int c) {
+  return const_cast<T&>(character_record(static_cast<const std::vector<T>&>(records), c));
+}
+
 /// Makes one engine world with these options (checked against the engine's declared options).
 using EngineFactory = std::function<std::unique_ptr<Engine>(const OptionMap& options)>;
 

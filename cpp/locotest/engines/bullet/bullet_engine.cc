@@ -412,12 +412,10 @@ class BulletEngine final : public Engine {
 
  private:
   CharacterBodies& at(int ch) {
-    if (ch < 0 || size_t(ch) >= chars_.size()) throw std::out_of_range("character id out of range");
-    return chars_[ch];
+    return character_record(chars_, ch);
   }
   const CharacterBodies& at(int ch) const {
-    if (ch < 0 || size_t(ch) >= chars_.size()) throw std::out_of_range("character id out of range");
-    return chars_[ch];
+    return character_record(chars_, ch);
   }
 
   // the material of a character body, or nullptr for the ground

@@ -594,12 +594,10 @@ class DartEngine final : public Engine {
   }
 
   DartCharacter& at(int c) {
-    if (c < 0 || size_t(c) >= chars_.size()) throw std::out_of_range("character id out of range");
-    return chars_[c];
+    return character_record(chars_, c);
   }
   const DartCharacter& at(int c) const {
-    if (c < 0 || size_t(c) >= chars_.size()) throw std::out_of_range("character id out of range");
-    return chars_[c];
+    return character_record(chars_, c);
   }
 
   static constexpr double kGroundSize = 1000.0, kGroundThickness = 1.0;

@@ -264,12 +264,10 @@ class MujocoEngine final : public Engine {
   }
 
   MjCharacter& at(int c) {
-    if (c < 0 || size_t(c) >= chars_.size()) throw std::out_of_range("character id out of range");
-    return chars_[c];
+    return character_record(chars_, c);
   }
   const MjCharacter& at(int c) const {
-    if (c < 0 || size_t(c) >= chars_.size()) throw std::out_of_range("character id out of range");
-    return chars_[c];
+    return character_record(chars_, c);
   }
 
   MjSettings s_;

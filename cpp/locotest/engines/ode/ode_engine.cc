@@ -418,12 +418,10 @@ class OdeEngine final : public Engine {
 
  private:
   CharacterBodies& at(int ch) {
-    if (ch < 0 || size_t(ch) >= chars_.size()) throw std::out_of_range("character id out of range");
-    return chars_[ch];
+    return character_record(chars_, ch);
   }
   const CharacterBodies& at(int ch) const {
-    if (ch < 0 || size_t(ch) >= chars_.size()) throw std::out_of_range("character id out of range");
-    return chars_[ch];
+    return character_record(chars_, ch);
   }
 
   void add_ground(const Ground& g) {
