@@ -24,6 +24,29 @@ Vec3 vec3_arg(const std::vector<double>& v, const char* what) {
   return Vec3(v[0], v[1], v[2]);
 }
 
+// (ground_height, [[centre, quaternion wxyz, size], ...], [[normal, point], ...]) from Python lists
+Terrain terrain_arg(double ground_height, const std::vector<std::vector<std::vector<double>>>& boxes,
+                    const std::vector<std::vector<std::vector<double>>>& planes) {
+  Terrain t;
+  t.ground_height = ground_height;
+  for (size_t i = 0; i < boxes.size(); ++i) {
+    const auto& b = boxes[i];
+    if (b.size() != 3 || b[1].size() != 4)
+      throw std::invalid_argument("terrain box " + std::to_string(i) + ": expected [centre (3), quaternion (4), size (3)]");
+    TerrainBox tb;
+    tb.center = vec3_arg(b[0], "terrain box centre");
+    tb.orientation = Quat(b[1][0], b[1][1], b[1][2], b[1][3]);
+    tb.size = vec3_arg(b[2], "terrain box size");
+    t.boxes.push_back(tb);
+  }
+  for (size_t i = 0; i < planes.size(); ++i) {
+    const auto& p = planes[i];
+    if (p.size() != 2) throw std::invalid_argument("terrain plane " + std::to_string(i) + ": expected [normal, point]");
+    t.planes.push_back({vec3_arg(p[0], "terrain plane normal"), vec3_arg(p[1], "terrain plane point")});
+  }
+  return t;
+}
+
 void check_signals() {
   py::gil_scoped_acquire gil;
   if (PyErr_CheckSignals() != 0) throw py::error_already_set();
@@ -32,6 +55,15 @@ void check_signals() {
 }  // namespace
 
 void expose_world(py::module_& m) {
+  m.def("terrain_height",
+        [](double ground_height, const std::vector<std::vector<std::vector<double>>>& boxes,
+           const std::vector<std::vector<std::vector<double>>>& planes, double x, double z) {
+          const Terrain t = terrain_arg(ground_height, boxes, planes);
+          t.validate();
+          return t.height_at(x, z);
+        },
+        py::arg("ground_height"), py::arg("boxes"), py::arg("planes"), py::arg("x"), py::arg("z"),
+        "The top of this terrain (World.set_terrain's arguments) at (x, z), m.");
   py::class_<World>(m, "World", "One physics engine with its characters (the C++ core; see locotest.World).")
       .def(py::init([](const std::string& engine, double dt, const py::dict& options, int threads, bool shared) {
              WorldLayout layout;
@@ -58,8 +90,18 @@ void expose_world(py::module_& m) {
         return d;
       })
       .def_readwrite("max_speed", &World::max_speed, "A body faster than this (m/s) counts as a blow-up.")
-      .def_readwrite("fall_height", &World::fall_height, "A root CM below this height (m) counts as a fall.")
+      .def_readwrite("fall_height", &World::fall_height, "A root CM below this height (m) above the terrain under it counts as a fall.")
       .def_property_readonly("n_characters", &World::n_characters)
+      .def("set_terrain",
+           [](World& w, double ground_height, const std::vector<std::vector<std::vector<double>>>& boxes,
+              const std::vector<std::vector<std::vector<double>>>& planes) {
+             w.set_terrain(terrain_arg(ground_height, boxes, planes));
+           },
+           py::arg("ground_height"), py::arg("boxes"), py::arg("planes"),
+           "Static terrain for every engine world of this World, before the first character: boxes as [centre "
+           "(3), quaternion w, x, y, z, size (3) full lengths], half-spaces as [normal (3), point (3)], m.")
+      .def("terrain_height", [](const World& w, double x, double z) { return w.terrain().height_at(x, z); },
+           py::arg("x"), py::arg("z"), "The top of the terrain (the ground included) at (x, z), m.")
       .def("add_character",
            [](World& w, const std::string& path, std::optional<std::vector<double>> position, double heading,
               bool use_start_state, std::optional<std::vector<double>> offset) {

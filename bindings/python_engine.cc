@@ -135,6 +135,15 @@ class PythonEngine final : public Engine {
 
   const std::vector<Contact>& contacts(int character) const override { return at(character).contacts; }
 
+  void set_terrain(const Terrain& t) override {
+    py::gil_scoped_acquire gil;
+    if (!py::hasattr(impl_, "set_terrain"))
+      throw std::invalid_argument("Python engine '" + info_.name +
+                                  "' cannot build terrain: its object has no method 'set_terrain' (see "
+                                  "locotest.PythonEngine)");
+    impl_.attr("set_terrain")(terrain_to_dict(t));
+  }
+
   bool read_mass_properties(int character, double* mass, Vec3* inertia) const override {
     py::gil_scoped_acquire gil;
     const Char& c = at(character);
@@ -176,6 +185,29 @@ class PythonEngine final : public Engine {
 };
 
 }  // namespace
+
+py::dict terrain_to_dict(const Terrain& t) {
+  py::dict d;
+  d["ground_height"] = t.ground_height;
+  py::list boxes, planes;
+  for (const TerrainBox& b : t.boxes) {
+    py::dict e;
+    e["center"] = vec(b.center);
+    e["orientation"] = py::cast(std::vector<double>{b.orientation.w(), b.orientation.x(), b.orientation.y(),
+                                                    b.orientation.z()});
+    e["size"] = vec(b.size);
+    boxes.append(e);
+  }
+  for (const TerrainPlane& p : t.planes) {
+    py::dict e;
+    e["normal"] = vec(p.normal);
+    e["point"] = vec(p.point);
+    planes.append(e);
+  }
+  d["boxes"] = boxes;
+  d["planes"] = planes;
+  return d;
+}
 
 py::dict model_to_dict(const CharacterModel& m) {
   py::dict d;

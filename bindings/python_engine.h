@@ -13,6 +13,10 @@ namespace locotest {
 /// The character as a Python engine receives it: plain dicts, lists and floats (docs/engines.md).
 pybind11::dict model_to_dict(const CharacterModel& m);
 
+/// Terrain as a Python engine's set_terrain receives it: {"ground_height": float, "boxes": [{"center", "orientation"
+/// (w, x, y, z), "size"}], "planes": [{"normal", "point"}]}, lists of floats, world frame.
+pybind11::dict terrain_to_dict(const Terrain& t);
+
 /// A registry entry whose factory calls `factory(options: dict)` and wraps the Python object it returns.
 /// `options` are declared like a C++ engine's (checked the same way before the factory sees them).
 EngineDescription describe_python_engine(const std::string& name, pybind11::object factory,

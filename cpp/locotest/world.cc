@@ -50,6 +50,23 @@ void World::check_usable() const {
   if (!poisoned_.empty()) throw std::runtime_error("this World is unusable after an earlier failure: " + poisoned_);
 }
 
+void World::set_terrain(const Terrain& terrain) {
+  check_usable();
+  if (!chars_.empty())
+    throw std::invalid_argument("terrain must be set before the first character is added (this world holds " +
+                                std::to_string(chars_.size()) + ")");
+  terrain.validate();
+  Terrain t = terrain;
+  for (TerrainBox& b : t.boxes) b.orientation.normalize();
+  for (TerrainPlane& p : t.planes) p.normal.normalize();
+  // refused here, not at the first character, when the engine cannot build it
+  if (!t.empty()) {
+    std::unique_ptr<Engine> probe = description_->create(engine_options_);
+    probe->set_terrain(t);
+  }
+  terrain_ = std::move(t);
+}
+
 int World::add_character(const CharacterModel& model, const std::optional<Vec3>& position, double heading,
                          bool use_start_state, const Vec3& offset) {
   check_usable();
@@ -72,6 +89,14 @@ int World::add_character(const CharacterModel& model, const std::optional<Vec3>&
   }
   if (!offset.allFinite()) throw std::invalid_argument("offset must be finite");
   for (auto& b : pose) b.position += offset;
+  if (!terrain_.empty()) {
+    const std::string overlap = terrain_.overlap(model, pose, terrain_tolerance);
+    if (!overlap.empty())
+      throw std::invalid_argument("the start pose of character '" + model.name + "' overlaps the terrain: " + overlap +
+                                  " (at most " + std::to_string(terrain_tolerance) +
+                                  " m allowed); move the character or the terrain");
+  }
+  const bool fresh = !layout_.shared || !first_engine_used_;
   if (layout_.shared || !first_engine_used_) {
     d.engine = engines_.front().get();
   } else {
@@ -79,6 +104,7 @@ int World::add_character(const CharacterModel& model, const std::optional<Vec3>&
     d.engine = engines_.back().get();
   }
   first_engine_used_ = true;
+  if (fresh && !terrain_.empty()) d.engine->set_terrain(terrain_);
   d.engine_id = d.engine->add_character(d.model, pose);
   d.state.resize(model.bodies.size());
   d.engine->read_bodies(d.engine_id, d.state.data());
@@ -238,7 +264,9 @@ void World::after_step(CharacterSlot& slot, int index, long step) {
     s.state_seen = true;
   }
   if (s.fall_time < 0) {
-    bool fell = s.state[s.model.root].position.y() < fall_height;
+    const Vec3& root = s.state[s.model.root].position;
+    bool fell = terrain_.empty() ? root.y() < fall_height
+                                 : root.y() - terrain_.height_at(root.x(), root.z()) < fall_height;
     for (const Contact& ct : now)
       if (s.foot_side[size_t(ct.body)] < 0) fell = true;
     if (fell) s.fall_time = t;

@@ -55,9 +55,17 @@ class World {
   double time() const { return time_; }
   long steps_taken() const { return steps_; }
 
+  /// Static terrain beside the flat ground (core/terrain.h), for every engine world of this World. Allowed only
+  /// before the first character; a second call replaces the first.
+  /// @throws std::invalid_argument for bad terrain (Terrain::validate), once a character exists, or when the
+  /// engine cannot build terrain
+  void set_terrain(const Terrain& terrain);
+  const Terrain& terrain() const { return terrain_; }
+
   /// Adds a character. With `position` the pose is moved so that the root CM is there.
   /// `use_start_state` picks the character file's start state when it has one, else the identity pose.
   /// `offset` then translates the whole pose (e.g. to place many characters apart).
+  /// @throws std::invalid_argument when the pose overlaps the terrain (deeper than terrain_tolerance)
   int add_character(const CharacterModel& model, const std::optional<Vec3>& position, double heading,
                     bool use_start_state, const Vec3& offset = Vec3::Zero());
   /// Gives character c a WalkController for this style. The style is compiled once per character model and
@@ -112,7 +120,9 @@ class World {
   void check_usable() const;
 
   double max_speed = 100.0;     ///< a body faster than this (m/s) is a blow-up
-  double fall_height = 0.35;    ///< a root CM below this height (m) is a fall
+  double fall_height = 0.35;    ///< a root CM below this height (m) above the terrain under it is a fall
+  /// how deep (m) a new character's start pose may reach into the terrain (the ground plane included)
+  static constexpr double terrain_tolerance = 0.005;
 
  private:
   CharacterSlot& slot(int c);  // character(c), to change
@@ -146,6 +156,7 @@ class World {
   long block_first_ = 0, block_length_ = 0;
   bool block_stop_on_fall_ = false;
   std::vector<CharacterSlot> chars_;
+  Terrain terrain_;
   std::map<std::pair<uint64_t, uint64_t>, std::shared_ptr<const CompiledStyle>> styles_;  // by model, style fingerprint
   std::vector<Recording> recordings_;
   std::vector<bool> recording_active_;

@@ -62,10 +62,16 @@ class PythonEngine:
         raise NotImplementedError
 
     def contacts(self, character: int) -> np.ndarray:
-        """The last step's contacts of the character with the ground, (k, 7): body index, point (3) and the
-        force the ground applied to the body (3), world frame."""
+        """The last step's contacts of the character with the ground or the terrain, (k, 7): body index, point
+        (3) and the force the ground applied to the body (3), world frame."""
         raise NotImplementedError
 
+    # optional: set_terrain(terrain: dict) -> None: static terrain beside the ground plane, called once before
+    # the first character and only for terrain that is not flat. terrain = {"ground_height": float, "boxes":
+    # [{"center": (3,), "orientation": (w, x, y, z), "size": (3,) full lengths}], "planes": [{"normal": (3,)
+    # unit, "point": (3,)}]} (a plane is the half-space below it). Every piece gets the ground's surface
+    # (model["ground"] of the first character), the ground plane moves to y = ground_height, and contacts with
+    # any piece are reported by contacts() as ground contacts. An engine without it refuses terrain (ValueError).
     # optional: mass_properties(character) -> ((n,), (n, 3)); degrees_of_freedom(character) -> int;
     # options() -> dict of the options in force
 

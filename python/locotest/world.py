@@ -10,6 +10,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import _core
+from . import terrain as _terrain
 from .data import character_path, controller_path
 
 
@@ -130,14 +131,17 @@ class World:
         threads: threads that step the characters, each in an engine world of its own (default: every
             core); the trajectories are bit-identical whatever the count.
         shared_world: put every character in one engine world (one solver call per step, no threads).
+        terrain: ground that is not flat: a piece of :mod:`locotest.terrain` (``slope``, ``staircase``,
+            ``box``, ``plane``) or a list of them; default: the flat ground plane only.
         **options: the engine's own settings (``World(...).options`` lists them with their defaults).
 
     Raises:
-        ValueError: an unknown engine (the message lists the available ones), a bad dt, an unknown option.
+        ValueError: an unknown engine (the message lists the available ones), a bad dt, an unknown option,
+            terrain the engine cannot build.
     """
 
     def __init__(self, engine: str = "ode", dt: float = 0.0005, threads: int | None = None,
-                 shared_world: bool = False, **options: Any):
+                 shared_world: bool = False, terrain: Any = None, **options: Any):
         if not isinstance(engine, str):
             raise TypeError(f"engine must be a string, got {type(engine).__name__}")
         if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
@@ -150,12 +154,43 @@ class World:
             raise ValueError(f"threads must be >= 1 (or None for every core), got {threads}")
         self._shared = bool(shared_world)
         self._spawns: list[dict[str, Any]] = []
+        self._terrain = _terrain.Terrain()
         self._core_id = 0
         self._new_core()
+        if terrain is not None:
+            self.add_terrain(terrain)
 
     def _new_core(self) -> None:
         self._core = _core.World(self._engine, self._dt, self._options, self._threads, self._shared)
         self._core_id += 1
+        if self._terrain:
+            self._core.set_terrain(*self._terrain.core_args())
+
+    # -- terrain ---------------------------------------------------------------------------------------
+    def add_terrain(self, *pieces: Any) -> None:
+        """Adds terrain pieces (:mod:`locotest.terrain`: ``slope``, ``staircase``, ``box``, ``plane``, or lists
+        of them) to the flat ground, before the first character.
+
+        Raises:
+            ValueError: a character has been added already, or the engine cannot build terrain.
+            TypeError: something that is not a terrain piece.
+        """
+        if self.n_characters:
+            raise ValueError(f"add_terrain: terrain must be added before the first character (this world holds "
+                             f"{self.n_characters})")
+        added = [p for item in pieces for p in _terrain.as_terrain(item).pieces]
+        merged = _terrain.Terrain(self._terrain.pieces + added)
+        self._core.set_terrain(*merged.core_args())
+        self._terrain = merged
+
+    @property
+    def terrain(self) -> "_terrain.Terrain":
+        """The terrain pieces of this world (empty: the flat ground)."""
+        return _terrain.Terrain(list(self._terrain.pieces))
+
+    def terrain_height(self, x: float, z: float) -> float:
+        """The top of the terrain (the ground plane included) at (x, z), m."""
+        return self._core.terrain_height(float(x), float(z))
 
     # -- properties ----------------------------------------------------------------------------------
     @property

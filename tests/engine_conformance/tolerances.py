@@ -60,6 +60,16 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
         "default": (0.005, "m a contact point may lie off the ground plane: the soft contacts of the original "
                            "sink a foot by a few mm (measured: ode 1.9, bullet 2.0, mujoco 0.6)"),
     },
+    "terrain_rest_height": {
+        "default": (0.002, "m a box resting on a terrain box, a stair step or the lowered ground may lie off its "
+                           "surface: the soft contacts sink it as on the ground plane (measured: ode 0.62 mm, bullet "
+                           "1.0 mm, dart 0.11 mm, mujoco 0.006 mm)"),
+    },
+    "terrain_stick": {
+        "default": (0.003, "m a box set on a 10 degree plane may move in 1 s: it sinks into the plane as into the "
+                           "ground and does not slide (measured: ode 0.77 mm, bullet 1.13 mm, dart 0.37 mm, "
+                           "mujoco 1.04 mm)"),
+    },
     "weight_carried": {
         "default": (0.05, "relative: the ground force averaged over a walk against the weight (measured within 3.1 %)"),
         "dart": (0.08, "the check samples every fifth step, and DART's hard contacts chatter (the support of one "

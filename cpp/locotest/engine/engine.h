@@ -9,6 +9,7 @@
 
 #include "locotest/core/character_model.h"
 #include "locotest/core/contact.h"
+#include "locotest/core/terrain.h"
 #include "locotest/engine/options.h"
 
 namespace locotest {
@@ -52,8 +53,21 @@ class Engine {
 
   /// Advances one fixed step of dt seconds, then makes the contacts of that step readable.
   virtual void step(double dt) = 0;
-  /// Contacts of the last step on one character: points and the ground's force on each body.
+  /// Contacts of the last step on one character: points and the force of the ground or the terrain on each body.
   virtual const std::vector<Contact>& contacts(int character) const = 0;
+
+  /// Static terrain (core/terrain.h): the ground plane at terrain.ground_height, the boxes and the half-spaces,
+  /// every piece with the ground's surface (friction, restitution, softness of the character file's "ground",
+  /// as the ground plane has them). Character shapes collide with every piece as with the ground, and contacts()
+  /// reports those contacts as ground contacts. The World calls this once per engine world, before its first
+  /// add_character, and only for a terrain that is not empty(). An adapter that cannot build terrain keeps this
+  /// default, which refuses.
+  /// @throws std::invalid_argument when the engine cannot build terrain
+  virtual void set_terrain(const Terrain& terrain) {
+    (void)terrain;
+    throw std::invalid_argument("engine '" + info().name +
+                                "' cannot build terrain (its adapter does not implement Engine::set_terrain)");
+  }
 
   /// Mass and principal moments of inertia of each body as the engine holds them, so a test can check that
   /// every engine builds the same character. @returns false if the engine cannot report them.

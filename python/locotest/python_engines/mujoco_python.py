@@ -114,6 +114,16 @@ def _xyz_angles(r: np.ndarray) -> np.ndarray:
     return out
 
 
+def _quat_from_z(n: np.ndarray) -> np.ndarray:
+    """The shortest rotation (w, x, y, z) taking +z onto the unit vector n."""
+    z = np.array([0.0, 0.0, 1.0])
+    c = float(np.dot(z, n))
+    if c < -1.0 + 1e-12:
+        return np.array([0.0, 1.0, 0.0, 0.0])
+    q = np.concatenate([[1.0 + c], np.cross(z, n)])
+    return q / np.linalg.norm(q)
+
+
 def _wrap(a: np.ndarray) -> np.ndarray:
     return np.where(a > math.pi, a - 2 * math.pi, np.where(a <= -math.pi, a + 2 * math.pi, a))
 
@@ -221,6 +231,7 @@ class MujocoPythonEngine:
         self.d: mujoco.MjData | None = None
         self._unusable = ""
         self._forces = np.zeros((64, 6))  # scratch: contact-frame forces of one step
+        self._terrain: dict = {"ground_height": 0.0, "boxes": [], "planes": []}
 
     # ---- the interface ------------------------------------------------------------------------------
 
@@ -242,6 +253,12 @@ class MujocoPythonEngine:
             self._chars.pop()
             raise
         return len(self._chars) - 1
+
+    def set_terrain(self, terrain: dict) -> None:
+        if self._chars:
+            raise RuntimeError("mujoco-python: set_terrain after the first character")
+        self._terrain = {"ground_height": float(terrain["ground_height"]), "boxes": list(terrain["boxes"]),
+                         "planes": list(terrain["planes"])}
 
     def fix_root(self, character: int, fixed: bool) -> None:
         self._check_usable()
@@ -361,7 +378,17 @@ class MujocoPythonEngine:
         # affinity 2 -> only character-ground pairs collide
         spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1],
                                 quat=[math.sqrt(0.5), -math.sqrt(0.5), 0, 0], contype=2, conaffinity=1, condim=3,
-                                priority=0, friction=[ground["friction"], 0.005, 0.0001])
+                                priority=0, friction=[ground["friction"], 0.005, 0.0001],
+                                pos=[0.0, self._terrain["ground_height"], 0.0])
+        # terrain pieces: static geoms with the ground's collision classes and friction
+        for b in self._terrain["boxes"]:
+            spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(b["center"]), quat=list(b["orientation"]),
+                                    size=[0.5 * float(v) for v in b["size"]], contype=2, conaffinity=1, condim=3,
+                                    priority=0, friction=[ground["friction"], 0.005, 0.0001])
+        for p in self._terrain["planes"]:
+            spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, pos=list(p["point"]),
+                                    quat=list(_quat_from_z(_vec(p["normal"]))), size=[0, 0, 1], contype=2,
+                                    conaffinity=1, condim=3, priority=0, friction=[ground["friction"], 0.005, 0.0001])
         geoms: list[tuple[str, int, int]] = []  # geom name, character, body
         for ci, ch in enumerate(self._chars):
             cm = ch.model

@@ -232,7 +232,13 @@ class BulletEngine final : public Engine {
       for (auto& j : c.joints) world_->removeConstraint(j.get());
       for (auto& b : c.bodies) world_->removeRigidBody(b.get());
     }
+    for (auto& t : terrain_bodies_) world_->removeRigidBody(t.get());
     if (ground_) world_->removeRigidBody(ground_.get());
+  }
+
+  void set_terrain(const Terrain& t) override {
+    if (ground_) throw std::logic_error("bullet: set_terrain after the first character");
+    terrain_ = t;
   }
 
   const EngineInfo& info() const override { return info_; }
@@ -283,7 +289,7 @@ class BulletEngine final : public Engine {
         cb.joints.push_back(std::move(st));
       }
     }
-    cb.contacts.reserve(n_shapes * 4 + 8);
+    cb.contacts.reserve((n_shapes * 4 + 8) * (1 + terrain_bodies_.size()));
     set_bodies(id, pose.data());
     return id;
   }
@@ -433,7 +439,7 @@ class BulletEngine final : public Engine {
   }
 
   void add_ground(const Ground& g) {
-    ground_shape_ = std::make_unique<btStaticPlaneShape>(btVector3(0, 1, 0), 0);
+    ground_shape_ = std::make_unique<btStaticPlaneShape>(btVector3(0, 1, 0), terrain_.ground_height);
     btRigidBody::btRigidBodyConstructionInfo ci(0.0, nullptr, ground_shape_.get());
     ci.m_friction = g.friction;
     ci.m_restitution = g.restitution;
@@ -442,6 +448,23 @@ class BulletEngine final : public Engine {
     ground_->setUserIndex2(-1);
     ground_material_ = {g.friction, g.restitution, g.soft_cfm, g.soft_erp};
     world_->addRigidBody(ground_.get(), kGroundGroup, btBroadphaseProxy::AllFilter ^ kGroundGroup);
+    // terrain pieces: static bodies like the ground (user index -1: the ground's material in tune_contacts)
+    auto add_static = [&](std::unique_ptr<btCollisionShape> shape, const btTransform& where) {
+      btRigidBody::btRigidBodyConstructionInfo tci(0.0, nullptr, shape.get());
+      tci.m_friction = g.friction;
+      tci.m_restitution = g.restitution;
+      tci.m_startWorldTransform = where;
+      auto body = std::make_unique<btRigidBody>(tci);
+      body->setUserIndex(-1);
+      body->setUserIndex2(-1);
+      world_->addRigidBody(body.get(), kGroundGroup, btBroadphaseProxy::AllFilter ^ kGroundGroup);
+      terrain_shapes_.push_back(std::move(shape));
+      terrain_bodies_.push_back(std::move(body));
+    };
+    for (const TerrainBox& b : terrain_.boxes)
+      add_static(std::make_unique<btBoxShape>(bt(0.5 * b.size)), btTransform(bt(b.orientation), bt(b.center)));
+    for (const TerrainPlane& p : terrain_.planes)
+      add_static(std::make_unique<btStaticPlaneShape>(bt(p.normal), p.normal.dot(p.point)), btTransform::getIdentity());
   }
 
   static std::unique_ptr<btCollisionShape> make_shape(const Shape& s, btTransform* local) {
@@ -615,6 +638,9 @@ class BulletEngine final : public Engine {
   std::unique_ptr<btCollisionShape> anchor_shape_;
   std::unique_ptr<btRigidBody> anchor_;
   std::unique_ptr<btCollisionShape> ground_shape_;
+  Terrain terrain_;
+  std::vector<std::unique_ptr<btCollisionShape>> terrain_shapes_;
+  std::vector<std::unique_ptr<btRigidBody>> terrain_bodies_;
   std::vector<CharacterBodies> chars_;
   std::unique_ptr<btRigidBody> ground_;
   BodyMaterial ground_material_;

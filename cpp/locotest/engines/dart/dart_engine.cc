@@ -247,10 +247,10 @@ class DartEngine final : public Engine {
     DartCharacter& c = chars_.back();
     for (size_t i = 0; i < c.body.size(); ++i) body_of_[c.body[i]] = {id, int(i)};
     world_->addSkeleton(c.skel);
-    // at most four points per shape pair with the ground
+    // at most four points per shape pair with the ground or a terrain piece
     size_t shapes = 0;
     for (const Body& b : model.bodies) shapes += 2 * b.shapes.size();
-    c.contacts.reserve(4 * shapes);
+    c.contacts.reserve(4 * shapes * (1 + terrain_.boxes.size() + terrain_.planes.size()));
     set_bodies(id, pose.data());
     return id;
   }
@@ -400,17 +400,44 @@ class DartEngine final : public Engine {
 
   int degrees_of_freedom(int c) const override { return int(at(c).skel->getNumDofs()); }
 
+  void set_terrain(const Terrain& t) override {
+    if (!chars_.empty()) throw std::logic_error("dart: set_terrain after the first character");
+    terrain_ = t;
+  }
+
  private:
   void build_ground(const Ground& g) {
     // a thin static box, its top face the plane y = 0
     auto pair = ground_->createJointAndBodyNodePair<dd::WeldJoint>();
-    pair.first->setTransformFromParentBodyNode(translation(Vec3(0, -0.5 * kGroundThickness, 0)));
+    pair.first->setTransformFromParentBodyNode(translation(Vec3(0, terrain_.ground_height - 0.5 * kGroundThickness, 0)));
     auto shape = std::make_shared<dd::BoxShape>(Eigen::Vector3d(kGroundSize, kGroundThickness, kGroundSize));
     dd::ShapeNode* sn = pair.second->createShapeNodeWith<dd::CollisionAspect, dd::DynamicsAspect>(shape);
     // DART combines friction by the minimum and restitution by the product: the ground's restitution is 1
     // and each character shape carries min(body, ground), so that a contact gets the original's minimum
     sn->getDynamicsAspect()->setFrictionCoeff(s_.friction >= 0 ? s_.friction : g.friction);
     sn->getDynamicsAspect()->setRestitutionCoeff(1.0);
+    // terrain: more welded bodies of the ground skeleton, with its surface; a plane is a box as wide as the
+    // ground's, its top face the plane
+    int piece = 0;
+    auto add_static = [&](const Vec3& size, const Quat& q, const Vec3& center) {
+      // names of their own: DART would rename each duplicate, and say so on stdout
+      dd::WeldJoint::Properties jp;
+      jp.mName = "terrain_joint_" + std::to_string(piece);
+      dd::BodyNode::AspectProperties bp("terrain_" + std::to_string(piece));
+      ++piece;
+      auto tp = ground_->createJointAndBodyNodePair<dd::WeldJoint>(nullptr, jp, dd::BodyNode::Properties(bp));
+      Eigen::Isometry3d tf = translation(center);
+      tf.linear() = q.toRotationMatrix();
+      tp.first->setTransformFromParentBodyNode(tf);
+      dd::ShapeNode* tn = tp.second->createShapeNodeWith<dd::CollisionAspect, dd::DynamicsAspect>(
+          std::make_shared<dd::BoxShape>(Eigen::Vector3d(size)));
+      tn->getDynamicsAspect()->setFrictionCoeff(s_.friction >= 0 ? s_.friction : g.friction);
+      tn->getDynamicsAspect()->setRestitutionCoeff(1.0);
+    };
+    for (const TerrainBox& b : terrain_.boxes) add_static(b.size, b.orientation, b.center);
+    for (const TerrainPlane& p : terrain_.planes)
+      add_static(Vec3(kGroundSize, kGroundThickness, kGroundSize), Quat::FromTwoVectors(Vec3::UnitY(), p.normal),
+                 p.point - 0.5 * kGroundThickness * p.normal);
     ground_->setMobile(false);
     world_->addSkeleton(ground_);
   }
@@ -607,6 +634,7 @@ class DartEngine final : public Engine {
   double dt_ = 0.0005;
   dart::simulation::WorldPtr world_;
   dd::SkeletonPtr ground_;
+  Terrain terrain_;
   std::vector<DartCharacter> chars_;
   std::unordered_map<const dd::BodyNode*, std::pair<int, int>> body_of_;
   std::string unusable_;

@@ -17,8 +17,8 @@ double body_friction(const MjSettings& s, const Body& b, const Ground& g) {
 
 }  // namespace
 
-void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const MjSettings& s, double dt,
-                const std::vector<std::vector<BodyState>>& states, std::vector<Built>* built) {
+void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const Terrain& terrain, const MjSettings& s,
+                double dt, const std::vector<std::vector<BodyState>>& states, std::vector<Built>* built) {
   mjsCompiler& cc = spec->compiler;
   cc.degree = 0;  // radians
   cc.autolimits = 0;
@@ -64,6 +64,29 @@ void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const MjSet
   plane->priority = 0;
   plane->friction[0] = ground.friction;
   mjs_setName(plane->element, "ground");
+  if (terrain.ground_height != 0.0) plane->pos[1] = terrain.ground_height;
+  // terrain pieces: static geoms of the world body with the ground's collision classes and friction
+  auto add_static = [&](mjtGeom type, const Vec3& pos, const Quat& q, const Vec3& half) {
+    mjsGeom* t = mjs_addGeom(world, nullptr);
+    t->type = type;
+    for (int k = 0; k < 3; ++k) {
+      t->pos[k] = pos[k];
+      t->size[k] = half[k];
+    }
+    t->quat[0] = q.w();
+    t->quat[1] = q.x();
+    t->quat[2] = q.y();
+    t->quat[3] = q.z();
+    t->contype = plane->contype;
+    t->conaffinity = plane->conaffinity;
+    t->condim = plane->condim;
+    t->priority = plane->priority;
+    t->friction[0] = ground.friction;
+  };
+  for (const TerrainBox& b : terrain.boxes) add_static(mjGEOM_BOX, b.center, b.orientation, 0.5 * b.size);
+  // a MuJoCo plane faces +z: turn +z onto the normal
+  for (const TerrainPlane& p : terrain.planes)
+    add_static(mjGEOM_PLANE, p.point, Quat::FromTwoVectors(Vec3::UnitZ(), p.normal), Vec3(0, 0, 1));
 
   std::vector<Built>& out = *built;
   out.assign(chars.size(), Built{});

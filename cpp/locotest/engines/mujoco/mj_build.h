@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "locotest/core/terrain.h"
 #include "locotest/engines/mujoco/mj_character.h"
 #include "locotest/engines/mujoco/mj_options.h"
 
@@ -21,10 +22,10 @@ struct Built {
   std::vector<std::pair<mjsGeom*, int>> geoms;
 };
 
-/// Fills an empty spec with the ground and every character (a fixed one welded where states[c] puts its
-/// root), compiled for the step dt; built[c] receives the spec elements of character c.
-void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const MjSettings& s, double dt,
-                const std::vector<std::vector<BodyState>>& states, std::vector<Built>* built);
+/// Fills an empty spec with the ground, the terrain and every character (a fixed one welded where states[c]
+/// puts its root), compiled for the step dt; built[c] receives the spec elements of character c.
+void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const Terrain& terrain, const MjSettings& s,
+                double dt, const std::vector<std::vector<BodyState>>& states, std::vector<Built>* built);
 
 /// After compilation: each character's body, joint and dof ids, its soft stops, and per geom the character
 /// and body it belongs to (-1 for the ground).

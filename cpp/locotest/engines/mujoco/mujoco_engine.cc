@@ -151,6 +151,11 @@ class MujocoEngine final : public Engine {
 
   const std::vector<Contact>& contacts(int c) const override { return at(c).contacts; }
 
+  void set_terrain(const Terrain& t) override {
+    if (!chars_.empty()) throw std::logic_error("mujoco: set_terrain after the first character");
+    terrain_ = t;
+  }
+
   bool read_mass_properties(int c, double* mass, Vec3* inertia) const override {
     const MjCharacter& ch = at(c);
     for (size_t i = 0; i < ch.body.size(); ++i) {
@@ -204,7 +209,7 @@ class MujocoEngine final : public Engine {
     } owner{spec};
 
     std::vector<Built> built;
-    build_spec(spec, chars_, s_, dt_, states, &built);
+    build_spec(spec, chars_, terrain_, s_, dt_, states, &built);
     mjModel* model = nullptr;
     if (!guarded_compile(spec, &model)) fail("mj_compile");
     if (!model) throw std::runtime_error(std::string("mujoco: model compilation failed: ") + mjs_getError(spec));
@@ -276,6 +281,7 @@ class MujocoEngine final : public Engine {
   mjModel* m_ = nullptr;
   mjData* d_ = nullptr;
   std::vector<MjCharacter> chars_;
+  Terrain terrain_;
   std::vector<int> geom_char_, geom_body_;
   std::string unusable_;
 };

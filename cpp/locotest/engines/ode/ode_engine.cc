@@ -275,7 +275,8 @@ class OdeEngine final : public Engine {
         }
       }
     }
-    const size_t slots = n_geoms * size_t(s_.max_contacts_per_pair);
+    // each geom may touch the ground and every terrain piece at once
+    const size_t slots = n_geoms * size_t(s_.max_contacts_per_pair) * (1 + terrain_geoms_.size());
     cb.contacts.reserve(slots);
     feedback_.resize(feedback_.size() + slots);
     slots_.resize(feedback_.size());
@@ -347,8 +348,11 @@ class OdeEngine final : public Engine {
     if (hash_space_) {
       dSpaceCollide(space_, this, &OdeEngine::near_callback);
     } else {
-      // the ground is the only static geometry: every character geom against it, in creation order
-      for (dGeomID g : char_geoms_) collide(g, ground_);
+      // every character geom against the ground, then against each terrain piece, in creation order
+      for (dGeomID g : char_geoms_) {
+        collide(g, ground_);
+        for (dGeomID t : terrain_geoms_) collide(g, t);
+      }
     }
     if (quick_) {
       // quickstep shuffles constraint rows with ODE's process-wide RNG: each world has a stream of its own,
@@ -391,6 +395,11 @@ class OdeEngine final : public Engine {
 
   const std::vector<Contact>& contacts(int ch) const override { return at(ch).contacts; }
 
+  void set_terrain(const Terrain& t) override {
+    if (ground_) throw std::logic_error("ode: set_terrain after the first character");
+    terrain_ = t;
+  }
+
   bool read_mass_properties(int ch, double* mass, Vec3* inertia) const override {
     const CharacterBodies& cb = at(ch);
     for (size_t i = 0; i < cb.bodies.size(); ++i) {
@@ -425,10 +434,21 @@ class OdeEngine final : public Engine {
   }
 
   void add_ground(const Ground& g) {
-    ground_ = dCreatePlane(space_, 0, 1, 0, 0);
+    ground_ = dCreatePlane(space_, 0, 1, 0, terrain_.ground_height);
     auto info = std::make_unique<GeomInfo>();
     *info = {-1, -1, g.friction, g.restitution, g.soft_cfm, g.soft_erp};
     dGeomSetData(ground_, info.get());
+    // terrain pieces are static geoms with the ground's surface (they share its GeomInfo)
+    for (const TerrainBox& b : terrain_.boxes) {
+      dGeomID box = dCreateBox(space_, b.size.x(), b.size.y(), b.size.z());
+      dGeomSetPosition(box, b.center.x(), b.center.y(), b.center.z());
+      const dQuaternion q = {b.orientation.w(), b.orientation.x(), b.orientation.y(), b.orientation.z()};
+      dGeomSetQuaternion(box, q);
+      terrain_geoms_.push_back(box);
+    }
+    for (const TerrainPlane& p : terrain_.planes)
+      terrain_geoms_.push_back(dCreatePlane(space_, p.normal.x(), p.normal.y(), p.normal.z(), p.normal.dot(p.point)));
+    for (dGeomID t : terrain_geoms_) dGeomSetData(t, info.get());
     geom_info_.push_back(std::move(info));
   }
 
@@ -471,7 +491,7 @@ class OdeEngine final : public Engine {
     const int n = dCollide(o1, o2, int(s_.max_contacts_per_pair), cg, sizeof(dContactGeom));
     dBodyID body = dGeomGetBody(o1);
     for (int k = 0; k < n; ++k) {
-      if (n_slots_ >= feedback_.size()) return;  // cannot happen: sized to geoms x max contacts
+      if (n_slots_ >= feedback_.size()) return;  // cannot happen: sized to geoms x max contacts x static pieces
       dContact c;
       std::memset(&c, 0, sizeof(c));
       c.surface.mode = dContactSoftERP | dContactSoftCFM | dContactApprox1 | dContactBounce;
@@ -499,6 +519,8 @@ class OdeEngine final : public Engine {
   dSpaceID space_ = nullptr;
   dJointGroupID contact_group_ = nullptr;
   dGeomID ground_ = nullptr;
+  Terrain terrain_;
+  std::vector<dGeomID> terrain_geoms_;
   std::vector<dGeomID> char_geoms_;
   unsigned long rng_seed_ = 0;
   std::vector<CharacterBodies> chars_;

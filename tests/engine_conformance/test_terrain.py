@@ -1,0 +1,154 @@
+"""Terrain on every engine: static boxes, inclined planes and a lowered ground carry a body like the ground
+does, their contacts are reported as ground contacts, and a body other than the feet touching them is a fall.
+
+Runs on every built-in engine and on the two kinds registered at run time: the example C++ plugin
+(ode-plugin) and the engine written in Python (mujoco-python)."""
+import math
+
+import numpy as np
+import pytest
+
+import locotest
+from locotest import terrain as T
+from locotest.registry import example_plugin_path
+from scenes import box_character
+from tolerances import tol
+
+DT = 0.0005
+G = 9.8
+PLUGIN, PYTHON = "ode-plugin", "mujoco-python"
+
+
+def _extra_engines():
+    out = []
+    if example_plugin_path() is not None:
+        out.append(PLUGIN)
+    try:
+        import mujoco  # noqa: F401
+        out.append(PYTHON)
+    except ImportError:
+        pass
+    return out
+
+
+TERRAIN_ENGINES = locotest.engines() + [e for e in _extra_engines() if e not in locotest.engines()]
+
+
+@pytest.fixture(params=TERRAIN_ENGINES)
+def t_engine(request):
+    name = request.param
+    registered = False
+    if name not in locotest.engines():
+        if name == PLUGIN:
+            locotest.load_engine_plugin(example_plugin_path())  # stays loaded: a plugin cannot be unloaded
+        else:
+            from locotest.python_engines.mujoco_python import register_mujoco_python
+            register_mujoco_python(PYTHON)
+            registered = True
+    yield name
+    if registered:
+        locotest.unregister_engine(name)
+
+
+def _settle_box(engine, tmp_path, terrain, position, orientation=(1.0, 0.0, 0.0, 0.0), seconds=1.0):
+    """The one-body box character (a foot of instant) set at `position` above `terrain`, stepped `seconds`."""
+    w = locotest.World(engine=engine, dt=DT, terrain=terrain)
+    # added clear of everything (a tilted start may not pass the overlap check), then set where it belongs
+    c = w.add_character(box_character(tmp_path), position=(position[0], position[1] + 0.5, position[2]))
+    s = w.body_states(c).copy()
+    s[0, 0:3] = position
+    s[0, 3:7] = orientation
+    w.set_state(c, s)
+    w.step(int(round(seconds / DT)))
+    return w, c
+
+
+def _mean_force(w, c, steps=200):
+    """The terrain's force on the box, summed over its contacts and averaged over `steps` more steps (MuJoCo's
+    soft contacts let a resting box bob by a few per cent of its weight from one step to the next)."""
+    total = np.zeros(3)
+    for _ in range(steps):
+        w.step(1)
+        total += w.contacts(c)["force"].sum(axis=0)
+    return total / steps
+
+
+def _half(w, c):
+    return float(w.character_shapes(c)[0][0]["size"][1]) / 2
+
+
+def test_a_box_dropped_on_a_terrain_box_rests_on_its_top(t_engine, tmp_path):
+    top = 0.3
+    block = T.box(size=(1.0, top + 0.2, 1.0), position=(0.0, top / 2 - 0.1, 1.5))
+    w, c = _settle_box(t_engine, tmp_path, block, position=(0.0, top + 0.05, 1.5))
+    half = _half(w, c)
+    y = float(w.body_positions(c)[0, 1])
+    assert y == pytest.approx(top + half, abs=tol("terrain_rest_height", t_engine)), (
+        f"{t_engine}: the box rests at {y:.4f} m, the block's top + half its height is {top + half:.4f} m")
+    ct = w.contacts(c)
+    assert len(ct["body"]) > 0, f"{t_engine}: no contact reported on the terrain box"
+    assert np.allclose(ct["point"][:, 1], top, atol=tol("contact_height", t_engine) + 1e-3)
+    mg = float(w.body_masses(c)[0]) * G
+    assert _mean_force(w, c)[1] / mg == pytest.approx(1, abs=tol("weight_carried", t_engine))
+
+
+def test_a_box_rests_on_the_second_step_of_a_staircase(t_engine, tmp_path):
+    stairs = T.staircase(steps=3, rise=0.12, run=0.4, distance=2.0, width=1.0)
+    # the middle of the second step: 2.0 + 0.4 + 0.2 along +z, 0.24 m high
+    w, c = _settle_box(t_engine, tmp_path, stairs, position=(0.0, 0.24 + 0.04, 2.6))
+    y = float(w.body_positions(c)[0, 1])
+    assert y == pytest.approx(0.24 + _half(w, c), abs=tol("terrain_rest_height", t_engine)), (
+        f"{t_engine}: the box rests at {y:.4f} m on the second step")
+    assert w.terrain_height(0.0, 2.6) == pytest.approx(0.24)
+
+
+def test_a_box_stays_put_on_a_gentle_inclined_plane(t_engine, tmp_path):
+    # 10 degrees, well inside the friction cone (mu = 0.8 > tan 10 = 0.18): the box sticks where it is set
+    angle = math.radians(10.0)
+    incline = T.plane(10.0, distance=1.0)
+    z = 3.0
+    n = np.array([0.0, math.cos(angle), -math.sin(angle)])
+    surface = np.array([0.0, (z - 1.0) * math.tan(angle), z])
+    q = (math.cos(-angle / 2), math.sin(-angle / 2), 0.0, 0.0)  # pitched so its sole lies on the plane
+    probe = locotest.World(engine=t_engine, dt=DT)
+    half = _half(probe, probe.add_character(box_character(tmp_path)))
+    start = surface + (half + 0.002) * n
+    w, c = _settle_box(t_engine, tmp_path, incline, position=tuple(start), orientation=q, seconds=1.0)
+    moved = float(np.linalg.norm(w.body_positions(c)[0] - (surface + half * n)))
+    assert moved < tol("terrain_stick", t_engine), f"{t_engine}: the box moved {moved * 1000:.1f} mm on a 10 degree plane"
+    ct = w.contacts(c)
+    assert len(ct["body"]) > 0
+    mg = float(w.body_masses(c)[0]) * G
+    # the plane carries the weight: normal and friction together balance gravity
+    assert _mean_force(w, c) / mg == pytest.approx([0.0, 1.0, 0.0], abs=tol("weight_carried", t_engine))
+
+
+def test_the_ground_of_a_slope_down_lies_below(t_engine, tmp_path):
+    down = T.slope(-10.0, distance=1.0, length=2.0)
+    low = 2.0 * math.tan(math.radians(-10.0))
+    w, c = _settle_box(t_engine, tmp_path, down, position=(0.0, low + 0.05, 5.0))
+    assert float(w.body_positions(c)[0, 1]) == pytest.approx(low + _half(w, c), abs=tol("terrain_rest_height", t_engine))
+    assert w.terrain_height(0.0, 5.0) == pytest.approx(low)
+    assert w.terrain_height(0.0, 0.0) == 0.0
+
+
+def test_a_body_other_than_the_feet_touching_terrain_is_a_fall(t_engine):
+    # a wall 1.2 m ahead: the walking character runs into it; it has fallen at the step where a body other than
+    # the feet first touches the wall, before any such body reaches the ground
+    wall_z = 1.2
+    w = locotest.World(engine=t_engine, dt=DT, terrain=T.box(size=(4.0, 2.0, 0.4), position=(0.0, 1.0, wall_z + 0.2)))
+    c = w.add_character("instant", controller="normal")
+    feet = set(w.foot_bodies(c))
+    first = None
+    for _ in range(int(3.0 / DT) // 10):
+        w.step(10)
+        ct = w.contacts(c)
+        others = [i for i, b in enumerate(ct["body"]) if b not in feet]
+        if others:
+            first = ct
+            break
+    assert first is not None, f"{t_engine}: the character never touched the wall"
+    others = [i for i, b in enumerate(first["body"]) if b not in feet]
+    assert any(first["point"][i, 2] > wall_z - 0.02 for i in others), (
+        f"{t_engine}: the first non-foot contact is not on the wall: {first['point'][others]}")
+    assert w.fallen(c), f"{t_engine}: a body other than the feet touches the wall, yet the character has not fallen"

@@ -1,0 +1,161 @@
+"""Terrain as users build it: the pieces' geometry, bad input with clear errors, the World's rules (terrain
+before the first character, no overlap with the start pose, a fall height measured from the terrain), and the
+flat ground unchanged by an empty terrain."""
+import math
+
+import pytest
+
+import locotest
+from locotest import terrain as T
+
+
+def test_a_slope_up_climbs_to_its_plateau():
+    s = T.slope(10.0, distance=2.0, length=5.0)
+    top = 5.0 * math.tan(math.radians(10.0))
+    assert s.height_at(0.0, 1.9) == 0.0
+    assert s.height_at(0.0, 4.5) == pytest.approx(2.5 * math.tan(math.radians(10.0)))
+    assert s.height_at(0.0, 7.0) == pytest.approx(top)
+    assert s.height_at(0.0, 30.0) == pytest.approx(top)
+    assert s.height_at(10.0, 4.5) == 0.0  # beyond its 6 m width
+
+
+def test_a_slope_down_starts_on_a_plateau_at_the_ground_level():
+    s = T.slope(-5.0, distance=1.0, length=4.0)
+    low = -4.0 * math.tan(math.radians(5.0))
+    assert s.ground_height == pytest.approx(low)
+    assert s.height_at(0.0, 0.0) == 0.0 and s.height_at(0.0, -9.0) == 0.0
+    assert s.height_at(0.0, 3.0) == pytest.approx(-2.0 * math.tan(math.radians(5.0)))
+    assert s.height_at(0.0, 8.0) == pytest.approx(low)
+
+
+def test_a_slope_faces_its_heading():
+    s = T.slope(10.0, heading_deg=90.0, distance=1.0)
+    assert s.height_at(3.0, 0.0) == pytest.approx(2.0 * math.tan(math.radians(10.0)))
+    assert s.height_at(0.0, 3.0) == 0.0
+
+
+def test_a_staircase_has_its_rise_and_run():
+    st = T.staircase(steps=3, rise=0.15, run=0.25, distance=3.0)
+    assert [st.height_at(0.0, z) for z in (2.9, 3.1, 3.3, 3.6, 5.0)] == pytest.approx([0, 0.15, 0.30, 0.45, 0.45])
+    assert len(st.boxes) == 3
+
+
+def test_an_inclined_plane_meets_the_ground_at_its_distance():
+    p = T.plane(20.0, distance=2.0)
+    assert p.height_at(0.0, 1.0) == 0.0
+    assert p.height_at(0.0, 4.0) == pytest.approx(2.0 * math.tan(math.radians(20.0)))
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: T.staircase(rise=-0.1), r"rise must be a finite number in \(0, 0.5\], got -0.1"),
+    (lambda: T.staircase(steps=0), r"steps must be in \[1, 50\], got 0"),
+    (lambda: T.staircase(run=float("nan")), r"run must be a finite number in \[0.05, 5\], got nan"),
+    (lambda: T.slope(61.0), r"angle_deg must be a finite number in \[-60, 60\], got 61.0"),
+    (lambda: T.slope(-75), r"angle_deg must be a finite number in \[-60, 60\], got -75"),
+    (lambda: T.slope(10.0, length=float("inf")), r"length must be a finite number in \(0, 100\], got inf"),
+    (lambda: T.plane(-10.0), r"angle_deg must be a finite number in \(0, 60\], got -10.0"),
+    (lambda: T.box(size=(1, 0, 1), position=(0, 0, 3)), r"size\[y\] must be a finite number in \(0, 1000\], got 0"),
+    (lambda: T.box(size=(1, 1, 1), position=(0, float("nan"), 3)), r"position\[y\] must be a finite number"),
+])
+def test_bad_pieces_are_refused_naming_the_argument_value_and_range(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_a_non_piece_is_a_type_error():
+    with pytest.raises(TypeError, match="terrain must be a locotest.terrain piece"):
+        locotest.World("ode", terrain="stairs")
+
+
+def test_the_core_refuses_bad_primitives():
+    # what the pieces never produce, a C++ user (or a hand-made core call) still gets a clear error for
+    w = locotest.World("ode")
+    with pytest.raises(ValueError, match="terrain: box 0 size must lie in"):
+        w._core.set_terrain(0.0, [[[0, 0, 3], [1, 0, 0, 0], [1, -1, 1]]], [])
+    with pytest.raises(ValueError, match="terrain: plane 0 leans 70 degrees from level; a plane may lean at most 60"):
+        n = [0.0, math.cos(math.radians(70)), -math.sin(math.radians(70))]
+        w._core.set_terrain(0.0, [], [[n, [0, 0, 3]]])
+    with pytest.raises(ValueError, match="terrain: ground_height must be a finite height"):
+        w._core.set_terrain(float("nan"), [], [])
+
+
+def test_terrain_overlapping_the_start_pose_is_refused():
+    # a block under the left foot only: the character would start inside it
+    w = locotest.World("ode", terrain=T.box(size=(0.3, 0.2, 0.4), position=(0.1, 0.0, 0.0)))
+    with pytest.raises(ValueError, match=r"the start pose of character 'instant' overlaps the terrain: body "
+                                         r"'[lr](Foot|Toes)' reaches .* m into terrain box 0"):
+        w.add_character("instant", controller="normal")
+    # an inclined plane rising from under the heels buries the toes
+    w = locotest.World("ode", terrain=T.plane(30.0, distance=0.0))
+    with pytest.raises(ValueError, match="overlaps the terrain"):
+        w.add_character("instant")
+
+
+def test_terrain_comes_before_the_first_character():
+    w = locotest.World("ode")
+    w.add_character("instant")
+    with pytest.raises(ValueError, match=r"terrain must be added before the first character \(this world holds 1\)"):
+        w.add_terrain(T.staircase())
+
+
+def test_an_engine_without_terrain_says_so():
+    class Flat(locotest.PythonEngine):
+        def __init__(self, options):
+            pass
+
+    locotest.register_engine("scratch-flat-only", Flat, replace=True)
+    try:
+        with pytest.raises(ValueError, match="Python engine 'scratch-flat-only' cannot build terrain"):
+            locotest.World("scratch-flat-only", terrain=T.staircase())
+        locotest.World("scratch-flat-only")  # flat ground needs nothing of it
+    finally:
+        locotest.unregister_engine("scratch-flat-only")
+
+
+def test_the_fall_height_counts_from_the_terrain_under_the_root():
+    # held up by its root, instant hangs with its soles 7 mm above whatever is under it; whether it has fallen
+    # depends on its root's height above that, not above the ground plane at y = 0
+    def held(terrain, y, fall_height):
+        w = locotest.World("ode", terrain=terrain)
+        w.fall_height = fall_height
+        c = w.add_character("instant", position=(0.0, y, 0.0))
+        w.fix_root(c)
+        w.step(20)
+        return w.fallen(c)
+
+    stand = 0.9730865  # the root's height above the soles' ground in the construction pose
+    block = T.box(size=(2.0, 1.0, 2.0), position=(0.0, 0.5, 0.0))
+    assert not held(block, 1.0 + stand, 0.35)
+    assert held(block, 1.0 + stand, 1.2), "1.97 m above the ground plane, but only 0.97 m above the block"
+    # the low ground of a slope down: the root is 0.48 m below y = 0, and stands as high as ever above the ground
+    down = T.slope(-20.0, distance=0.5, length=4.0, width=1.0)
+    low = -4.0 * math.tan(math.radians(20.0))
+    w = locotest.World("ode", terrain=down)
+    assert w.terrain_height(2.0, 0.0) == pytest.approx(low)
+    w = locotest.World("ode", terrain=down)
+    c = w.add_character("instant", position=(2.0, low + stand, 0.0))
+    w.fix_root(c)
+    w.step(20)
+    assert w.body_positions(c)[w.root_body(c), 1] < 0.35 and not w.fallen(c)
+
+
+def test_an_empty_terrain_is_the_flat_ground_bit_for_bit():
+    def walk(**kw):
+        w = locotest.World("ode", threads=1, **kw)
+        w.add_character("instant", controller="normal")
+        w.run(0.5)
+        return w.state_hash()
+
+    assert walk() == walk(terrain=[]) == walk(terrain=T.slope(0.0))
+
+
+def test_reset_keeps_the_terrain():
+    w = locotest.World("ode", terrain=T.staircase(distance=1.0))
+    c = w.add_character("instant", controller="normal")
+    w.run(0.3)
+    h = w.state_hash()
+    w.reset()
+    w.run(0.3)
+    assert w.state_hash() == h
+    assert w.terrain_height(0.0, 1.1) == pytest.approx(0.1)
+    assert w.fallen(c) is False
