@@ -58,6 +58,12 @@ PROBE = textwrap.dedent("""
                 w.add_character("bipv3", controller="normal", offset=(3.0 * i, 0.0, 0.0))
             w.step(2000)
             out[f"{e}/{threads}"] = [during(lambda: w.step(2000)), during(lambda: w.step(6000))]
+    for e in locotest.engines():
+        # walking onto the editor's staircase: contacts with terrain pieces come and go while it is measured
+        w = locotest.World(e, terrain=locotest.terrain.staircase(distance=0.6))
+        w.add_character("instant", controller="normal")
+        w.step(1000)
+        out[f"terrain {e}"] = during(lambda: w.step(4000))
     w = locotest.World("ode")
     c = w.add_character("instant", controller="normal")
     w.record(c, hz=30)
@@ -111,6 +117,25 @@ def test_stepping_allocates_nothing(counts):
             assert counts[key][0] <= most * 2000 and counts[key][1] <= most * 6000, f"{key}: {counts[key]}"
         else:
             assert counts[key] == [0, 0], f"{key}: allocations in 2000 and 6000 steps"
+
+
+# on terrain, the most calls in the 4000 steps measured, and why
+TERRAIN_ALLOCATES = {
+    "bullet": (200, "Bullet's library allocates as the character meets the terrain boxes, pairs of bodies it had not "
+                    "touched before (measured: 37 calls in 4000 steps onto the staircase, every one of them from "
+                    "inside Bullet by the attributing counter below, none from our code; 0 on the flat ground)"),
+}
+
+
+def test_stepping_on_terrain_allocates_nothing(counts):
+    for key in (k for k in counts if k.startswith("terrain ")):
+        engine = key.split()[1]
+        if engine in LIBRARY_ALLOCATES:
+            assert counts[key] <= LIBRARY_ALLOCATES[engine][0] * 4000, f"{key}: {counts[key]}"
+        elif engine in TERRAIN_ALLOCATES:
+            assert counts[key] <= TERRAIN_ALLOCATES[engine][0], f"{key}: {counts[key]}"
+        else:
+            assert counts[key] == 0, f"{key}: {counts[key]} allocations in 4000 steps"
 
 
 def test_a_recording_grows_once_per_call_not_per_frame(counts):

@@ -94,7 +94,8 @@ def test_quick_report_runs_in_under_ten_minutes(tmp_path):
     text = (tmp_path / "report.md").read_text()
     for table in ("Table 5", "Table 6", "Table 7", "Table 8"):
         assert table in text
-    for fig in ("deviation", "root_paths", "links", "joints", "gait", "snapshots"):
+    assert "## Slopes and stairs" in text
+    for fig in ("deviation", "root_paths", "links", "joints", "gait", "snapshots", "terrain"):
         assert (tmp_path / f"{fig}.png").stat().st_size > 5000
     assert elapsed < 600, f"quick report took {elapsed:.0f} s"
     from locotest.results import read_section

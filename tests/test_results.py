@@ -61,7 +61,7 @@ def test_bench_renders_a_stored_run_without_measuring(tmp_path, capsys):
 
 def test_docs_results_holds_every_generated_section_stamped():
     path = ROOT / "docs" / "results.md"
-    for name in ("original-comparison", "report", "bench"):
+    for name in ("original-comparison", "report", "bench", "terrain"):
         body = results.read_section(name, path)
         assert body is not None, f"docs/results.md lacks the '{name}' section"
         assert "Build: locotest" in body and "Machine:" in body and "Written by `" in body, name

@@ -3,6 +3,8 @@ before the first character, no overlap with the start pose, a fall height measur
 flat ground unchanged by an empty terrain."""
 import math
 
+import numpy as np
+
 import pytest
 
 import locotest
@@ -159,3 +161,40 @@ def test_reset_keeps_the_terrain():
     assert w.state_hash() == h
     assert w.terrain_height(0.0, 1.1) == pytest.approx(0.1)
     assert w.fallen(c) is False
+
+
+def test_the_terrain_experiment_reports_outcome_and_place():
+    from locotest.experiments import Sweep
+    from locotest.experiments import terrain as tx
+
+    df = tx.terrain_outcomes(["ode"], slopes=(0.0, 10.0), step_heights=(0.0,), seconds=6.0,
+                             sweep=Sweep(cache_dir=None, processes=1, progress=False))
+    assert list(df["terrain"]) == ["flat", "slope +10 deg", "stairs 4 x 0.1 m / 0.3 m"]
+    flat, up, stairs = (df.iloc[i] for i in range(3))
+    assert flat["outcome"] == "walks" and flat["where"] == "flat ground" and flat["progress"] > 3.0
+    # measured: the climb falls 1.6 m up the ramp at 3.5 s (the swing heights are world heights)
+    assert up["outcome"] == "falls" and 1.0 < up["fall_time"] < 6.0 and "up the ramp" in up["where"]
+    assert stairs["outcome"] == "falls" and stairs["where"] in ("before the stairs", "step 1 of 4")
+    assert (df["wall_s"] > 0).all()
+    text = tx.markdown(df)
+    assert "| ode | slope +10 deg |" in text
+    assert "ode: flat walks" in tx.summary(df)
+
+
+def test_the_terrain_command_line_has_help():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "locotest.cli", "terrain", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0 and "usage: locotest terrain" in out.stdout
+
+
+@pytest.mark.parametrize("shared", [False, True])
+def test_every_character_of_a_world_stands_on_the_terrain(shared):
+    # one engine world per character, or one for all: each sees the same terrain, built once per engine world
+    w = locotest.World("ode", shared_world=shared, terrain=T.box(size=(6.0, 0.5, 1.0), position=(0.0, 0.25, 0.0)))
+    c = [w.add_character("instant", position=(x, 0.5 + 0.9730865, 0.0)) for x in (0.0, 2.5)]
+    w.run(0.5)  # ragdolls: they crumple onto the block
+    for k in c:
+        feet = w.foot_bodies(k)
+        assert np.all(w.body_positions(k)[feet, 1] > 0.5), f"character {k} sank through the block"

@@ -59,11 +59,9 @@ void World::set_terrain(const Terrain& terrain) {
   Terrain t = terrain;
   for (TerrainBox& b : t.boxes) b.orientation.normalize();
   for (TerrainPlane& p : t.planes) p.normal.normalize();
-  // refused here, not at the first character, when the engine cannot build it
-  if (!t.empty()) {
-    std::unique_ptr<Engine> probe = description_->create(engine_options_);
-    probe->set_terrain(t);
-  }
+  // the first engine world (no character yet) takes it now, so an engine that cannot build terrain refuses it
+  // here; every engine world made later takes it when it is made
+  if (!t.empty() || !terrain_.empty()) engines_.front()->set_terrain(t);
   terrain_ = std::move(t);
 }
 
@@ -96,15 +94,14 @@ int World::add_character(const CharacterModel& model, const std::optional<Vec3>&
                                   " (at most " + std::to_string(terrain_tolerance) +
                                   " m allowed); move the character or the terrain");
   }
-  const bool fresh = !layout_.shared || !first_engine_used_;
   if (layout_.shared || !first_engine_used_) {
     d.engine = engines_.front().get();
   } else {
     engines_.push_back(description_->create(engine_options_));
     d.engine = engines_.back().get();
+    if (!terrain_.empty()) d.engine->set_terrain(terrain_);
   }
   first_engine_used_ = true;
-  if (fresh && !terrain_.empty()) d.engine->set_terrain(terrain_);
   d.engine_id = d.engine->add_character(d.model, pose);
   d.state.resize(model.bodies.size());
   d.engine->read_bodies(d.engine_id, d.state.data());

@@ -1,4 +1,4 @@
-"""The ``locotest`` command line: walk, compare, stability, push, bench, report."""
+"""The ``locotest`` command line: walk, compare, stability, push, bench, report, terrain."""
 from __future__ import annotations
 
 import argparse
@@ -100,6 +100,32 @@ def cmd_report(a):
         print(f"results: {results} (section 'report')")
 
 
+def cmd_terrain(a):
+    from .experiments import terrain as tx
+    argv = ["--engines", a.engines] + (["--quick"] if a.quick else []) + \
+        (["--with-registered"] if a.with_registered else []) + \
+        (["--seconds", str(a.seconds)] if a.seconds is not None else []) + \
+        (["--processes", str(a.processes)] if a.processes else []) + (["--no-cache"] if a.no_cache else []) + \
+        (["--markdown", a.markdown] if a.markdown else []) + (["--figure", a.figure] if a.figure else [])
+    tx.main(argv)
+
+
+def add_terrain_parser(sub):
+    """`locotest terrain`: the normal walk on slopes and stairs (locotest.experiments.terrain)."""
+    t = sub.add_parser("terrain", help="the normal walk on slopes up and down and on stairs, per engine")
+    t.add_argument("--engines", default="all", help="comma-separated engine names (default: every registered one)")
+    t.add_argument("--with-registered", dest="with_registered", action="store_true",
+                   help="also load the example plugin (ode-plugin) and register mujoco-python")
+    t.add_argument("--quick", action="store_true", help="the quick report's size: four slopes, 10 s walks")
+    t.add_argument("--seconds", type=float, default=None, help="length of each walk (default 20, quick 10)")
+    t.add_argument("--processes", type=int, default=None, help="worker processes (default: every core)")
+    t.add_argument("--no-cache", dest="no_cache", action="store_true")
+    t.add_argument("--markdown", nargs="?", const="docs/results.md", default=None, metavar="FILE",
+                   help="write the 'terrain' section of this results file (default docs/results.md)")
+    t.add_argument("--figure", default=None, metavar="PNG", help="save the figure here")
+    t.set_defaults(fn=cmd_terrain)
+
+
 def build_parser():
     import locotest
     p = argparse.ArgumentParser(prog="locotest", description="One walking controller, many physics engines: "
@@ -172,6 +198,7 @@ def build_parser():
                    help="also write the tables into the 'report' section of this results file, when its folder "
                    "exists (default docs/results.md; '' for none)")
     r.set_defaults(fn=cmd_report)
+    add_terrain_parser(sub)
     return p
 
 

@@ -143,6 +143,8 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
                  "(the measurement of `locotest bench`).",
                  "", markdown_table(tim, spec=".4g"), ""]
 
+    sections += terrain_section(character, engines, quick, sweep, out)
+
     # figures of the normal walk on every engine
     walks = {e: run_walk(walk_config(e, character, "normal", 8.0)) for e in engines}
     recs = {e: r["recording"] for e, r in walks.items()}
@@ -163,6 +165,20 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
     for name, df in (("deviation", dev), ("outcomes", outcomes), ("stability", stab), ("push", push), ("timing", tim)):
         df.to_csv(out / f"{name}.csv")
     return path
+
+
+def terrain_section(character: str, engines, quick: bool, sweep, out: Path) -> list[str]:
+    """The normal walk on slopes and stairs (locotest.experiments.terrain) as report lines, its table in
+    ``terrain.csv`` and its figure in ``terrain.png``."""
+    from .experiments import terrain as tx
+
+    size = tx.QUICK if quick else tx.FULL
+    df = tx.terrain_outcomes(engines, character=character, sweep=sweep, **size)
+    plotting.save(tx.terrain_figure(df), out / "terrain.png")
+    df.to_csv(out / "terrain.csv")
+    return ["## Slopes and stairs", "", f"{tx.DESCRIPTION} Walks of {size['seconds']:g} s; {len(df)} runs, "
+            f"{df['wall_s'].sum():.0f} s of wall time in all.", "", tx.markdown(df), "", tx.summary(df), "",
+            "![terrain](terrain.png)", ""]
 
 
 def write_results_section(sections: list[str], quick: bool, path: str | Path) -> Path:

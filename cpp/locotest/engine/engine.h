@@ -59,9 +59,9 @@ class Engine {
   /// Static terrain (core/terrain.h): the ground plane at terrain.ground_height, the boxes and the half-spaces,
   /// every piece with the ground's surface (friction, restitution, softness of the character file's "ground",
   /// as the ground plane has them). Character shapes collide with every piece as with the ground, and contacts()
-  /// reports those contacts as ground contacts. The World calls this once per engine world, before its first
-  /// add_character, and only for a terrain that is not empty(). An adapter that cannot build terrain keeps this
-  /// default, which refuses.
+  /// reports those contacts as ground contacts. The World calls this before the engine world's first
+  /// add_character, for a terrain that is not empty() (a later call, still before any character, replaces the
+  /// terrain, and may pass the empty one). An adapter that cannot build terrain keeps this default, which refuses.
   /// @throws std::invalid_argument when the engine cannot build terrain
   virtual void set_terrain(const Terrain& terrain) {
     (void)terrain;

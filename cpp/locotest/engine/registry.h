@@ -60,7 +60,7 @@ class EngineRegistry {
 ///   extern "C" int locotest_engine_plugin_abi();                       // returns kEnginePluginAbi
 ///   extern "C" void locotest_engine_plugin_register(locotest::EnginePluginHost* host);
 /// and calls host->add() once per engine it provides.
-/// 2: Engine::set_terrain (terrain beside the ground plane).
+/// ABI 2 added Engine::set_terrain (terrain beside the ground plane).
 constexpr int kEnginePluginAbi = 2;
 #define LOCOTEST_PLUGIN_EXPORT __attribute__((visibility("default")))
 class EnginePluginHost {

@@ -29,12 +29,14 @@ from .. import engines as available_engines
 from .. import terrain as T
 from .runner import Sweep
 
-SLOPES = (-20.0, -15.0, -10.0, -5.0, -2.0, 2.0, 5.0, 10.0, 15.0, 20.0)
+SLOPES = (-20.0, -15.0, -10.0, -5.0, -2.0, 0.0, 2.0, 5.0, 10.0, 15.0, 20.0)
 STEP_HEIGHTS = (0.0, 0.1, 0.2)
 SLOPE = dict(distance=1.0, length=10.0)
 STAIRS = dict(steps=4, rise=0.1, run=0.3, distance=3.0)
-# the quick report's size: four slopes and the staircase twice, 10 s walks
-QUICK = dict(slopes=(-10.0, -5.0, 5.0, 10.0), step_heights=(0.0, 0.2), seconds=10.0)
+# the quick report's size: four slopes and the flat ground, the staircase twice, 10 s walks
+QUICK = dict(slopes=(-10.0, -5.0, 0.0, 5.0, 10.0), step_heights=(0.0, 0.2), seconds=10.0)
+# a walk that does not fall but makes less than this share of the flat-ground walk's progress has stalled
+STALL = 0.5
 FULL = dict(slopes=SLOPES, step_heights=STEP_HEIGHTS, seconds=20.0)
 
 
@@ -102,6 +104,8 @@ def _where(r: dict) -> str:
         return "before the stairs" if k <= 0 else f"step {min(k, p['steps'])} of {p['steps']}"
     d, L = p["distance"], p["length"]
     up = p["angle_deg"] > 0
+    if p["angle_deg"] == 0:
+        return "flat ground"
     if s < d:
         return f"{d - s:.1f} m before the ramp"
     if s <= d + L:
@@ -125,9 +129,10 @@ def terrain_outcomes(engines: Sequence[str] | None = None, slopes: Sequence[floa
             3 m ahead, the editor's scene).
 
     Returns:
-        One row per engine and terrain: ``engine``, ``terrain``, ``angle_deg`` (NaN for the stairs),
-        ``step_height``, ``walks``, ``fall_time`` (s), ``where``, ``progress`` (m along the heading),
-        ``gait_steps``, ``wall_s``.
+        One row per engine and terrain: ``engine``, ``terrain``, ``angle_deg`` (NaN for the stairs; 0 is the
+        flat ground), ``step_height``, ``outcome`` ('walks'; 'falls'; 'stalls': did not fall but made less than
+        :data:`STALL` of the flat walk's progress), ``walks`` (did not fall), ``fall_time`` (s), ``where``,
+        ``progress`` (m along the heading), ``gait_steps``, ``wall_s``.
     """
     engines = list(engines) if engines is not None else available_engines()
     sl = dict(SLOPE, **(slope or {}))
@@ -139,14 +144,19 @@ def terrain_outcomes(engines: Sequence[str] | None = None, slopes: Sequence[floa
         for h in step_heights:
             cfgs.append(terrain_config(e, "staircase", st, style, character, seconds, step_height=float(h)))
     results = (sweep if sweep is not None else Sweep()).run(run_terrain_walk, cfgs, "terrain walks")
+    flat = {c["engine"]: r["progress"] for c, r in zip(cfgs, results)
+            if c["kind"] == "slope" and c["params"]["angle_deg"] == 0.0 and not r["fell"]}
     rows = []
     for cfg, r in zip(cfgs, results):
         p = cfg["params"]
         stairs_row = cfg["kind"] == "staircase"
         name = (f"stairs {p['steps']} x {p['rise']:g} m / {p['run']:g} m" if stairs_row
-                else f"slope {p['angle_deg']:+g} deg")
+                else "flat" if p["angle_deg"] == 0 else f"slope {p['angle_deg']:+g} deg")
+        ref = flat.get(cfg["engine"])
+        outcome = ("falls" if r["fell"] else
+                   "stalls" if ref is not None and r["progress"] < STALL * ref else "walks")
         rows.append(dict(engine=cfg["engine"], terrain=name, angle_deg=float("nan") if stairs_row else p["angle_deg"],
-                         step_height=cfg["step_height"] if stairs_row else 0.0, walks=not r["fell"],
+                         step_height=cfg["step_height"] if stairs_row else 0.0, outcome=outcome, walks=not r["fell"],
                          fall_time=r["fall_time"] if r["fell"] else float("nan"), where=_where(r),
                          progress=r["progress"], gait_steps=r["gait_steps"], wall_s=r["wall_seconds"]))
     return pd.DataFrame(rows)
@@ -162,18 +172,19 @@ def terrain_figure(df: pd.DataFrame):
     for e, g in slopes.groupby("engine", sort=False):
         g = g.sort_values("angle_deg")
         line, = a.plot(g["angle_deg"], g["progress"], "-", alpha=0.6, label=e)
-        fell = g[~g["walks"]]
-        a.plot(fell["angle_deg"], fell["progress"], "x", color=line.get_color())
-        ok = g[g["walks"]]
-        a.plot(ok["angle_deg"], ok["progress"], "o", color=line.get_color())
+        for outcome, marker in (("falls", "x"), ("walks", "o"), ("stalls", "s")):
+            h = g[g["outcome"] == outcome]
+            a.plot(h["angle_deg"], h["progress"], marker, color=line.get_color(), mfc="none")
     a.axhline(SLOPE["distance"], color="0.6", lw=0.8, ls=":")
     a.set_xlabel("slope (degrees; > 0 climbs)")
     a.set_ylabel("distance along the heading (m)")
-    a.set_title("slopes: o walks to the end, x falls")
+    a.set_title("slopes: o walks, s stalls, x falls")
     a.legend(fontsize=8)
     stairs = df[df["angle_deg"].isna()].copy()
     if len(stairs):
         stairs["step"] = [0 if w.startswith("before") else int(w.split()[1]) for w in stairs["where"]]
+        # a few hundredths so a zero shows as a sliver
+        stairs["step"] = stairs["step"].astype(float).clip(lower=0.05)
         engines = list(dict.fromkeys(stairs["engine"]))
         heights = sorted(stairs["step_height"].unique())
         width = 0.8 / max(1, len(heights))
@@ -193,7 +204,7 @@ def markdown(df: pd.DataFrame) -> str:
     """The outcome table as Markdown (one row per engine and terrain)."""
     from ..report import markdown_table
 
-    d = df.drop(columns=["angle_deg"]).rename(columns={"step_height": "step_height (m)", "progress": "progress (m)",
+    d = df.drop(columns=["angle_deg", "walks"]).rename(columns={"step_height": "step_height (m)", "progress": "progress (m)",
                                                          "fall_time": "fall_time (s)", "wall_s": "wall (s)"})
     return markdown_table(d, spec=".3g")
 
@@ -202,20 +213,19 @@ def summary(df: pd.DataFrame) -> str:
     """Where the walk stops working, per engine, in sentences computed from the table."""
     lines = []
     for e, g in df.groupby("engine", sort=False):
-        s = g[g["angle_deg"].notna()]
-        up, down = s[s["angle_deg"] > 0], s[s["angle_deg"] < 0]
-        def edge(part, sign):
-            ok = part[part["walks"]]["angle_deg"].abs()
-            bad = part[~part["walks"]]["angle_deg"].abs()
-            if len(bad) == 0:
-                return f"walks every slope {sign} tried (to {part['angle_deg'].abs().max():g} deg)" if len(part) else ""
-            if len(ok) == 0:
-                return f"falls on every slope {sign} tried (from {bad.min():g} deg)"
-            return f"walks {sign} to {ok.max():g} deg, falls from {bad.min():g} deg"
+        s = g[g["angle_deg"].notna() & (g["angle_deg"] != 0)]
+        parts = []
+        for sign, part in (("up", s[s["angle_deg"] > 0]), ("down", s[s["angle_deg"] < 0])):
+            if not len(part):
+                continue
+            part = part.assign(a=part["angle_deg"].abs()).sort_values("a")
+            parts.append(f"{sign} " + ", ".join(f"{a:g} deg {o}" for a, o in zip(part["a"], part["outcome"])))
+        flat = g[g["angle_deg"] == 0]
+        if len(flat):
+            parts.insert(0, f"flat {flat['outcome'].iloc[0]} ({flat['progress'].iloc[0]:.1f} m)")
         st = g[g["angle_deg"].isna()]
-        stairs = "; ".join(f"stairs with step height +{h:g} m: {'walks' if w else 'falls'} ({where})"
-                           for h, w, where in zip(st["step_height"], st["walks"], st["where"]))
-        parts = [p for p in (edge(up, "up"), edge(down, "down"), stairs) if p]
+        parts += [f"stairs at step height +{h:g} m {o} ({where})"
+                  for h, o, where in zip(st["step_height"], st["outcome"], st["where"])]
         lines.append(f"- {e}: " + "; ".join(parts) + ".")
     return "\n".join(lines)
 
@@ -225,7 +235,8 @@ DESCRIPTION = ("instant, normal walk, style unchanged; dt 0.5 ms. Slopes: flat g
                "Stairs: the editor's start-up scene, four steps of 0.1 m rise and 0.3 m run from 3 m ahead, climbed "
                "with the style's swing height and with a higher requested step height (the controller's "
                "`step_height`). A walk stops at a fall: a body other than the feet touching the ground or the "
-               "terrain, or the root under 0.35 m above the terrain under it. 'where': the root's position along "
+               "terrain, or the root under 0.35 m above the terrain under it. 'stalls': no fall, but less than half "
+               "the progress of the flat walk in the same time. 'where': the root's position along "
                "the slope at the fall or the end; for the stairs, the highest step a loaded foot stood on. "
                "'progress': the root's displacement along the heading. 'wall': the run's wall time on one core.")
 
@@ -243,10 +254,29 @@ def section(df: pd.DataFrame, command: str, seconds: float) -> str:
         stamp(build_info(), machine()), "",
         markdown(df), "",
         summary(df), "",
-        "The controller's swing-foot heights are world heights (docs/controller.md): it plans every step as if "
-        "the ground were at y = 0 and has no term for the terrain under the swing foot (the original's "
-        "`h_unplanned`, CONTROLLER.md 12.5, is 0 on flat ground and not implemented), so the edges above are the "
-        "controller's on ground it cannot see, not the engines'.", ""])
+        agreement(df), "",
+        "The controller's swing-foot heights are world heights (docs/controller.md, swing-ankle target): it plans "
+        "every step as if the ground were at y = 0. The original adds 1.5 x the terrain height ahead of the swing "
+        "foot to them, which this controller leaves out (0 on flat ground); only the requestable parameters "
+        "(speed, step height, step width) adapt it here.", ""])
+
+
+def agreement(df: pd.DataFrame) -> str:
+    """Whether the outcome of each terrain depends on the engine, in a sentence computed from the table."""
+    keys = ["terrain", "step_height"]
+    same, differ = [], []
+    for (name, h), g in df.groupby(keys, sort=False):
+        label = name + (f" (step height +{h:g} m)" if name.startswith("stairs") else "")
+        outcomes = dict(zip(g["engine"], g["outcome"]))
+        if len(set(outcomes.values())) == 1:
+            same.append(f"{label}: {next(iter(outcomes.values()))}")
+        else:
+            differ.append(f"{label}: " + ", ".join(f"{e} {o}" for e, o in outcomes.items()))
+    n = df["engine"].nunique()
+    text = f"Same outcome on all {n} engines: " + ("; ".join(same) if same else "none") + "."
+    if differ:
+        text += " The engine decides the outcome on: " + "; ".join(differ) + "."
+    return text
 
 
 def main(argv=None) -> None:
