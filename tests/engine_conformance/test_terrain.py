@@ -152,3 +152,20 @@ def test_a_body_other_than_the_feet_touching_terrain_is_a_fall(t_engine):
     assert any(first["point"][i, 2] > wall_z - 0.02 for i in others), (
         f"{t_engine}: the first non-foot contact is not on the wall: {first['point'][others]}")
     assert w.fallen(c), f"{t_engine}: a body other than the feet touches the wall, yet the character has not fallen"
+
+
+def test_the_controller_walks_on_a_terrain_box_reading_its_forces_per_foot(t_engine):
+    # the start plateau of a slope down is a terrain box under the character, not the ground plane: the walk's
+    # ground reaction forces per foot come from it, carry the weight, and drive the stance changes as on the ground
+    w = locotest.World(engine=t_engine, dt=DT, terrain=T.slope(-5.0, distance=6.0))
+    c = w.add_character("instant", controller="normal")
+    rec = w.record(c, hz=100)
+    w.run(2.0)
+    assert not w.fallen(c), f"{t_engine}: fell on the plateau at {w.fall_time(c)} s"
+    assert w.controller(c).cycle >= 2, f"{t_engine}: no stance change on the plateau"
+    grf = rec.grf[20:]  # from 0.2 s: settled on its feet
+    mg = float(np.sum(w.body_masses(c))) * G
+    carried = grf[:, :, 1].sum(axis=1).mean() / mg
+    assert carried == pytest.approx(1, abs=tol("weight_carried", t_engine)), f"{t_engine}: the feet carry {carried:.3f} mg"
+    assert (grf[:, 0, 1] > 0).any() and (grf[:, 1, 1] > 0).any(), f"{t_engine}: a foot never carried weight"
+    assert w.terrain_height(*w.body_positions(c)[w.root_body(c), [0, 2]]) == 0.0  # still on the plateau
