@@ -116,7 +116,8 @@ def add_terrain_parser(sub):
     t.add_argument("--engines", default="all", help="comma-separated engine names (default: every registered one)")
     t.add_argument("--with-registered", dest="with_registered", action="store_true",
                    help="also load the example plugin (ode-plugin) and register mujoco-python")
-    t.add_argument("--quick", action="store_true", help="the quick report's size: four slopes, 10 s walks")
+    t.add_argument("--quick", action="store_true",
+                   help="the quick report's size: four slopes, the flat ground and the stairs twice, 10 s walks")
     t.add_argument("--seconds", type=float, default=None, help="length of each walk (default 20, quick 10)")
     t.add_argument("--processes", type=int, default=None, help="worker processes (default: every core)")
     t.add_argument("--no-cache", dest="no_cache", action="store_true")

@@ -339,8 +339,9 @@ class World:
         return rec
 
     def fallen(self, character: int) -> bool:
-        """Whether the character has fallen: its root CM went below ``fall_height`` (0.35 m) or a body
-        other than the feet and toes touched the ground (the criterion of the original's measurements)."""
+        """Whether the character has fallen: its root CM went below ``fall_height`` (0.35 m) above the
+        terrain under it (the ground, on flat ground) or a body other than the feet and toes touched the
+        ground or the terrain (the criterion of the original's measurements)."""
         return self._core.fallen(character)
 
     def fall_time(self, character: int) -> float | None:

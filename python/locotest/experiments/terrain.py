@@ -285,7 +285,7 @@ def main(argv=None) -> None:
     p.add_argument("--engines", default="all", help="comma-separated engine names (default: every registered one)")
     p.add_argument("--with-registered", action="store_true",
                    help="also load the example plugin (ode-plugin) and register mujoco-python")
-    p.add_argument("--quick", action="store_true", help="the quick report's size (four slopes, 10 s)")
+    p.add_argument("--quick", action="store_true", help="the quick report's size (four slopes and the flat ground, 10 s)")
     p.add_argument("--seconds", type=float, default=None)
     p.add_argument("--processes", type=int, default=None)
     p.add_argument("--no-cache", action="store_true")
