@@ -29,6 +29,7 @@ from ._core import SimulationDivergedError, build_info, engines_not_built
 from . import _core
 from .data import character_path, controller_path, characters, styles
 from .world import Controller, Recording, World, step_worlds
+from .character_generator import make_character
 from .registry import (PythonEngine, engine_info, engine_options, load_engine_plugin, register_engine,
                        unregister_engine)
 
@@ -42,6 +43,6 @@ def engines() -> list[str]:
 
 __all__ = [
     "World", "Controller", "Recording", "step_worlds", "SimulationDivergedError", "engines", "engines_not_built",
-    "build_info", "characters", "styles", "character_path", "controller_path", "PythonEngine", "engine_info",
+    "build_info", "characters", "styles", "character_path", "controller_path", "make_character", "PythonEngine", "engine_info",
     "engine_options", "load_engine_plugin", "register_engine", "unregister_engine",
 ]

@@ -1,4 +1,4 @@
-"""The ``locotest`` command line: walk, compare, stability, push, bench, report."""
+"""The ``locotest`` command line: walk, compare, stability, push, bench, report, make-character."""
 from __future__ import annotations
 
 import argparse
@@ -100,6 +100,41 @@ def cmd_report(a):
         print(f"results: {results} (section 'report')")
 
 
+def cmd_make_character(a):
+    from .character_generator import make_character
+    params = {k: getattr(a, k) for k in _CHARACTER_PARAMETERS if getattr(a, k) is not None}
+    try:
+        d = make_character(a.path, name=a.name or Path(a.path).stem, **params)
+    except (ValueError, TypeError) as e:
+        raise SystemExit(f"locotest make-character: {e}")
+    print(f"{a.path}: {d['description']}")
+
+
+_CHARACTER_PARAMETERS = {
+    "height": "standing height, sole to the top of the head (m; default instant's 1.762506); sets the head unit",
+    "thigh": "thigh length as a ratio to instant's", "shin": "shin length as a ratio to instant's",
+    "upper_arm": "upper-arm length as a ratio to instant's", "forearm": "forearm length as a ratio to instant's",
+    "trunk": "trunk (hip to neck) as a ratio to instant's",
+    "hip_width": "hip spacing and pelvis width as a ratio to instant's",
+    "foot_length": "foot and toe length as a ratio to instant's", "foot_width": "foot width as a ratio to instant's",
+    "density": "kg/m^3 of every nominal solid (default 900)", "mass": "total mass (kg); sets the density instead",
+}
+
+
+def add_make_character_command(sub):
+    """`locotest make-character PATH --height ... --thigh ...`: a character file from a few proportions."""
+    from .character_generator import BOUNDS
+    m = sub.add_parser("make-character", help="write a character file of other proportions (the original "
+                       "editor's construction; the defaults give instant)")
+    m.add_argument("path", help="the character file to write (JSON)")
+    m.add_argument("--name", default=None, help="the character's name (default: the file's stem)")
+    for k, text in _CHARACTER_PARAMETERS.items():
+        lo, hi, _ = BOUNDS[k]
+        m.add_argument("--" + k.replace("_", "-"), dest=k, type=float, default=None,
+                       help=f"{text}; {lo:g} to {hi:g}")
+    m.set_defaults(fn=cmd_make_character)
+
+
 def build_parser():
     import locotest
     p = argparse.ArgumentParser(prog="locotest", description="One walking controller, many physics engines: "
@@ -172,6 +207,7 @@ def build_parser():
                    help="also write the tables into the 'report' section of this results file, when its folder "
                    "exists (default docs/results.md; '' for none)")
     r.set_defaults(fn=cmd_report)
+    add_make_character_command(sub)
     return p
 
 

@@ -1,16 +1,31 @@
 """The Python face of a simulation: ``World``, its characters, controllers and recordings."""
 from __future__ import annotations
 
+import json
 import math
 import numbers
+import tempfile
 import warnings
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
 from . import _core
+from .character_generator import GAIN_RULES, mass_ratio, scale_gains
 from .data import character_path, controller_path
+
+DEFAULT_GAIN_RULE = "proportional"
+
+
+def _gain_factor(character_file: str, gain_scale: float | str | None) -> float:
+    """The factor a style's gains are rescaled by for this character (see ``World.add_character``)."""
+    if gain_scale is None:
+        return 1.0
+    if gain_scale == "auto":
+        return mass_ratio(json.loads(Path(character_file).read_text()))
+    return float(gain_scale)
 
 
 class Recording:
@@ -193,7 +208,8 @@ class World:
     # -- building --------------------------------------------------------------------------------------
     def add_character(self, name: str = "instant", position: Sequence[float] | None = None, heading: float = 0.0,
                       controller: str | None = None, start: str = "default",
-                      offset: Sequence[float] | None = None) -> int:
+                      offset: Sequence[float] | None = None, gain_scale: float | str | None = "auto",
+                      gain_rule: str = DEFAULT_GAIN_RULE) -> int:
         """Adds a character and returns its handle.
 
         Args:
@@ -205,15 +221,31 @@ class World:
             start: ``"default"`` (the character file's start state if it has one) or ``"identity"`` (the
                 identity pose, every orientation identity, at rest).
             offset: a translation (m) of the whole start pose, e.g. to place many characters apart.
+            gain_scale: rescales the style's PD gains for a character of another mass, as the original editor
+                does when it rebuilds its character under a controller: ``"auto"`` uses the mass ratio of a
+                generated character (``locotest.make_character``) to ``instant``, on which the styles were
+                authored, and leaves every other character's gains as written; a number is the factor
+                itself; ``None`` leaves the gains as written.
+            gain_rule: how the factor applies (``locotest.character_generator.scale_gains``):
+                ``"proportional"`` (kp and kd times the factor) or ``"editor"`` (kp times the factor,
+                kd = 2 sqrt(kp)); the root and toe joints are left as written either way.
 
         Raises:
-            ValueError: unknown character or style, a malformed file (the message names file and field).
+            ValueError: unknown character or style, a malformed file (the message names file and field), a
+                gain_scale that is not "auto", None or a positive number, an unknown gain_rule.
         """
         if start not in ("default", "identity"):
             raise ValueError(f"start must be 'default' or 'identity', got {start!r}")
+        if not (gain_scale is None or gain_scale == "auto" or (
+                isinstance(gain_scale, numbers.Real) and not isinstance(gain_scale, bool)
+                and math.isfinite(gain_scale) and gain_scale > 0)):
+            raise ValueError(f"gain_scale must be 'auto', None or a positive number, got {gain_scale!r}")
+        if gain_rule not in GAIN_RULES:
+            raise ValueError(f"unknown gain_rule {gain_rule!r}; expected one of: {', '.join(GAIN_RULES)}")
         spawn = dict(name=name, position=None if position is None else [float(v) for v in position],
                      heading=float(heading), controller=controller, start=start,
-                     offset=None if offset is None else [float(v) for v in offset])
+                     offset=None if offset is None else [float(v) for v in offset],
+                     gain_scale=gain_scale, gain_rule=gain_rule)
         if spawn["position"] is not None and len(spawn["position"]) != 3:
             raise ValueError(f"position must have 3 components, got {len(spawn['position'])}")
         handle = self._spawn(spawn)
@@ -225,7 +257,16 @@ class World:
         ctl_path = controller_path(s["controller"]) if s["controller"] is not None else None
         h = self._core.add_character(path, s["position"], s["heading"], s["start"] == "default", s["offset"])
         if ctl_path is not None:
-            self._core.set_controller(h, ctl_path)
+            factor = _gain_factor(path, s["gain_scale"])
+            if factor == 1.0:
+                self._core.set_controller(h, ctl_path)
+            else:
+                # the rescaled style goes through a file of its own: the core reads controllers from files
+                spec = scale_gains(json.loads(Path(ctl_path).read_text()), factor, s["gain_rule"])
+                with tempfile.TemporaryDirectory(prefix="locotest-gains-") as tmp:
+                    scaled = Path(tmp) / Path(ctl_path).name
+                    scaled.write_text(json.dumps(spec))
+                    self._core.set_controller(h, str(scaled))
         return h
 
     def reset(self) -> None:

@@ -180,7 +180,9 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
   const nlohmann::json doc = parse_json_text(text, source);
   SpecNode top(doc, source, "");
   top.only_keys({"format", "version", "name", "description", "root", "root_position", "height", "quirks",
-                 "ground", "bodies", "joints", "start_state"});
+                 "ground", "bodies", "joints", "start_state", "generator"});
+  // how a generated file was made (locotest.make_character): read by the Python layer, only its shape here
+  if (top.has("generator")) top["generator"].only_keys({"parameters", "reference_mass", "version"});
   if (top["format"].str() != "locotest-character") top["format"].fail("expected \"locotest-character\"");
   if (top["version"].number() != 1) top["version"].fail("expected 1 (the only version this build reads)");
 
