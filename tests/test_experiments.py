@@ -63,7 +63,7 @@ def test_push_table_has_feet_and_all_links():
     assert t.loc[0, "d_later_all"] < t.loc[0, "d_after_all"]
 
 
-@pytest.mark.parametrize("command", ["walk", "compare", "stability", "push", "bench", "report"])
+@pytest.mark.parametrize("command", ["walk", "compare", "stability", "push", "bench", "report", "make-character"])
 def test_cli_help(command):
     out = subprocess.run([sys.executable, "-m", "locotest.cli", command, "--help"], capture_output=True, text=True)
     assert out.returncode == 0
@@ -94,7 +94,8 @@ def test_quick_report_runs_in_under_ten_minutes(tmp_path):
     text = (tmp_path / "report.md").read_text()
     for table in ("Table 5", "Table 6", "Table 7", "Table 8"):
         assert table in text
-    for fig in ("deviation", "root_paths", "links", "joints", "gait", "snapshots"):
+    assert "Characters of other proportions" in text
+    for fig in ("deviation", "root_paths", "links", "joints", "gait", "snapshots", "proportions"):
         assert (tmp_path / f"{fig}.png").stat().st_size > 5000
     assert elapsed < 600, f"quick report took {elapsed:.0f} s"
     from locotest.results import read_section

@@ -136,6 +136,8 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
                  f"{' m and '.join(str(h) for h in original()['push_recovery']['pelvis_lowest_m'])} m).", "",
                  markdown_table(push.drop(columns=["character", "body", "cycle"]), spec=".3g"), ""]
 
+    sections += proportions_section(engines, quick, sweep, out)
+
     tim = ex.timing(engines, counts=counts, steps=tsteps, repeats=reps)
     sections += ["## Cost per step (Table 8)", "",
                  f"Median wall time of one 0.5 ms step over {reps} rounds, bipv3 normal walk, each character in an engine "
@@ -163,6 +165,20 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
     for name, df in (("deviation", dev), ("outcomes", outcomes), ("stability", stab), ("push", push), ("timing", tim)):
         df.to_csv(out / f"{name}.csv")
     return path
+
+
+def proportions_section(engines, quick: bool, sweep, out: Path) -> list[str]:
+    """The normal walk on generated characters (locotest.experiments.proportions), with its figure; quick: the
+    height extremes and the leg extremes only, walks of 10 s."""
+    from .experiments import proportions as prop
+    t0 = time.perf_counter()
+    grid, seconds, last = (prop.quick_grid(), 10.0, 14) if quick else (prop.character_grid(), 20.0, 25)
+    df = prop.proportions(engines, ("normal",), grid, seconds, last_step=last, sweep=sweep)
+    lines = prop.section(df, f"locotest report{' --quick' if quick else ''}", seconds, 5, last,
+                         time.perf_counter() - t0)
+    plotting.save(prop.figure(df), out / "proportions.png")
+    df.to_csv(out / "proportions.csv")
+    return lines + ["![proportions](proportions.png)", ""]
 
 
 def write_results_section(sections: list[str], quick: bool, path: str | Path) -> Path:

@@ -4,7 +4,30 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 import locotest
+
+
+# generated characters the model checks also build (locotest.make_character): far from instant in every
+# parameter, one light and short, one heavy and tall
+GENERATED = {
+    "generated-short": dict(height=0.7 * 1.762506, thigh=1.15, shin=1.15, hip_width=0.8, foot_width=0.9),
+    "generated-tall": dict(height=1.3 * 1.762506, upper_arm=0.8, forearm=1.2, trunk=1.1, foot_length=1.2,
+                           mass=110.0),
+}
+
+
+@pytest.fixture(params=["bipv3", "instant", *GENERATED])
+def model_character(request, tmp_path_factory) -> str:
+    """A shipped character's name, or the path of a generated one (written once per session)."""
+    name = request.param
+    if name not in GENERATED:
+        return name
+    path = tmp_path_factory.getbasetemp() / f"{name}.json"
+    if not path.is_file():
+        locotest.make_character(path, name=name, **GENERATED[name])
+    return str(path)
 
 
 def description(name: str) -> dict:

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import locotest
-from scenes import anchor, angular_momentum, description, subtree
+from scenes import anchor, angular_momentum, description, model_character, subtree  # noqa: F401 (a fixture)
 from tolerances import tol
 
 DT = 0.0005
@@ -58,10 +58,10 @@ def test_a_joint_torque_on_a_held_figure_turns_the_child_about_minus_tau(engine)
 
 # -- stops -------------------------------------------------------------------------------------------------
 
-def test_the_identity_pose_is_clear_of_every_stop(engine, character):
+def test_the_identity_pose_is_clear_of_every_stop(engine, model_character):
     # no force, no motion: every stop lies clear of the zero pose (a 100 rad "no stop" must not wrap either)
     w = locotest.World(engine=engine, dt=DT, gravity=0.0)
-    c = w.add_character(character, position=(0, 2.0, 0), start="identity")
+    c = w.add_character(model_character, position=(0, 2.0, 0), start="identity")
     w.step(1000)
     assert np.abs(w.joint_angles(c)).max() < 1e-9
     assert np.abs(w.body_angular_velocities(c)).max() < 1e-9

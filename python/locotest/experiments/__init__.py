@@ -8,7 +8,8 @@ style outcomes and the deviation table, say) compute each walk once.
 - :func:`deviation`: the study's Table 5, distance of each engine's walk to a baseline engine;
 - :func:`timestep_stability`: Table 6, the three time-step bounds per engine;
 - :func:`push_recovery`: Table 7, distances after a push;
-- :func:`timing`: Table 8, wall time of one 0.5 ms step for 1, 10, 100 characters.
+- :func:`timing`: Table 8, wall time of one 0.5 ms step for 1, 10, 100 characters;
+- :mod:`~locotest.experiments.proportions`: the styles on generated characters of other heights and legs.
 """
 from __future__ import annotations
 
