@@ -1,4 +1,4 @@
-"""The ``locotest`` command line: walk, compare, stability, push, bench, report, make-character."""
+"""The ``locotest`` command line: walk, compare, stability, push, bench, report, make-character, proportions."""
 from __future__ import annotations
 
 import argparse
@@ -135,6 +135,19 @@ def add_make_character_command(sub):
     m.set_defaults(fn=cmd_make_character)
 
 
+def add_proportions_command(sub):
+    """`locotest proportions ...`: the styles on generated characters (locotest.experiments.proportions)."""
+    from .experiments import proportions
+    q = sub.add_parser("proportions", help="styles on generated characters over heights and leg lengths, per "
+                       "engine (the 'proportions' section of docs/results.md with --markdown)")
+    proportions.add_arguments(q)
+
+    def run(a):
+        import sys
+        proportions.run_args(a, "locotest " + " ".join(sys.argv[1:]))
+    q.set_defaults(fn=run)
+
+
 def build_parser():
     import locotest
     p = argparse.ArgumentParser(prog="locotest", description="One walking controller, many physics engines: "
@@ -208,6 +221,7 @@ def build_parser():
                    "exists (default docs/results.md; '' for none)")
     r.set_defaults(fn=cmd_report)
     add_make_character_command(sub)
+    add_proportions_command(sub)
     return p
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -32,7 +33,7 @@ from .. import engines as available_engines
 from ..character_generator import INSTANT_HEIGHT, make_character
 from .runner import Sweep
 
-HEIGHTS = (0.7, 0.85, 1.0, 1.15, 1.3)   # x instant's height
+HEIGHTS = (0.7, 0.75, 0.8, 0.85, 1.0, 1.15, 1.3)   # x instant's height, denser where the normal walk stops
 LEGS = (0.85, 1.0, 1.15)               # x instant's thigh and shin, at the same height
 QUICK_HEIGHTS, QUICK_LEGS = (0.7, 1.0, 1.3), (0.85, 1.15)
 
@@ -51,11 +52,12 @@ def quick_grid() -> list[dict[str, float]]:
 
 
 def walk_job(engine: str, style: str, character: dict, seconds: float, dt: float = 0.0005,
-             gain_scale: float | str | None = "auto", first_step: int = 5, last_step: int = 25) -> dict[str, Any]:
+             gain_scale: float | str | None = "auto", gain_rule: str = "proportional", first_step: int = 5,
+             last_step: int = 25) -> dict[str, Any]:
     """One walk of the experiment (a plain, picklable dict; its whole content keys the result cache)."""
     return dict(engine=engine, style=style, height_factor=character["height_factor"], leg=character["leg"],
                 params=dict(character["params"]), seconds=float(seconds), dt=float(dt), gain_scale=gain_scale,
-                first_step=int(first_step), last_step=int(last_step))
+                gain_rule=gain_rule, first_step=int(first_step), last_step=int(last_step))
 
 
 def run_character_walk(job: dict[str, Any]) -> dict[str, Any]:
@@ -68,7 +70,8 @@ def run_character_walk(job: dict[str, Any]) -> dict[str, Any]:
         path = Path(tmp) / "character.json"
         spec = make_character(path, name="proportions", **job["params"])
         w = World(engine=job["engine"], dt=job["dt"])
-        c = w.add_character(str(path), controller=job["style"], gain_scale=job["gain_scale"])
+        c = w.add_character(str(path), controller=job["style"], gain_scale=job["gain_scale"],
+                            gain_rule=job["gain_rule"])
     rec = w.record(c, hz=30.0)
     diverged = False
     t0 = time.perf_counter()
@@ -92,12 +95,14 @@ def run_character_walk(job: dict[str, Any]) -> dict[str, Any]:
 
 def proportions(engines: Sequence[str] | None = None, styles: Sequence[str] = ("normal",),
                 grid: Sequence[dict] | None = None, seconds: float = 20.0, gain_scale: float | str | None = "auto",
-                first_step: int = 5, last_step: int = 25, sweep: Sweep | None = None) -> pd.DataFrame:
+                gain_rule: str = "proportional", first_step: int = 5, last_step: int = 25,
+                sweep: Sweep | None = None) -> pd.DataFrame:
     """Walks every style on every character of the grid (default :func:`character_grid`) on every engine.
 
     Args:
         engines: engine names (default every engine registered).
-        styles: walking styles, unchanged but for the gains (``gain_scale``, see ``World.add_character``).
+        styles: walking styles, unchanged but for the gains (``gain_scale``, ``gain_rule``: see
+            ``World.add_character``).
         grid: characters as :func:`character_grid` gives them.
         seconds: length of each walk; a walk that lasts it without falling *walks*.
         first_step, last_step: the gait steps the mean speed and step duration are taken over.
@@ -110,7 +115,8 @@ def proportions(engines: Sequence[str] | None = None, styles: Sequence[str] = ("
     """
     engines = list(engines) if engines is not None else available_engines()
     grid = list(grid) if grid is not None else character_grid()
-    jobs = [walk_job(e, s, ch, seconds, gain_scale=gain_scale, first_step=first_step, last_step=last_step)
+    jobs = [walk_job(e, s, ch, seconds, gain_scale=gain_scale, gain_rule=gain_rule, first_step=first_step,
+                     last_step=last_step)
             for e in engines for s in styles for ch in grid]
     out = (sweep if sweep is not None else Sweep()).run(run_character_walk, jobs, "proportions")
     rows = []
@@ -219,15 +225,26 @@ def figure(df: pd.DataFrame, style: str | None = None):
     return fig
 
 
+def _gains_text(gain_scale, gain_rule: str) -> str:
+    if gain_scale is None:
+        return "the styles unchanged, their PD gains as written (`gain_scale=None`)"
+    what = ("kp and kd times the ratio" if gain_rule == "proportional"
+            else "kp times the ratio, kd = 2 sqrt(kp), the editor's rule")
+    if gain_scale == "auto":
+        return (f"the styles unchanged but for their PD gains, rescaled by the mass ratio to instant "
+                f"(`gain_scale=\"auto\"`, `gain_rule=\"{gain_rule}\"`: {what})")
+    return f"the styles' PD gains times {gain_scale:g} (`gain_rule=\"{gain_rule}\"`: {what})"
+
+
 def section(df: pd.DataFrame, command: str, seconds: float, first_step: int, last_step: int,
-            elapsed: float, heading: str = "##") -> list[str]:
+            elapsed: float, heading: str = "##", gain_scale: float | str | None = "auto",
+            gain_rule: str = "proportional") -> list[str]:
     """Markdown lines of the experiment: how it was run, the table per style, the closing note."""
     walls = df.groupby("engine")["wall_seconds"].sum()
     lines = [f"{heading} Characters of other proportions", "",
              f"Written by `{command}`. Characters from `locotest.make_character` (the original editor's "
              "construction; 1x height and 1x legs is `instant`), the leg ratio scaling thigh and shin together "
-             "at the same height; the styles unchanged but for their PD gains, rescaled by the mass ratio to "
-             f"instant (`gain_scale=\"auto\"`, kp and kd times the ratio). Walks of {seconds:g} s at dt 0.5 ms, "
+             f"at the same height; {_gains_text(gain_scale, gain_rule)}. Walks of {seconds:g} s at dt 0.5 ms, "
              f"stopped at a fall; speed and step duration over gait steps {first_step}-{last_step}. "
              f"{len(df)} walks in {elapsed:.0f} s of wall time "
              f"({', '.join(f'{e} {walls[e]:.0f} s' for e in dict.fromkeys(df['engine']))} of stepping).", ""]
@@ -242,24 +259,28 @@ def section(df: pd.DataFrame, command: str, seconds: float, first_step: int, las
     return lines
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    from .. import build_info
-    from ..results import machine, stamp, write_section
-
-    p = argparse.ArgumentParser(prog="python -m locotest.experiments.proportions",
-                                description="styles on generated characters over a grid of heights and leg "
-                                "lengths, on every engine")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The command line's options (``python -m locotest.experiments.proportions``, ``locotest proportions``)."""
     p.add_argument("--engines", default="all", help="comma-separated engine names (default: every engine)")
     p.add_argument("--styles", default="normal", help="comma-separated styles (default: normal)")
     p.add_argument("--heights", default=",".join(f"{v:g}" for v in HEIGHTS), help="height factors")
     p.add_argument("--legs", default=",".join(f"{v:g}" for v in LEGS), help="leg ratios")
     p.add_argument("--seconds", type=float, default=20.0)
+    p.add_argument("--gain-scale", dest="gain_scale", default="auto",
+                   help="auto (the mass ratio, default), none, or a factor")
+    p.add_argument("--gain-rule", dest="gain_rule", default="proportional", choices=("proportional", "editor"))
     p.add_argument("--processes", type=int, default=None)
     p.add_argument("--no-cache", action="store_true")
     p.add_argument("--figure", default=None, help="also save the figure of the first style here (PNG)")
     p.add_argument("--markdown", default=None, metavar="FILE",
                    help="write the 'proportions' section of this results file (e.g. docs/results.md)")
-    a = p.parse_args(argv)
+
+
+def run_args(a: argparse.Namespace, command: str) -> pd.DataFrame:
+    """Runs the experiment as the options say, prints its Markdown, writes the figure and the section."""
+    from .. import build_info
+    from ..results import machine, stamp, write_section
+
     engines = available_engines() if a.engines == "all" else [e.strip() for e in a.engines.split(",")]
     unknown = [e for e in engines if e not in available_engines()]
     if unknown:
@@ -269,14 +290,22 @@ def main(argv: Sequence[str] | None = None) -> None:
     except ValueError as e:
         raise SystemExit(f"--heights and --legs are comma-separated numbers: {e}")
     last = max(6, min(25, int(a.seconds / 0.6) - 3))
+    if a.gain_scale in ("auto", "none"):
+        gain_scale = None if a.gain_scale == "none" else "auto"
+    else:
+        try:
+            gain_scale = float(a.gain_scale)
+        except ValueError:
+            raise SystemExit(f"--gain-scale must be auto, none or a number, got {a.gain_scale!r}")
     sweep = Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes)
     t0 = time.perf_counter()
-    df = proportions(engines, [s.strip() for s in a.styles.split(",")], grid, a.seconds, last_step=last,
-                     sweep=sweep)
+    try:
+        df = proportions(engines, [s.strip() for s in a.styles.split(",")], grid, a.seconds,
+                         gain_scale=gain_scale, gain_rule=a.gain_rule, last_step=last, sweep=sweep)
+    except ValueError as e:
+        raise SystemExit(f"{command.split(' --')[0]}: {e}")
     elapsed = time.perf_counter() - t0
-    command = "python -m locotest.experiments.proportions " + " ".join(argv if argv is not None else
-                                                                        __import__("sys").argv[1:])
-    lines = section(df, command.strip(), a.seconds, 5, last, elapsed)
+    lines = section(df, command.strip(), a.seconds, 5, last, elapsed, gain_scale=gain_scale, gain_rule=a.gain_rule)
     print("\n".join(lines))
     if a.figure:
         from .. import plotting
@@ -285,6 +314,16 @@ def main(argv: Sequence[str] | None = None) -> None:
         body = [lines[0], "", stamp(build_info(), machine()), ""] + lines[1:]
         write_section("proportions", "\n".join(body), a.markdown)
         print(f"results: {a.markdown} (section 'proportions')")
+    return df
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    prog = "python -m locotest.experiments.proportions"
+    p = argparse.ArgumentParser(prog=prog, description="styles on generated characters over a grid of heights "
+                                "and leg lengths, on every engine")
+    add_arguments(p)
+    argv = list(argv) if argv is not None else sys.argv[1:]
+    run_args(p.parse_args(argv), " ".join([prog, *argv]))
 
 
 if __name__ == "__main__":
