@@ -14,7 +14,7 @@ def test_the_grid_spans_the_heights_and_legs():
     one = next(c for c in grid if c["height_factor"] == 1.0 and c["leg"] == 1.0)
     assert one["params"] == dict(height=prop.INSTANT_HEIGHT, thigh=1.0, shin=1.0)
     quick = {(c["height_factor"], c["leg"]) for c in prop.quick_grid()}
-    assert quick == {(0.7, 1.0), (1.0, 1.0), (1.3, 1.0), (1.0, 0.85), (1.0, 1.15)}
+    assert quick == {(0.7, 1.0), (1.3, 1.0), (1.0, 0.85), (1.0, 1.15)}
 
 
 def test_a_small_grid_on_ode_gives_one_row_per_walk(tmp_path):

@@ -169,7 +169,7 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
 
 def proportions_section(engines, quick: bool, sweep, out: Path) -> list[str]:
     """The normal walk on generated characters (locotest.experiments.proportions), with its figure; quick: the
-    height extremes and the leg extremes only, walks of 10 s."""
+    height extremes and the leg extremes only (four characters), walks of 10 s."""
     from .experiments import proportions as prop
     t0 = time.perf_counter()
     grid, seconds, last = (prop.quick_grid(), 10.0, 14) if quick else (prop.character_grid(), 20.0, 25)

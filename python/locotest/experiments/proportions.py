@@ -35,7 +35,7 @@ from .runner import Sweep
 
 HEIGHTS = (0.7, 0.75, 0.8, 0.85, 1.0, 1.15, 1.3)   # x instant's height, denser where the normal walk stops
 LEGS = (0.85, 1.0, 1.15)               # x instant's thigh and shin, at the same height
-QUICK_HEIGHTS, QUICK_LEGS = (0.7, 1.0, 1.3), (0.85, 1.15)
+QUICK_HEIGHTS, QUICK_LEGS = (0.7, 1.3), (0.85, 1.15)
 
 
 def character_grid(heights: Sequence[float] = HEIGHTS, legs: Sequence[float] = LEGS) -> list[dict[str, float]]:
@@ -46,9 +46,9 @@ def character_grid(heights: Sequence[float] = HEIGHTS, legs: Sequence[float] = L
 
 
 def quick_grid() -> list[dict[str, float]]:
-    """The quick report's characters: the height extremes at instant's legs, the leg extremes at its height."""
-    return (character_grid(QUICK_HEIGHTS, (1.0,))
-            + [c for c in character_grid((1.0,), QUICK_LEGS)])
+    """The quick report's characters: the height extremes at instant's legs, the leg extremes at its height
+    (instant itself, 1x and 1x, is the rest of the report's subject)."""
+    return character_grid(QUICK_HEIGHTS, (1.0,)) + character_grid((1.0,), QUICK_LEGS)
 
 
 def walk_job(engine: str, style: str, character: dict, seconds: float, dt: float = 0.0005,
