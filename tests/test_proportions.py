@@ -50,3 +50,11 @@ def test_the_note_says_whether_the_edge_depends_on_the_engine():
     split = _frame({"a": {0.7: True, 1.0: True}, "b": {0.7: False, 1.0: True}})
     assert "the edge depends on the engine: 0.7x / 1x walks on a only" in prop.edge_note(split)
     assert prop.walk_map(split).loc[(0.7, 1.0), "b"] == "falls at 1.0 s"
+
+
+def test_the_note_names_walks_that_hardly_advance():
+    df = _frame({"a": {0.85: True, 1.0: True}})
+    df.loc[df["height_factor"] == 0.85, "speed"] = -0.02
+    assert "stays up but makes under 25% of the fastest walk's speed: 0.85x / 1x on a (-0.02 m/s)" in \
+        prop.edge_note(df)
+    assert "stays up but" not in prop.edge_note(_frame({"a": {1.0: True}}))

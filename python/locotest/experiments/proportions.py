@@ -36,6 +36,7 @@ from .runner import Sweep
 HEIGHTS = (0.7, 0.75, 0.8, 0.85, 1.0, 1.15, 1.3)   # x instant's height, denser where the normal walk stops
 LEGS = (0.85, 1.0, 1.15)               # x instant's thigh and shin, at the same height
 QUICK_HEIGHTS, QUICK_LEGS = (0.7, 1.3), (0.85, 1.15)
+SLOW = 0.25   # a walk this fraction of the fastest one's speed (same style) hardly advances
 
 
 def character_grid(heights: Sequence[float] = HEIGHTS, legs: Sequence[float] = LEGS) -> list[dict[str, float]]:
@@ -181,6 +182,10 @@ def edge_note(df: pd.DataFrame) -> str:
             part.append("the edge depends on the engine: " + "; ".join(per))
         else:
             part.append("the edge is the same on every engine")
+        slow = [f"{r.height_factor:g}x / {r.leg:g}x on {r.engine} ({r.speed:+.2f} m/s)" for r in d.itertuples()
+                if r.walks and math.isfinite(r.speed) and r.speed < SLOW * d.loc[d["walks"], "speed"].max()]
+        if slow:
+            part.append(f"stays up but makes under {SLOW:.0%} of the fastest walk's speed: " + ", ".join(slow))
         lines.append("; ".join(part) + ".")
     return "\n\n".join(lines)
 
