@@ -177,6 +177,9 @@ def test_auto_gains_leave_instant_and_the_default_generated_character_as_written
     assert _hash_after(path) == same                      # ratio 1: the style's own gains
     assert _hash_after(path, gain_scale=1.3) != same      # a factor changes the walk
     assert _hash_after(locotest.character_path("instant"), gain_scale=None) == same
+    # the editor's rule resets kd even at ratio 1, on a generated character; instant's gains stay as written
+    assert _hash_after(path, gain_rule="editor") != same
+    assert _hash_after(locotest.character_path("instant"), gain_rule="editor") == same
 
 
 def test_auto_gains_use_the_mass_ratio_of_a_generated_character(tmp_path):

@@ -19,12 +19,14 @@ from .data import character_path, controller_path
 DEFAULT_GAIN_RULE = "proportional"
 
 
-def _gain_factor(character_file: str, gain_scale: float | str | None) -> float:
-    """The factor a style's gains are rescaled by for this character (see ``World.add_character``)."""
+def _gain_factor(character_file: str, gain_scale: float | str | None) -> float | None:
+    """The factor a style's gains are rescaled by for this character, None to leave them as written (see
+    ``World.add_character``)."""
     if gain_scale is None:
-        return 1.0
+        return None
     if gain_scale == "auto":
-        return mass_ratio(json.loads(Path(character_file).read_text()))
+        spec = json.loads(Path(character_file).read_text())
+        return mass_ratio(spec) if "generator" in spec else None
     return float(gain_scale)
 
 
@@ -258,7 +260,8 @@ class World:
         h = self._core.add_character(path, s["position"], s["heading"], s["start"] == "default", s["offset"])
         if ctl_path is not None:
             factor = _gain_factor(path, s["gain_scale"])
-            if factor == 1.0:
+            # the proportional rule at 1 is the style itself (the editor's rule resets kd even then)
+            if factor is None or (factor == 1.0 and s["gain_rule"] == "proportional"):
                 self._core.set_controller(h, ctl_path)
             else:
                 # the rescaled style goes through a file of its own: the core reads controllers from files

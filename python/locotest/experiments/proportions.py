@@ -316,7 +316,7 @@ def run_args(a: argparse.Namespace, command: str) -> pd.DataFrame:
         from .. import plotting
         plotting.save(figure(df), a.figure)
     if a.markdown:
-        body = [lines[0], "", stamp(build_info(), machine()), ""] + lines[1:]
+        body = [lines[0], "", stamp(build_info(), machine())] + lines[1:]
         write_section("proportions", "\n".join(body), a.markdown)
         print(f"results: {a.markdown} (section 'proportions')")
     return df
