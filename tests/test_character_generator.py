@@ -94,6 +94,8 @@ def test_the_limb_inertias_keep_the_editors_floor():
     (dict(foot_width=1.6), r"foot_width = 1\.6 makes the feet wider than the hips are apart.*below 1\.467"),
     (dict(hip_width=0.6), r"foot_width = 1 makes the feet wider.*hip_width = 0\.6.*below 0\.88"),
     (dict(density=900, mass=50), r"give density or mass, not both"),
+    (dict(height=0.6, mass=400), r"mass = 400 kg needs a density of .* kg/m\^3 at these proportions; allowed: "
+                                 r"\d.* to \d.* kg here \(densities 100 to 3000\)"),
 ])
 def test_out_of_bounds_parameters_name_the_parameter_and_its_range(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -55,6 +55,11 @@ def test_the_note_says_whether_the_edge_depends_on_the_engine():
 def test_the_note_names_walks_that_hardly_advance():
     df = _frame({"a": {0.85: True, 1.0: True}})
     df.loc[df["height_factor"] == 0.85, "speed"] = -0.02
-    assert "stays up but makes under 25% of the fastest walk's speed: 0.85x / 1x on a (-0.02 m/s)" in \
-        prop.edge_note(df)
+    assert "stays up but makes under 25% of the best walk's speed the way the style asks: 0.85x / 1x on a " \
+        "(-0.02 m/s)" in prop.edge_note(df)
     assert "stays up but" not in prop.edge_note(_frame({"a": {1.0: True}}))
+    # wire asks to walk backwards: a steady backward walk is not slow; inplace asks for no speed at all
+    back = _frame({"a": {0.85: True, 1.0: True}}).assign(style="wire", speed=-0.4)
+    assert "stays up but" not in prop.edge_note(back)
+    assert "stays up but" not in prop.edge_note(df.assign(style="inplace"))
+    assert prop.edge_note(_frame({"a": {1.0: True}})).startswith("**normal**: 1 of 1 characters walk on a.")

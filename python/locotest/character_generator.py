@@ -299,7 +299,12 @@ def _rounded(x: Any) -> Any:
 
 def _spec(p: dict[str, float]) -> dict:
     geometry, joints, height, _ = _geometry(p)
-    density = p["density"] if "density" in p else p["mass"] / sum(_volume(b) for b in geometry)
+    volume = sum(_volume(b) for b in geometry)
+    density = p["density"] if "density" in p else p["mass"] / volume
+    lo, hi, _ = BOUNDS["density"]
+    if not lo <= density <= hi:
+        raise ValueError(f"mass = {p['mass']:g} kg needs a density of {density:.4g} kg/m^3 at these proportions; "
+                         f"allowed: {lo * volume:.4g} to {hi * volume:.4g} kg here (densities {lo:g} to {hi:g})")
     bodies = [_body(b, density) for b in geometry]
     return _rounded(dict(format="locotest-character", version=1, root="pelvis",
                          root_position=list(bodies[0]["position"]), height=height,

@@ -36,7 +36,7 @@ from .runner import Sweep
 HEIGHTS = (0.7, 0.75, 0.8, 0.85, 1.0, 1.15, 1.3)   # x instant's height, denser where the normal walk stops
 LEGS = (0.85, 1.0, 1.15)               # x instant's thigh and shin, at the same height
 QUICK_HEIGHTS, QUICK_LEGS = (0.7, 1.3), (0.85, 1.15)
-SLOW = 0.25   # a walk this fraction of the fastest one's speed (same style) hardly advances
+SLOW = 0.25   # a walk under this fraction of the best one's speed (same style) hardly advances
 
 
 def character_grid(heights: Sequence[float] = HEIGHTS, legs: Sequence[float] = LEGS) -> list[dict[str, float]]:
@@ -149,6 +149,14 @@ def walk_map(df: pd.DataFrame, style: str | None = None) -> pd.DataFrame:
     return table
 
 
+def requested_speed(style: str) -> float:
+    """The forward speed a style asks for (m/s, its file's default; negative walks backwards)."""
+    import json
+
+    from ..data import controller_path
+    return float(json.loads(Path(controller_path(style)).read_text())["defaults"]["speed"])
+
+
 def _walks(df: pd.DataFrame, engine: str, style: str) -> set[tuple[float, float]]:
     d = df[(df["engine"] == engine) & (df["style"] == style)]
     return {(r.height_factor, r.leg) for r in d.itertuples() if r.walks}
@@ -170,22 +178,33 @@ def edge_note(df: pd.DataFrame) -> str:
         def names(cs):
             return ", ".join(f"{h:g}x height / {leg:g}x legs" for h, leg in cs) or "none"
 
-        part = [f"**{style}**: {len(everywhere)} of {len(chars)} characters walk on every engine "
-                f"({', '.join(engines)})"]
-        if nowhere:
-            part.append(f"falls on every engine: {names(nowhere)}")
-        if split:
-            per = []
-            for c in split:
-                ok = [e for e in engines if c in walks[e]]
-                per.append(f"{c[0]:g}x / {c[1]:g}x walks on {', '.join(ok)} only")
-            part.append("the edge depends on the engine: " + "; ".join(per))
+        if len(engines) == 1:
+            part = [f"**{style}**: {len(everywhere)} of {len(chars)} characters walk on {engines[0]}"]
+            if nowhere:
+                part.append(f"falls: {names(nowhere)}")
         else:
-            part.append("the edge is the same on every engine")
-        slow = [f"{r.height_factor:g}x / {r.leg:g}x on {r.engine} ({r.speed:+.2f} m/s)" for r in d.itertuples()
-                if r.walks and math.isfinite(r.speed) and r.speed < SLOW * d.loc[d["walks"], "speed"].max()]
-        if slow:
-            part.append(f"stays up but makes under {SLOW:.0%} of the fastest walk's speed: " + ", ".join(slow))
+            part = [f"**{style}**: {len(everywhere)} of {len(chars)} characters walk on every engine "
+                    f"({', '.join(engines)})"]
+            if nowhere:
+                part.append(f"falls on every engine: {names(nowhere)}")
+            if split:
+                per = []
+                for c in split:
+                    ok = [e for e in engines if c in walks[e]]
+                    per.append(f"{c[0]:g}x / {c[1]:g}x walks on {', '.join(ok)} only")
+                part.append("the edge depends on the engine: " + "; ".join(per))
+            else:
+                part.append("the edge is the same on every engine")
+        # a walk that stays up but hardly advances the way the style asks (styles that ask for no speed aside)
+        direction = math.copysign(1.0, requested_speed(style)) if requested_speed(style) != 0 else 0.0
+        ahead = d["speed"] * direction
+        best = ahead[d["walks"]].max()
+        if direction and math.isfinite(best) and best > 0:
+            slow = [f"{r.height_factor:g}x / {r.leg:g}x on {r.engine} ({r.speed:+.2f} m/s)"
+                    for r, a in zip(d.itertuples(), ahead) if r.walks and math.isfinite(a) and a < SLOW * best]
+            if slow:
+                part.append(f"stays up but makes under {SLOW:.0%} of the best walk's speed the way the style asks: "
+                            + ", ".join(slow))
         lines.append("; ".join(part) + ".")
     return "\n\n".join(lines)
 
