@@ -1,4 +1,5 @@
-"""The ``locotest`` command line: walk, compare, stability, push, bench, report, terrain."""
+"""The ``locotest`` command line: walk, compare, stability, push, bench, report, terrain, make-character,
+proportions."""
 from __future__ import annotations
 
 import argparse
@@ -125,6 +126,52 @@ def add_terrain_parser(sub):
                    help="write the 'terrain' section of this results file (default docs/results.md)")
     t.add_argument("--figure", default=None, metavar="PNG", help="save the figure here")
     t.set_defaults(fn=cmd_terrain)
+def cmd_make_character(a):
+    from .character_generator import make_character
+    params = {k: getattr(a, k) for k in _CHARACTER_PARAMETERS if getattr(a, k) is not None}
+    try:
+        d = make_character(a.path, name=a.name or Path(a.path).stem, **params)
+    except (ValueError, TypeError) as e:
+        raise SystemExit(f"locotest make-character: {e}")
+    print(f"{a.path}: {d['description']}")
+
+
+_CHARACTER_PARAMETERS = {
+    "height": "standing height, sole to the top of the head (m; default instant's 1.762506); sets the head unit",
+    "thigh": "thigh length as a ratio to instant's", "shin": "shin length as a ratio to instant's",
+    "upper_arm": "upper-arm length as a ratio to instant's", "forearm": "forearm length as a ratio to instant's",
+    "trunk": "trunk (hip to neck) as a ratio to instant's",
+    "hip_width": "hip spacing and pelvis width as a ratio to instant's",
+    "foot_length": "foot and toe length as a ratio to instant's", "foot_width": "foot width as a ratio to instant's",
+    "density": "kg/m^3 of every nominal solid (default 900)", "mass": "total mass (kg); sets the density instead",
+}
+
+
+def add_make_character_command(sub):
+    """`locotest make-character PATH --height ... --thigh ...`: a character file from a few proportions."""
+    from .character_generator import BOUNDS
+    m = sub.add_parser("make-character", help="write a character file of other proportions (the original "
+                       "editor's construction; the defaults give instant)")
+    m.add_argument("path", help="the character file to write (JSON)")
+    m.add_argument("--name", default=None, help="the character's name (default: the file's stem)")
+    for k, text in _CHARACTER_PARAMETERS.items():
+        lo, hi, _ = BOUNDS[k]
+        m.add_argument("--" + k.replace("_", "-"), dest=k, type=float, default=None,
+                       help=f"{text}; {lo:g} to {hi:g}")
+    m.set_defaults(fn=cmd_make_character)
+
+
+def add_proportions_command(sub):
+    """`locotest proportions ...`: the styles on generated characters (locotest.experiments.proportions)."""
+    from .experiments import proportions
+    q = sub.add_parser("proportions", help="styles on generated characters over heights and leg lengths, per "
+                       "engine (the 'proportions' section of docs/results.md with --markdown)")
+    proportions.add_arguments(q)
+
+    def run(a):
+        import sys
+        proportions.run_args(a, "locotest " + " ".join(sys.argv[1:]))
+    q.set_defaults(fn=run)
 
 
 def build_parser():
@@ -200,6 +247,8 @@ def build_parser():
                    "exists (default docs/results.md; '' for none)")
     r.set_defaults(fn=cmd_report)
     add_terrain_parser(sub)
+    add_make_character_command(sub)
+    add_proportions_command(sub)
     return p
 
 
