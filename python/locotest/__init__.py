@@ -29,6 +29,7 @@ from ._core import SimulationDivergedError, build_info, engines_not_built
 from . import _core
 from .data import character_path, controller_path, characters, styles
 from .world import Controller, Recording, World, step_worlds
+from .recording_file import load_recording
 from .registry import (PythonEngine, engine_info, engine_options, load_engine_plugin, register_engine,
                        unregister_engine)
 
@@ -43,5 +44,5 @@ def engines() -> list[str]:
 __all__ = [
     "World", "Controller", "Recording", "step_worlds", "SimulationDivergedError", "engines", "engines_not_built",
     "build_info", "characters", "styles", "character_path", "controller_path", "PythonEngine", "engine_info",
-    "engine_options", "load_engine_plugin", "register_engine", "unregister_engine",
+    "engine_options", "load_engine_plugin", "register_engine", "unregister_engine", "load_recording",
 ]

@@ -5,6 +5,7 @@ import math
 import numbers
 import warnings
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -23,6 +24,11 @@ class Recording:
     ``heading`` (frames,) rad; ``stance`` (frames,) 0 left / 1 right / -1 no controller; ``phase``
     (frames,); ``cycle`` (frames,) completed steps; ``grf`` (frames, 2, 3) N, ground force on the left
     and right foot (toes included); ``joint_angles`` (frames, joints, 3) rad, as ``World.joint_angles``.
+
+    Beside the frames it carries what a video, the viewer or an export needs: ``engine``, ``dt``, ``hz``,
+    ``character_name``, ``model`` (the character as loaded: bodies with masses, inertias and shapes, joints),
+    ``pushes``. ``save(path)`` writes it to a file that ``locotest.load_recording`` reads back; in Jupyter it
+    shows itself as a video.
     """
 
     _FIELDS = ("time", "com_world", "com_root", "orientations", "root_position", "root_orientation",
@@ -31,15 +37,37 @@ class Recording:
     def __init__(self, world: "World", core_id: int, character: int, hz: float):
         self._world = world
         self._id = core_id
+        self._frozen: dict[str, np.ndarray] | None = None
         self.character = character
         self.hz = hz
+        self.engine = world.engine
+        self.dt = world.dt
         self.body_names = world.body_names(character)
         self.joint_names = world.joint_names(character)
         self.height = world.character_height(character)
+        self.character_name = world.character_name(character)
+        # what a renderer or an exporter needs: the shapes, joints and masses as the world loaded them
+        self.model = _core.character_model(world._character_paths[character])
+        self.start_time = world.time
         self._cache: dict[str, np.ndarray] | None = None
         self._cache_key = None
 
+    @classmethod
+    def _from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> "Recording":
+        """A recording that holds its frames itself (``locotest.load_recording``)."""
+        rec = cls.__new__(cls)
+        rec._world = None
+        rec._frozen = {k: np.asarray(arrays[k]) for k in Recording._FIELDS}
+        for k in ("character", "hz", "engine", "dt", "body_names", "joint_names", "height", "character_name",
+                  "model", "start_time"):
+            setattr(rec, k, meta[k])
+        rec._pushes = [dict(p) for p in meta.get("pushes", [])]
+        rec._cache, rec._cache_key = None, None
+        return rec
+
     def _arrays(self) -> dict[str, np.ndarray]:
+        if self._frozen is not None:
+            return self._frozen
         key = (self._world._core_id, self._world.steps_taken)
         if self._cache is None or self._cache_key != key:
             if self._world._core_id != self._core_world_id:
@@ -53,9 +81,58 @@ class Recording:
             return self._arrays()[name]
         raise AttributeError(name)
 
+    @property
+    def pushes(self) -> list[dict[str, Any]]:
+        """The pushes given to this character through ``World.push`` while it was recorded: dicts of
+        ``body`` (name), ``force`` and ``torque`` (N, N m, world frame), ``start`` and ``duration`` (s)."""
+        if self._world is None:
+            return [dict(p) for p in self._pushes]
+        return [dict(p) for p in self._world._pushes
+                if p["character"] == self.character and p["start"] + p["duration"] >= self.start_time]
+
+    def metadata(self) -> dict[str, Any]:
+        """What the frames do not say: engine, dt, rate, names, the character model and the pushes (JSON-able)."""
+        pushes = [{k: v for k, v in p.items() if k != "character"} for p in self.pushes]
+        return dict(character=self.character, hz=float(self.hz), engine=self.engine, dt=float(self.dt),
+                    body_names=list(self.body_names), joint_names=list(self.joint_names), height=float(self.height),
+                    character_name=self.character_name, model=self.model, start_time=float(self.start_time),
+                    pushes=pushes)
+
+    def save(self, path) -> "Path":
+        """Writes the frames and the metadata to an NPZ file (docs/visualisation.md#recording-files).
+
+        Args:
+            path: the file to write; ``.npz`` is appended when it has another suffix.
+
+        Returns:
+            The path written.
+        """
+        from .recording_file import save_recording
+        return save_recording(self, path)
+
+    def video(self, path=None, **kwargs):
+        """Renders this recording to a video (``locotest.render.render_video``; same keywords)."""
+        from .render import render_video
+        return render_video([self], path, **kwargs)
+
+    def _repr_mimebundle_(self, include=None, exclude=None):
+        # Jupyter: the walk as an inline video, small enough to render in a few seconds
+        from .render import render_video
+        video = render_video([self], None, width=320, height=240, fps=15)
+        return {"text/html": video._repr_html_(), "text/plain": repr(self)}
+
+    def __repr__(self) -> str:
+        try:
+            n = len(self)
+            t = self.time[-1] if n else 0.0
+        except RuntimeError:
+            return f"Recording({self.character_name} on {self.engine}, of a world that has been reset)"
+        return f"Recording({self.character_name} on {self.engine}, {n} frames at {self.hz:g} Hz, {t:.2f} s)"
+
     def stop(self) -> None:
         """Stops sampling; the frames so far stay readable."""
-        self._world._core.stop_recording(self._id)
+        if self._world is not None:
+            self._world._core.stop_recording(self._id)
 
     def __len__(self) -> int:
         return len(self._arrays()["time"])
@@ -150,6 +227,8 @@ class World:
             raise ValueError(f"threads must be >= 1 (or None for every core), got {threads}")
         self._shared = bool(shared_world)
         self._spawns: list[dict[str, Any]] = []
+        self._character_paths: dict[int, str] = {}
+        self._pushes: list[dict[str, Any]] = []
         self._core_id = 0
         self._new_core()
 
@@ -224,6 +303,7 @@ class World:
         path = character_path(s["name"])
         ctl_path = controller_path(s["controller"]) if s["controller"] is not None else None
         h = self._core.add_character(path, s["position"], s["heading"], s["start"] == "default", s["offset"])
+        self._character_paths[h] = str(path)
         if ctl_path is not None:
             self._core.set_controller(h, ctl_path)
         return h
@@ -235,6 +315,7 @@ class World:
         settings (``max_speed``, ``fall_height``) are kept."""
         settings = {name: getattr(self._core, name) for name in _SETTINGS}
         self._new_core()
+        self._pushes = []
         for name, value in settings.items():
             setattr(self._core, name, value)
         for s in self._spawns:
@@ -293,8 +374,12 @@ class World:
     def push(self, character: int, body: str | int = "torso", force: Sequence[float] = (0, 0, 0),
              duration: float = 0.2, torque: Sequence[float] = (0, 0, 0)) -> None:
         """A constant force (N, world frame) at a body's centre of mass, from now for ``duration`` seconds."""
-        self._core.push(character, self._body_index(character, body), [float(v) for v in force],
-                        [float(v) for v in torque], float(duration))
+        index = self._body_index(character, body)
+        self._core.push(character, index, [float(v) for v in force], [float(v) for v in torque], float(duration))
+        # kept for the recordings (a video draws the push as an arrow)
+        self._pushes.append(dict(character=int(character), body=self.body_names(character)[index],
+                                 force=[float(v) for v in force], torque=[float(v) for v in torque],
+                                 start=float(self.time), duration=float(duration)))
 
     def record(self, character: int, hz: float = 30.0) -> Recording:
         """Starts recording a character at ``hz`` frames per second (the first frame is now)."""
@@ -302,6 +387,22 @@ class World:
         rec = Recording(self, rid, character, float(hz))
         rec._core_world_id = self._core_id
         return rec
+
+    def to_mjcf(self, character: int, path=None, up: str = "z") -> str:
+        """The character as MJCF (bodies, inertias, shapes, joints with limits, ground) that MuJoCo loads.
+
+        Args:
+            character: the character's handle.
+            path: also write the XML to this file.
+            up: ``"z"`` (MuJoCo's convention, for its viewer) or ``"y"`` (locotest's own world frame).
+
+        Returns:
+            The XML text.
+        """
+        from .export import model_to_mjcf
+        c = _check_int(character, "character")
+        return model_to_mjcf(_core.character_model(self._character_paths[c]), path, up=up,
+                             limits=self.joint_limits(c))
 
     def fallen(self, character: int) -> bool:
         """Whether the character has fallen: its root CM went below ``fall_height`` (0.35 m) or a body
