@@ -1,0 +1,120 @@
+"""What the renderer and the viewer share: colours, recordings resampled at common instants, and the
+coordinate change from locotest's y-up world to the z-up one of MuJoCo's renderer."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+# one colour per recording, in order (RGB 0-1): distinct hues that survive shading and video compression
+PALETTE = [
+    (0.90, 0.35, 0.10),  # orange
+    (0.15, 0.45, 0.90),  # blue
+    (0.20, 0.70, 0.25),  # green
+    (0.80, 0.20, 0.65),  # magenta
+    (0.95, 0.80, 0.10),  # yellow
+    (0.10, 0.75, 0.80),  # cyan
+    (0.55, 0.35, 0.20),  # brown
+    (0.45, 0.45, 0.50),  # grey
+]
+
+# locotest (x left, y up, z forward) -> MuJoCo's camera world (X forward, Y left, Z up): a proper rotation
+Y_UP_TO_Z_UP = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+def colour(i: int) -> tuple[float, float, float]:
+    """The colour of the i-th recording of a picture (RGB in 0..1)."""
+    return PALETTE[i % len(PALETTE)]
+
+
+def check_recordings(recordings) -> list:
+    """One recording or a list of them, each a ``locotest.Recording`` with frames."""
+    from .world import Recording
+    recs = [recordings] if isinstance(recordings, Recording) else list(recordings)
+    if not recs:
+        raise ValueError("recordings: got none; pass a Recording or a list of them")
+    for i, r in enumerate(recs):
+        if not isinstance(r, Recording):
+            raise TypeError(f"recordings[{i}] is a {type(r).__name__}, expected a locotest.Recording")
+        if len(r) == 0:
+            raise ValueError(f"recordings[{i}] ({r.engine}) has no frames; step the world after World.record")
+    return recs
+
+
+def to_z_up(v: np.ndarray) -> np.ndarray:
+    """Points (..., 3) from locotest's frame to the z-up frame."""
+    return np.asarray(v) @ Y_UP_TO_Z_UP.T
+
+
+def quat_to_z_up(q: np.ndarray) -> np.ndarray:
+    """Orientations (..., 4) wxyz from locotest's frame to the z-up frame (the vector part turns)."""
+    q = np.asarray(q)
+    out = np.empty_like(q)
+    out[..., 0] = q[..., 0]
+    out[..., 1:] = q[..., 1:] @ Y_UP_TO_Z_UP.T
+    return out
+
+
+@dataclass
+class Frame:
+    """A recording at one instant: body CM positions (bodies, 3), orientations (bodies, 4) wxyz, ground
+    forces (2, 3) on the left and right foot, heading (rad), completed steps, and which pushes act."""
+
+    time: float
+    positions: np.ndarray
+    orientations: np.ndarray
+    grf: np.ndarray
+    heading: float
+    cycle: int
+    pushes: list
+
+
+class Sampler:
+    """Poses of one recording at any instant of its span: positions interpolated linearly, orientations
+    by normalised linear interpolation (sign-aligned), held at the ends."""
+
+    def __init__(self, rec):
+        self.rec = rec
+        self.time = np.asarray(rec.time, float)
+        self.com = np.asarray(rec.com_world, float)
+        self.quat = np.asarray(rec.orientations, float)
+        self.grf = np.asarray(rec.grf, float)
+        self.cycle = np.asarray(rec.cycle)
+        self.heading = np.unwrap(np.asarray(rec.heading, float))
+        self.pushes = rec.pushes
+        self.names = list(rec.body_names)
+
+    def at(self, t: float) -> Frame:
+        ts = self.time
+        if t <= ts[0] or len(ts) == 1:
+            i, a = 0, 0.0
+        elif t >= ts[-1]:
+            i, a = len(ts) - 2, 1.0
+        else:
+            i = int(np.searchsorted(ts, t, side="right")) - 1
+            a = (t - ts[i]) / (ts[i + 1] - ts[i])
+        j = min(i + 1, len(ts) - 1)
+        pos = (1 - a) * self.com[i] + a * self.com[j]
+        q0, q1 = self.quat[i], self.quat[j]
+        sign = np.where(np.sum(q0 * q1, axis=1) < 0, -1.0, 1.0)[:, None]
+        q = (1 - a) * q0 + a * sign * q1
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
+        grf = (1 - a) * self.grf[i] + a * self.grf[j]
+        cyc = int(self.cycle[i] if a < 1 else self.cycle[j])
+        active = [p for p in self.pushes if p["start"] <= t < p["start"] + p["duration"]]
+        heading = float((1 - a) * self.heading[i] + a * self.heading[j])
+        return Frame(float(t), pos, q, grf, heading, cyc, active)
+
+
+def instants(recordings: Sequence, fps: float, start: float | None, end: float | None) -> np.ndarray:
+    """The common instants of a picture: from ``start`` (default the earliest first frame) to ``end``
+    (default the latest last frame), ``fps`` a second."""
+    if not (isinstance(fps, (int, float)) and np.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps must be a number > 0, got {fps!r}")
+    t0 = min(float(r.time[0]) for r in recordings) if start is None else float(start)
+    t1 = max(float(r.time[-1]) for r in recordings) if end is None else float(end)
+    if not t1 >= t0:
+        raise ValueError(f"end ({t1}) must not be before start ({t0})")
+    n = max(1, int(np.floor((t1 - t0) * fps + 1e-9)) + (0 if end is not None else 1))
+    return t0 + np.arange(n) / fps
