@@ -1,0 +1,272 @@
+"""An interactive 3D page for recordings, served locally by viser (docs/visualisation.md#the-browser-viewer).
+
+``locotest view walk.npz`` or ``locotest.viewer.view(recordings)`` serves it; open the printed address in a
+browser: play, pause and scrub the timeline, orbit the camera, the recordings overlaid or side by side, the
+ground reaction forces and the path of each pelvis on or off.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from typing import Sequence
+
+import numpy as np
+
+from .scene import Sampler, check_recordings, colour
+
+LAYOUTS = ("side", "overlay")
+
+
+def _rgb255(c) -> tuple[int, int, int]:
+    return tuple(int(round(255 * v)) for v in c)
+
+
+def _capsule_mesh(p1, p2, radius: float, sections: int = 16):
+    """Vertices and faces of a capsule between two points (trimesh builds it along z; we place it)."""
+    import trimesh
+    p1, p2 = np.asarray(p1, float), np.asarray(p2, float)
+    d = p2 - p1
+    length = float(np.linalg.norm(d))
+    mesh = trimesh.creation.capsule(height=length, radius=radius, count=[sections, sections])
+    v = np.asarray(mesh.vertices, float)
+    if length > 1e-9:
+        z = d / length
+        # a rotation taking +z onto the segment
+        axis = np.cross([0.0, 0.0, 1.0], z)
+        s, c = np.linalg.norm(axis), z[2]
+        if s > 1e-12:
+            k = axis / s
+            K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+            R = np.eye(3) + s * K + (1 - c) * K @ K
+        else:
+            R = np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+        v = v @ R.T
+    v = v + (p1 + p2) / 2
+    return v.astype(np.float32), np.asarray(mesh.faces, np.uint32)
+
+
+class Viewer:
+    """A viser server showing recordings; ``url`` is its address, ``close()`` stops it.
+
+    Args:
+        recordings: a ``locotest.Recording`` or a list of them (any engine's, live or loaded).
+        host, port: where to serve (default 127.0.0.1; port 0 takes a free one).
+        layout: ``"side"`` (the recordings side by side, ``spacing`` m apart) or ``"overlay"``.
+        labels: one name per recording (default its engine).
+    """
+
+    def __init__(self, recordings, host: str = "127.0.0.1", port: int = 8080, layout: str = "side",
+                 spacing: float = 1.2, labels: Sequence[str] | None = None):
+        try:
+            import viser
+        except ImportError as e:
+            raise ImportError("the viewer needs viser: pip install 'locotest[viz]'") from e
+        self.recordings = check_recordings(recordings)
+        if layout not in LAYOUTS:
+            raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, got {layout!r}")
+        if labels is not None and len(labels) != len(self.recordings):
+            raise ValueError(f"labels: got {len(labels)} for {len(self.recordings)} recordings")
+        self.labels = [r.engine for r in self.recordings] if labels is None else [str(x) for x in labels]
+        if port == 0:
+            import socket
+            with socket.socket() as s:
+                s.bind((host, 0))
+                port = s.getsockname()[1]
+        self.server = viser.ViserServer(host=host, port=port, label="locotest", verbose=False)
+        self.host, self.port = host, port
+        self.spacing = float(spacing)
+        self.samplers = [Sampler(r) for r in self.recordings]
+        self.t0 = min(float(r.time[0]) for r in self.recordings)
+        self.t1 = max(float(r.time[-1]) for r in self.recordings)
+        self._lock = threading.RLock()
+        self._build_scene()
+        self._build_gui(layout)
+        self._stop = threading.Event()
+        self._player = threading.Thread(target=self._play_loop, daemon=True)
+        self._player.start()
+        self.set_time(self.t0)
+
+    # -- scene -------------------------------------------------------------------------------------------
+    def _build_scene(self):
+        sc = self.server.scene
+        sc.set_up_direction("+y")
+        sc.add_grid("/ground", width=60.0, height=60.0, plane="xz", cell_size=0.5, section_size=2.5,
+                    position=(0.0, 0.0, 20.0), plane_color=(235, 236, 238), plane_opacity=1.0, shadow_opacity=0.2)
+        self.roots, self.frames, self.arrows, self.paths = [], [], [], []
+        for i, (rec, smp) in enumerate(zip(self.recordings, self.samplers)):
+            rgb = _rgb255(colour(i))
+            root = sc.add_frame(f"/rec{i}", show_axes=False)
+            self.roots.append(root)
+            bodies = []
+            for k, b in enumerate(rec.model["bodies"]):
+                fr = sc.add_frame(f"/rec{i}/{b['name']}", show_axes=False)
+                for n, s in enumerate(b["shapes"]):
+                    name = f"/rec{i}/{b['name']}/s{n}"
+                    if s["type"] == "box":
+                        sc.add_box(name, color=rgb, dimensions=tuple(s["size"]), position=tuple(s["center"]),
+                                   flat_shading=False)
+                    elif s["type"] == "sphere":
+                        sc.add_icosphere(name, radius=float(s["radius"]), color=rgb, position=tuple(s["center"]))
+                    else:
+                        v, f = _capsule_mesh(s["p1"], s["p2"], float(s["radius"]))
+                        sc.add_mesh_simple(name, v, f, color=rgb)
+                bodies.append(fr)
+            self.frames.append(bodies)
+            root_idx = rec.model["root"]
+            path = np.asarray(rec.com_world, float)[:, root_idx].copy()
+            path[:, 1] = 0.005
+            seg = np.stack([path[:-1], path[1:]], axis=1) if len(path) > 1 else np.zeros((1, 2, 3))
+            self.paths.append(sc.add_line_segments(f"/rec{i}/com_path", seg.astype(np.float32), rgb, thickness=0.02,
+                                                   visible=False))
+            self.arrows.append(sc.add_arrows(f"/rec{i}/grf", np.zeros((2, 2, 3), np.float32), (30, 170, 60),
+                                             shaft_radius=0.015, head_radius=0.035, head_length=0.07, visible=False))
+            root_name = rec.model["bodies"][rec.model["root"]]["name"]
+            sc.add_label(f"/rec{i}/{root_name}/label", self.labels[i], position=(0.0, 1.0, 0.0))
+
+    def _offsets(self, layout: str) -> np.ndarray:
+        n = len(self.recordings)
+        if layout == "overlay":
+            return np.zeros((n, 3))
+        return np.array([[(i - (n - 1) / 2) * self.spacing, 0.0, 0.0] for i in range(n)])
+
+    # -- gui ---------------------------------------------------------------------------------------------
+    def _build_gui(self, layout: str):
+        gui = self.server.gui
+        step = 1.0 / max(r.hz for r in self.recordings)
+        self.slider = gui.add_slider("time (s)", min=round(self.t0, 6), max=round(self.t1, 6), step=step,
+                                     initial_value=round(self.t0, 6))
+        self.play = gui.add_checkbox("play", False)
+        self.speed = gui.add_slider("speed", min=0.1, max=2.0, step=0.1, initial_value=1.0)
+        self.layout = gui.add_dropdown("layout", LAYOUTS, initial_value=layout)
+        self.show_grf = gui.add_checkbox("contact forces", False)
+        self.show_path = gui.add_checkbox("COM path", False)
+        self.follow = gui.add_checkbox("follow", True)
+        self.info = gui.add_markdown("")
+        self.slider.on_update(lambda _: self.set_time(self.slider.value, from_slider=True))
+        self.layout.on_update(lambda _: self._apply())
+        self.show_grf.on_update(lambda _: self._apply())
+        self.show_path.on_update(lambda _: self._apply())
+        self._camera_target = None
+
+        @self.server.on_client_connect
+        def _(client):
+            self._aim(client, self._centre(self.time))
+
+        self.server.initial_camera.position = (3.2, 1.6, 3.6)
+        self.server.initial_camera.look_at = (0.0, 0.9, 0.0)
+        self.server.initial_camera.up = (0.0, 1.0, 0.0)
+
+    def _centre(self, t: float) -> np.ndarray:
+        off = self._offsets(self.layout.value)
+        roots = [s.at(t).positions[r.model["root"]] + o for s, r, o in zip(self.samplers, self.recordings, off)]
+        c = np.mean(roots, axis=0)
+        c[1] = 0.9
+        return c
+
+    def _aim(self, client, target: np.ndarray):
+        # keep the camera's offset from what it looks at, so orbiting survives the tracking
+        cam = client.camera
+        offset = np.asarray(cam.position) - np.asarray(cam.look_at)
+        if not np.all(np.isfinite(offset)) or np.linalg.norm(offset) < 1e-3:
+            offset = np.array([3.2, 0.7, 3.6])
+        with client.atomic():
+            cam.look_at = tuple(target)
+            cam.position = tuple(target + offset)
+
+    # -- time --------------------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self._time
+
+    def set_time(self, t: float, from_slider: bool = False) -> None:
+        """Shows every recording at simulated time t (clamped to the recorded span)."""
+        t = float(min(max(t, self.t0), self.t1))
+        with self._lock:
+            self._time = t
+            if not from_slider and abs(self.slider.value - t) > 1e-9:
+                self.slider.value = round(t, 6)
+            self._apply()
+
+    def _apply(self):
+        t = self._time
+        off = self._offsets(self.layout.value)
+        grf_on, path_on = self.show_grf.value, self.show_path.value
+        lines = [f"**t = {t:.2f} s**"]
+        with self.server.atomic():
+            for i, (smp, rec) in enumerate(zip(self.samplers, self.recordings)):
+                f = smp.at(t)
+                self.roots[i].position = tuple(off[i])
+                for k, fr in enumerate(self.frames[i]):
+                    fr.position = tuple(f.positions[k])
+                    fr.wxyz = tuple(f.orientations[k])
+                self.paths[i].visible = path_on
+                arrows = self.arrows[i]
+                arrows.visible = grf_on
+                if grf_on and {"lFoot", "rFoot"} <= set(smp.names):
+                    pts = np.zeros((2, 2, 3), np.float32)
+                    for side, name in enumerate(("lFoot", "rFoot")):
+                        base = f.positions[smp.names.index(name)].copy()
+                        base[1] = 0.0
+                        pts[side, 0] = base
+                        pts[side, 1] = base + 0.0015 * f.grf[side]
+                    arrows.points = pts
+                lines.append(f"{self.labels[i]}: step {f.cycle}")
+            self.info.content = "  \n".join(lines)
+        if self.follow.value:
+            target = self._centre(t)
+            for client in self.server.get_clients().values():
+                self._aim(client, target)
+
+    def _play_loop(self):
+        last = time.perf_counter()
+        while not self._stop.wait(1 / 30):
+            now = time.perf_counter()
+            if self.play.value:
+                t = self._time + (now - last) * self.speed.value
+                if t > self.t1:
+                    t = self.t0
+                self.set_time(t)
+            last = now
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.host}:{self.port}"
+
+    def close(self) -> None:
+        """Stops the player and the server."""
+        self._stop.set()
+        self._player.join(timeout=2)
+        self.server.stop()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _repr_html_(self) -> str:
+        return (f'<p>locotest viewer: <a href="{self.url}" target="_blank">{self.url}</a></p>'
+                f'<iframe src="{self.url}" width="100%" height="520" style="border:none"></iframe>')
+
+
+def view(recordings, port: int = 8080, host: str = "127.0.0.1", layout: str = "side", block: bool = False,
+         **kwargs) -> Viewer:
+    """Serves the viewer for recordings and returns it (in Jupyter it shows inline as an iframe).
+
+    Args:
+        recordings: a ``locotest.Recording`` or a list of them.
+        port, host: where to serve.
+        layout: ``"side"`` or ``"overlay"``.
+        block: serve until Ctrl-C (the command line's way), then close.
+    """
+    v = Viewer(recordings, host=host, port=port, layout=layout, **kwargs)
+    if block:
+        print(f"locotest view: {v.url} (Ctrl-C stops)")
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            v.close()
+    return v
