@@ -1,4 +1,4 @@
-"""The ``locotest`` command line: walk, compare, stability, push, bench, report."""
+"""The ``locotest`` command line: walk, compare, stability, push, bench, report, video, view, export."""
 from __future__ import annotations
 
 import argparse
@@ -100,6 +100,111 @@ def cmd_report(a):
         print(f"results: {results} (section 'report')")
 
 
+def _walk_recordings(a) -> list:
+    """The recordings a video, view or export command works on: files given, else fresh walks."""
+    import locotest
+    if a.recordings:
+        return [locotest.load_recording(f) for f in a.recordings]
+    recs = []
+    for engine in _engines_arg(a.engines):
+        w = locotest.World(engine=engine)
+        c = w.add_character(a.character, controller=None if a.style == "none" else a.style)
+        rec = w.record(c, hz=a.hz)
+        w.run(a.seconds)
+        recs.append(rec)
+    return recs
+
+
+def _recording_source(p, engines_default="ode"):
+    p.add_argument("recordings", nargs="*", metavar="RECORDING.npz",
+                   help="recordings saved with Recording.save; none: walk --style on --engines now")
+    p.add_argument("--engines", default=engines_default, help="comma-separated engines to walk on ('all': every "
+                   f"engine built; default {engines_default})")
+    p.add_argument("--style", default="normal", help="walking style of a fresh walk (or none)")
+    p.add_argument("--character", default="instant")
+    p.add_argument("--seconds", type=float, default=6.0, help="length of a fresh walk")
+    p.add_argument("--hz", type=float, default=30.0, help="recording rate of a fresh walk")
+
+
+def cmd_video(a):
+    from .render import render_video
+    recs = _walk_recordings(a)
+    v = render_video(recs, a.out, fps=a.fps, width=a.width, height=a.height, layout=a.layout, view=a.view,
+                     start=a.start, end=a.end, grf=a.grf, pushes=not a.no_pushes, samples=a.samples,
+                     progress=not a.quiet)
+    print(f"video: {v.path} ({v.frames} frames, {v.width}x{v.height}, {v.fps:g} fps, {v.duration:.2f} s)")
+
+
+def add_video_parser(sub):
+    v = sub.add_parser("video", help="render recordings (or fresh walks) to an H.264 MP4 or a GIF")
+    _recording_source(v)
+    v.add_argument("--out", default="out/walk.mp4", help="the .mp4 or .gif to write")
+    v.add_argument("--layout", default="side", choices=["side", "overlay"], help="engines side by side or overlaid")
+    v.add_argument("--view", default="side", choices=["side", "front", "free"])
+    v.add_argument("--fps", type=float, default=30.0)
+    v.add_argument("--width", type=int, default=640)
+    v.add_argument("--height", type=int, default=480)
+    v.add_argument("--start", type=float, default=None, help="first instant (s)")
+    v.add_argument("--end", type=float, default=None, help="last instant (s)")
+    v.add_argument("--grf", action="store_true", help="draw the ground reaction forces")
+    v.add_argument("--no-pushes", dest="no_pushes", action="store_true", help="do not draw pushes")
+    v.add_argument("--samples", type=int, default=0, help="multisampling (0 fastest, 4 smoother)")
+    v.add_argument("--quiet", action="store_true")
+    v.set_defaults(fn=cmd_video)
+
+
+def cmd_view(a):
+    from .viewer import view
+    view(_walk_recordings(a), port=a.port, host=a.host, layout=a.layout, block=True)
+
+
+def add_view_parser(sub):
+    v = sub.add_parser("view", help="serve an interactive 3D page of recordings (or fresh walks) on localhost")
+    _recording_source(v)
+    v.add_argument("--port", type=int, default=8080)
+    v.add_argument("--host", default="127.0.0.1")
+    v.add_argument("--layout", default="side", choices=["side", "overlay"])
+    v.set_defaults(fn=cmd_view)
+
+
+def cmd_export(a):
+    import locotest
+    from . import export
+    out = Path(a.out) if a.out else Path(f"{Path(a.character).stem}.{ {'mjcf': 'xml'}.get(a.format, a.format) }")
+    if not out.parent.is_dir():
+        raise SystemExit(f"locotest export: folder {out.parent} does not exist")
+    if a.format == "bvh":
+        recs = _walk_recordings(a)
+        if len(recs) != 1:
+            raise SystemExit(f"locotest export: bvh takes one recording, got {len(recs)}")
+        export.recording_to_bvh(recs[0], out, scale=a.scale)
+    elif a.recordings:
+        rec = locotest.load_recording(a.recordings[0])
+        if a.format == "mjcf":
+            export.model_to_mjcf(rec.model, out, up=a.up)
+        else:
+            export.model_to_urdf(rec.model, out)
+    else:
+        w = locotest.World("ode")
+        c = w.add_character(a.character)
+        if a.format == "mjcf":
+            w.to_mjcf(c, out, up=a.up)
+        else:
+            export.model_to_urdf(locotest._core.character_model(locotest.character_path(a.character)), out,
+                                 limits=w.joint_limits(c))
+    print(f"{a.format}: {out}")
+
+
+def add_export_parser(sub):
+    e = sub.add_parser("export", help="the character as MJCF or URDF, a recording as BVH")
+    _recording_source(e)
+    e.add_argument("--format", required=True, choices=["mjcf", "urdf", "bvh"])
+    e.add_argument("--out", default=None, help="file to write (default <character>.xml/.urdf/.bvh)")
+    e.add_argument("--up", default="z", choices=["z", "y"], help="MJCF: z up (MuJoCo's viewer) or y up (locotest's)")
+    e.add_argument("--scale", type=float, default=1.0, help="BVH: length unit per metre (100 for centimetres)")
+    e.set_defaults(fn=cmd_export)
+
+
 def build_parser():
     import locotest
     p = argparse.ArgumentParser(prog="locotest", description="One walking controller, many physics engines: "
@@ -172,6 +277,10 @@ def build_parser():
                    help="also write the tables into the 'report' section of this results file, when its folder "
                    "exists (default docs/results.md; '' for none)")
     r.set_defaults(fn=cmd_report)
+
+    add_video_parser(sub)
+    add_view_parser(sub)
+    add_export_parser(sub)
     return p
 
 
