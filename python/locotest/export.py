@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 # rotation taking locotest's y-up frame to a z-up one (x forward -> ... as scene.Y_UP_TO_Z_UP): 120 deg about (1,1,1)
-_Z_UP_QUAT = (0.5, 0.5, 0.5, 0.5)
+Z_UP_QUAT = (0.5, 0.5, 0.5, 0.5)
 UPS = ("z", "y")
 
 
@@ -113,7 +113,7 @@ def model_to_mjcf(model: dict, path=None, up: str = "z", limits: np.ndarray | No
     rpos = np.asarray(bodies[r]["position"], float)
     if up == "z":
         from .scene import to_z_up
-        add_body(world, r, to_z_up(rpos), quat=_Z_UP_QUAT)
+        add_body(world, r, to_z_up(rpos), quat=Z_UP_QUAT)
     else:
         add_body(world, r, rpos)
     ET.indent(root)

@@ -1,0 +1,268 @@
+"""The character and its motion in other tools' formats: MJCF loads in MuJoCo with the description's masses,
+inertias and kinematics; a BVH parsed back and run through its own forward kinematics puts every joint
+within 1 mm of the recording; URDF loads in MuJoCo; recordings survive a file round trip."""
+import json
+import math
+import re
+import xml.etree.ElementTree as ET
+from functools import lru_cache
+
+import mujoco
+import numpy as np
+import pytest
+
+import locotest
+from locotest import analysis, export
+from locotest.scene import to_z_up
+
+from helpers import quat_to_matrix
+
+
+@lru_cache(maxsize=None)
+def walk(engine: str, character: str = "instant", seconds: float = 2.0):
+    w = locotest.World(engine)
+    c = w.add_character(character, controller="normal")
+    rec = w.record(c, hz=30)
+    w.run(1.0)
+    w.push(c, "torso", force=(60, 0, -100), duration=0.2)
+    w.run(seconds - 1.0)
+    return w, c, rec
+
+
+@pytest.mark.parametrize("up", ["z", "y"])
+def test_mjcf_loads_with_the_description_masses_and_inertias(character, up, tmp_path):
+    w = locotest.World("ode")
+    c = w.add_character(character)
+    path = tmp_path / f"{character}.xml"
+    w.to_mjcf(c, path, up=up)
+    m = mujoco.MjModel.from_xml_path(str(path))
+    spec = json.loads(open(locotest.character_path(character)).read())
+    assert m.nbody == len(spec["bodies"]) + 1
+    for b in spec["bodies"]:
+        i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b["name"])
+        assert i > 0, b["name"]
+        assert m.body_mass[i] == pytest.approx(b["mass"], rel=1e-12), b["name"]
+        np.testing.assert_allclose(m.body_inertia[i], b["inertia"], rtol=1e-12, err_msg=b["name"])
+        np.testing.assert_allclose(m.body_iquat[i], [1, 0, 0, 0], atol=1e-12, err_msg=b["name"])
+        np.testing.assert_allclose(m.body_ipos[i], 0, atol=1e-12, err_msg=b["name"])
+    assert m.ngeom == 1 + sum(len(b["shapes"]) for b in spec["bodies"])
+    # joints with limits: every hinge of a limited joint carries its range
+    limited = [m.joint(k).name for k in range(m.njnt) if m.jnt_limited[k]]
+    assert "lKnee" in limited and "rElbow" in limited
+    knee = m.joint("lKnee")
+    np.testing.assert_allclose(m.jnt_range[knee.id], w.joint_limits(c)[w.joint_names(c).index("lKnee"), 0])
+    # gravity points down the chosen up axis
+    assert m.opt.gravity[{"z": 2, "y": 1}[up]] == pytest.approx(-9.81)
+
+
+def test_mjcf_kinematics_reproduce_a_recorded_pose(engine, tmp_path):
+    """The joint coordinates of a recorded frame, put into the MJCF's hinges, give the recorded body CMs."""
+    w, c, rec = walk(engine)
+    path = tmp_path / "c.xml"
+    w.to_mjcf(c, path, up="z")
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(m)
+    model = rec.model
+    root = model["root"]
+    worst = 0.0
+    for f in (0, len(rec) // 2, len(rec) - 1):
+        d.qpos[:3] = to_z_up(rec.com_world[f, root])
+        # the file's bodies keep their own axes: the z-up root frame is the turn to z up after the recorded one
+        mujoco.mju_mulQuat(d.qpos[3:7], np.array(export.Z_UP_QUAT), rec.orientations[f, root])
+        for j, jt in enumerate(model["joints"]):
+            for k, (_, coord) in enumerate(export.hinge_chain(model, jt)):
+                name = jt["name"] if jt["type"] == "hinge" else f"{jt['name']}/{k}"
+                d.qpos[m.jnt_qposadr[m.joint(name).id]] = rec.joint_angles[f, j, coord]
+        mujoco.mj_kinematics(m, d)
+        for i, b in enumerate(model["bodies"]):
+            got = d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b["name"])]
+            worst = max(worst, float(np.linalg.norm(got - to_z_up(rec.com_world[f, i]))))
+    # what is left is the engine's own joint separation along the chain
+    assert worst < 2e-3, f"{engine}: MJCF body CMs {worst * 1e3:.3f} mm from the recording"
+
+
+def test_urdf_loads_in_mujoco_with_the_description_masses(character, tmp_path):
+    rec = walk("ode", character)[2]
+    path = tmp_path / f"{character}.urdf"
+    export.model_to_urdf(rec.model, path)
+    root = ET.parse(path).getroot()
+    links = {el.get("name") for el in root.iter("link")}
+    for j in root.iter("joint"):
+        assert j.find("parent").get("link") in links and j.find("child").get("link") in links
+    # URDF has no ball joint, so its hinges meet in massless links, which MuJoCo moves only with a floor
+    # on mass (its own URDF extension, given here, not in the file)
+    ET.SubElement(ET.SubElement(root, "mujoco"), "compiler", boundmass="1e-12", boundinertia="1e-15",
+                  discardvisual="true")
+    m = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+    # MuJoCo's URDF reader welds the root link to the world: its mass is not among the moving ones
+    moving = sum(b["mass"] for i, b in enumerate(rec.model["bodies"]) if i != rec.model["root"])
+    assert m.body_subtreemass[0] - m.body_mass[0] == pytest.approx(moving, rel=1e-9)
+    assert m.njnt == sum(len(export.hinge_chain(rec.model, jt)) for jt in rec.model["joints"])
+    for b in rec.model["bodies"]:
+        i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b["name"])
+        if i > 0:  # MuJoCo's URDF reader folds the root link into the world
+            assert m.body_mass[i] == pytest.approx(b["mass"], rel=1e-9), b["name"]
+
+
+# -- BVH, read back by a parser and forward kinematics of its own ----------------------------------------
+
+def parse_bvh(text: str):
+    """(nodes [(name, parent index, offset, channels)], frames (n, channels), frame time)."""
+    tokens = text.split()
+    nodes, stack, i = [], [], 0
+    assert tokens[0] == "HIERARCHY"
+    i = 1
+    pending = None
+    while tokens[i] != "MOTION":
+        t = tokens[i]
+        if t in ("ROOT", "JOINT"):
+            pending = dict(name=tokens[i + 1], parent=stack[-1] if stack else -1, offset=None, channels=[])
+            nodes.append(pending)
+            i += 2
+        elif t == "End":
+            pending = dict(name=None, parent=stack[-1], offset=None, channels=[], end=True)
+            i += 2
+        elif t == "{":
+            stack.append(len(nodes) - 1 if not pending.get("end") else None)
+            i += 1
+        elif t == "}":
+            stack.pop()
+            i += 1
+        elif t == "OFFSET":
+            pending["offset"] = np.array([float(x) for x in tokens[i + 1:i + 4]])
+            i += 4
+        elif t == "CHANNELS":
+            n = int(tokens[i + 1])
+            pending["channels"] = tokens[i + 2:i + 2 + n]
+            i += 2 + n
+        else:
+            raise AssertionError(f"unexpected BVH token {t!r}")
+    assert tokens[i + 1] == "Frames:" and tokens[i + 3] == "Frame" and tokens[i + 4] == "Time:"
+    n = int(tokens[i + 2])
+    ft = float(tokens[i + 5])
+    width = sum(len(nd["channels"]) for nd in nodes)
+    values = np.array([float(x) for x in tokens[i + 6:]])
+    assert values.size == n * width
+    return nodes, values.reshape(n, width), ft
+
+
+def elementary(axis: str, deg: np.ndarray) -> np.ndarray:
+    a = np.radians(deg)
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    if axis == "X":
+        rows = [[o, z, z], [z, c, -s], [z, s, c]]
+    elif axis == "Y":
+        rows = [[c, z, s], [z, o, z], [-s, z, c]]
+    else:
+        rows = [[c, -s, z], [s, c, z], [z, z, o]]
+    return np.moveaxis(np.array(rows), [0, 1], [-2, -1])
+
+
+def bvh_fk(nodes, frames) -> np.ndarray:
+    """(frames, nodes, 3) world position of every node: p = p_parent + R_parent offset, with each node's
+    rotation the product of its rotation channels in the order listed."""
+    n = len(frames)
+    pos = np.zeros((n, len(nodes), 3))
+    rot = np.zeros((n, len(nodes), 3, 3))
+    col = 0
+    for k, nd in enumerate(nodes):
+        R = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+        p = np.broadcast_to(nd["offset"], (n, 3)).copy()
+        for ch in nd["channels"]:
+            v = frames[:, col]
+            col += 1
+            if ch.endswith("position"):
+                p[:, "XYZ".index(ch[0])] += v
+            else:
+                R = R @ elementary(ch[0], v)
+        if nd["parent"] < 0:
+            pos[:, k], rot[:, k] = p, R
+        else:
+            P = nd["parent"]
+            pos[:, k] = pos[:, P] + np.einsum("fij,fj->fi", rot[:, P], p)
+            rot[:, k] = rot[:, P] @ R
+    return pos
+
+
+def test_bvh_round_trip_puts_every_joint_within_1mm(engine, tmp_path):
+    _, _, rec = walk(engine)
+    path = tmp_path / "walk.bvh"
+    export.recording_to_bvh(rec, path)
+    nodes, frames, ft = parse_bvh(path.read_text())
+    assert ft == pytest.approx(1 / 30)
+    assert len(frames) == len(rec)
+    names = rec.body_names
+    assert [nd["name"] for nd in nodes][0] == names[rec.model["root"]]
+    assert sorted(nd["name"] for nd in nodes) == sorted(names)
+    fk = bvh_fk(nodes, frames)
+    # the recording's joint centres, as each joint's parent body carries it
+    R = quat_to_matrix(rec.orientations.reshape(-1, 4)).reshape(len(rec), -1, 3, 3)
+    worst = 0.0
+    for j, jt in enumerate(rec.model["joints"]):
+        k = [nd["name"] for nd in nodes].index(names[jt["child"]])
+        p = jt["parent"]
+        want = rec.com_world[:, p] + np.einsum("fij,j->fi", R[:, p], np.asarray(jt["anchor_parent"]))
+        worst = max(worst, float(np.abs(fk[:, k] - want).max()))
+    root = [nd["name"] for nd in nodes].index(names[rec.model["root"]])
+    np.testing.assert_allclose(fk[:, root], rec.com_world[:, rec.model["root"]], atol=2e-6)
+    assert worst < 1e-3, f"{engine}: a BVH joint is {worst * 1e3:.3f} mm from the recording"
+
+
+def test_bvh_scale_is_a_unit(tmp_path):
+    _, _, rec = walk("ode")
+    m = export.recording_to_bvh(rec, scale=1.0)
+    cm = export.recording_to_bvh(rec, scale=100.0)
+    off_m = float(re.search(r"JOINT lowerBack\s*\{\s*OFFSET [-\d.]+ ([-\d.]+)", m).group(1))
+    off_cm = float(re.search(r"JOINT lowerBack\s*\{\s*OFFSET [-\d.]+ ([-\d.]+)", cm).group(1))
+    assert off_cm == pytest.approx(100 * off_m, abs=1e-4)
+
+
+# -- recording files -------------------------------------------------------------------------------------
+
+def test_recording_file_round_trip(engine, tmp_path):
+    _, _, rec = walk(engine)
+    path = rec.save(tmp_path / "walk")
+    assert path.suffix == ".npz"
+    back = locotest.load_recording(path)
+    for k in locotest.Recording._FIELDS:
+        np.testing.assert_array_equal(getattr(back, k), getattr(rec, k), err_msg=k)
+    assert back.engine == engine and back.hz == rec.hz and back.dt == rec.dt
+    assert back.body_names == rec.body_names and back.model == rec.model
+    assert back.pushes == [{k: v for k, v in p.items() if k != "character"} for p in rec.pushes]
+    assert len(back.pushes) == 1 and back.pushes[0]["body"] == "torso"
+    # the analysis takes it like a live recording
+    assert analysis.step_starts(back).tolist() == analysis.step_starts(rec).tolist()
+
+
+def test_load_recording_rejects_what_is_not_one(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no recording file"):
+        locotest.load_recording(tmp_path / "missing.npz")
+    bad = tmp_path / "bad.npz"
+    bad.write_text("not a zip")
+    with pytest.raises(ValueError, match="not an NPZ file"):
+        locotest.load_recording(bad)
+    other = tmp_path / "other.npz"
+    np.savez(other, x=np.zeros(3))
+    with pytest.raises(ValueError, match="no 'meta' entry"):
+        locotest.load_recording(other)
+    _, _, rec = walk("ode")
+    good = rec.save(tmp_path / "good.npz")
+    with np.load(good) as z:
+        data = {k: z[k] for k in z.files}
+    meta = json.loads(str(data["meta"]))
+    meta["format"] = "something-else"
+    np.savez(tmp_path / "fmt.npz", **{**data, "meta": np.array(json.dumps(meta))})
+    with pytest.raises(ValueError, match="format is 'something-else'"):
+        locotest.load_recording(tmp_path / "fmt.npz")
+    data.pop("grf")
+    np.savez(tmp_path / "short.npz", **data)
+    with pytest.raises(ValueError, match="missing field"):
+        locotest.load_recording(tmp_path / "short.npz")
+
+
+def test_to_mjcf_rejects_an_unknown_up_axis():
+    w = locotest.World("ode")
+    c = w.add_character("instant")
+    with pytest.raises(ValueError, match="up must be one of z, y, got 'x'"):
+        w.to_mjcf(c, up="x")
