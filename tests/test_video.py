@@ -41,6 +41,9 @@ def colour_mask(img, rgb):
     return (np.abs(got - want).sum(axis=-1) < 0.12) & (img.max(axis=-1) > 60)
 
 
+# every engine's recording renders; ode's in the fast tier, the others' with the slow tests
+@pytest.mark.parametrize("engine", [e if e == "ode" else pytest.param(e, marks=pytest.mark.slow)
+                                    for e in locotest.engines()])
 def test_mp4_has_the_frames_size_and_duration_asked_for(engine, tmp_path):
     rec = walk(engine)
     path = tmp_path / f"{engine}.mp4"

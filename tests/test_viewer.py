@@ -1,0 +1,110 @@
+"""The browser viewer in a real browser: Debian's chromium, headless, driven by chromedriver through selenium,
+loads the page viser serves, the test waits for the scene, takes screenshots and checks that each recording
+is drawn in its colour where the side-by-side layout puts it, and that moving the timeline (the page's own
+slider, by keyboard) changes the picture."""
+import io
+import shutil
+import time
+
+import numpy as np
+import pytest
+
+import locotest
+from locotest.scene import colour
+from locotest.viewer import Viewer
+
+# selenium is in the test extra, chromium and chromium-driver in tools/bootstrap.sh: make test installs them
+from selenium import webdriver
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.common.by import By
+from selenium.webdriver.common.keys import Keys
+
+CHROMIUM = shutil.which("chromium")
+DRIVER = shutil.which("chromedriver")
+
+
+def walk(engine):
+    w = locotest.World(engine)
+    c = w.add_character("instant", controller="normal")
+    rec = w.record(c, hz=30)
+    w.run(3.0)
+    return rec
+
+
+@pytest.fixture(scope="module")
+def browser():
+    assert CHROMIUM and DRIVER, "Debian's chromium and chromium-driver are missing: tools/bootstrap.sh installs them"
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    # no GPU here: WebGL on SwiftShader, chromium's software rasteriser
+    for a in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1000,700",
+              "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist"):
+        opts.add_argument(a)
+    d = webdriver.Chrome(service=Service(DRIVER), options=opts)
+    yield d
+    d.quit()
+
+
+def screenshot(d) -> np.ndarray:
+    from PIL import Image
+    return np.asarray(Image.open(io.BytesIO(d.get_screenshot_as_png())).convert("RGB"))
+
+
+def mask(img, rgb):
+    img = img.astype(float)
+    want = np.asarray(rgb) / sum(rgb)
+    got = img / np.maximum(img.sum(axis=-1, keepdims=True), 1)
+    return (np.abs(got - want).sum(axis=-1) < 0.12) & (img.max(axis=-1) > 60)
+
+
+def wait_for(cond, seconds, what):
+    t = time.time()
+    while time.time() - t < seconds:
+        if cond():
+            return
+        time.sleep(0.25)
+    raise AssertionError(f"waited {seconds} s for {what}")
+
+
+@pytest.mark.slow
+def test_viewer_draws_each_recording_and_follows_the_timeline(browser):
+    engines = ["ode", "bullet"] if "bullet" in locotest.engines() else locotest.engines()[:2]
+    recs = [walk(e) for e in engines]
+    with Viewer(recs, port=0, layout="side") as v:
+        browser.get(v.url)
+        wait_for(lambda: browser.find_elements(By.TAG_NAME, "canvas") and v.server.get_clients(), 60,
+                 "the page's canvas and its websocket")
+
+        def drawn():
+            img = screenshot(browser)
+            return all(mask(img, colour(i)).sum() > 150 for i in range(len(recs)))
+
+        wait_for(drawn, 60, "both characters to be drawn")
+        before = screenshot(browser)
+        # each in its colour, side by side in order: the first one's pixels left of the second one's
+        xs = []
+        for i in range(len(recs)):
+            ys, x = np.nonzero(mask(before, colour(i)))
+            assert len(x) > 150, f"{engines[i]} is not drawn"
+            xs.append(np.median(x))
+            # standing on the ground, in the middle band of the page
+            assert 0.2 * before.shape[0] < np.median(ys) < 0.9 * before.shape[0]
+        assert xs[0] < xs[1], f"{engines[0]} should be left of {engines[1]}: median x {xs}"
+
+        # move the timeline from the page: focus the time slider's thumb and press End
+        thumb = browser.find_elements(By.CSS_SELECTOR, "[role='slider']")[0]
+        thumb.click()
+        thumb.send_keys(Keys.END)
+        wait_for(lambda: v.time > v.t1 - 0.05, 20, "the server to see the slider move")
+        time.sleep(2.0)
+        after = screenshot(browser)
+        changed = np.abs(after.astype(int) - before.astype(int)).max(axis=-1) > 40
+        assert changed.mean() > 0.002, "the picture did not change when the timeline moved"
+        for i in range(len(recs)):
+            a, b = mask(before, colour(i)), mask(after, colour(i))
+            assert (a ^ b).sum() > 100, f"{engines[i]} did not move with the timeline"
+
+
+def test_viewer_rejects_a_bad_layout():
+    with pytest.raises(ValueError, match="layout must be one of side, overlay"):
+        Viewer(walk("ode"), port=0, layout="grid")
