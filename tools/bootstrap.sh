@@ -4,8 +4,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# the core's packages, then each adapter's own (cpp/locotest/engines/<name>/debian-packages, one a line)
-DEBS="g++ pkg-config libeigen3-dev nlohmann-json3-dev $(cat cpp/locotest/engines/*/debian-packages 2>/dev/null | tr '\n' ' ')"
+# the core's packages, the renderer's (EGL and OSMesa on Mesa's software rasteriser) and the browser of the
+# viewer's test, then each adapter's own (cpp/locotest/engines/<name>/debian-packages, one a line)
+VIZ_DEBS="libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 chromium chromium-driver"
+DEBS="g++ pkg-config libeigen3-dev nlohmann-json3-dev $VIZ_DEBS $(cat cpp/locotest/engines/*/debian-packages 2>/dev/null | tr '\n' ' ')"
 PY=${PYTHON:-python3}
 missing=""
 for p in $DEBS; do

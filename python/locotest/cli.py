@@ -58,6 +58,15 @@ def cmd_walk(a):
         path = out / f"walk_{Path(a.character).stem}_{a.style}_{a.engine}.png"
         gait.plot_walk(rec, s, path, title=f"{a.character} / {a.style} on {a.engine}")
         print(f"plot: {path}")
+        if a.video_seconds > 0:
+            _walk_video(rec, path.with_suffix(".mp4"), a.video_seconds)
+
+
+def _walk_video(rec, path: Path, seconds: float) -> None:
+    from .render import render_video
+    end = min(float(rec.time[-1]), float(rec.time[0]) + seconds)
+    v = render_video(rec, path, start=float(rec.time[0]), end=end, grf=True)
+    print(f"video: {v.path} ({v.duration:.1f} s, {v.width}x{v.height})")
 
 
 def cmd_compare(a):
@@ -221,7 +230,9 @@ def build_parser():
     w.add_argument("--step-width", dest="step_width", type=float, default=None)
     w.add_argument("--cycle-duration", dest="cycle_duration", type=float, default=None, help="step duration (s)")
     w.add_argument("--heading", type=float, default=None, help="requested heading (rad)")
-    w.add_argument("--out", default="out", help="folder for the plot ('' for none)")
+    w.add_argument("--out", default="out", help="folder for the plot and the video ('' for none)")
+    w.add_argument("--video-seconds", dest="video_seconds", type=float, default=6.0,
+                   help="length of the MP4 written beside the plot (s; 0 for none)")
     w.add_argument("--quiet", action="store_true")
     w.set_defaults(fn=cmd_walk)
 
