@@ -2,7 +2,6 @@
 inertias and kinematics; a BVH parsed back and run through its own forward kinematics puts every joint
 within 1 mm of the recording; URDF loads in MuJoCo; recordings survive a file round trip."""
 import json
-import math
 import re
 import xml.etree.ElementTree as ET
 from functools import lru_cache

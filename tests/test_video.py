@@ -150,3 +150,15 @@ def test_bad_arguments_name_the_problem(tmp_path):
     if len(empty) == 0:
         with pytest.raises(ValueError, match="has no frames"):
             render.render_video(empty, tmp_path / "a.mp4")
+
+
+@pytest.mark.slow
+def test_the_docs_example_runs_as_written(tmp_path, monkeypatch):
+    import re
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "docs" / "visualisation.md").read_text()
+    block = re.findall(r"```python\n(.*?)```", text, re.S)[0]
+    monkeypatch.chdir(tmp_path)
+    exec(compile(block, "<docs/visualisation.md>", "exec"), {"__name__": "__doc_block__"})
+    assert imageio_ffmpeg.count_frames_and_secs("out/two.mp4")[0] == 181
+    assert locotest.load_recording("out/ode.npz").engine == "ode"

@@ -59,13 +59,13 @@ def cmd_walk(a):
         gait.plot_walk(rec, s, path, title=f"{a.character} / {a.style} on {a.engine}")
         print(f"plot: {path}")
         if a.video_seconds > 0:
-            _walk_video(rec, path.with_suffix(".mp4"), a.video_seconds)
+            _walk_video(rec, path.with_suffix(".mp4"), a.video_seconds, progress=not a.quiet)
 
 
-def _walk_video(rec, path: Path, seconds: float) -> None:
+def _walk_video(rec, path: Path, seconds: float, progress: bool) -> None:
     from .render import render_video
     end = min(float(rec.time[-1]), float(rec.time[0]) + seconds)
-    v = render_video(rec, path, start=float(rec.time[0]), end=end, grf=True)
+    v = render_video(rec, path, start=float(rec.time[0]), end=end, grf=True, progress=progress)
     print(f"video: {v.path} ({v.duration:.1f} s, {v.width}x{v.height})")
 
 

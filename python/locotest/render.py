@@ -10,7 +10,6 @@ import base64
 import math
 import os
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 from typing import Iterator, Sequence
@@ -27,10 +26,18 @@ _AZIMUTH = {"side": 90.0, "front": 180.0, "free": 135.0}
 
 
 def _mujoco():
-    # MuJoCo picks its GL backend when its renderer is first imported: headless EGL unless told otherwise
-    if "mujoco.rendering.classic.gl_context" not in sys.modules:
-        os.environ.setdefault("MUJOCO_GL", "egl")
+    # MuJoCo picks its GL backend from MUJOCO_GL when it is imported (GLFW, which needs a display, when
+    # unset): headless EGL unless told otherwise, also when mujoco was imported before us
+    backend = os.environ.setdefault("MUJOCO_GL", "egl").lower().strip()
     import mujoco
+    from mujoco.rendering.classic import gl_context
+    if getattr(gl_context, "_MUJOCO_GL", backend) != backend and backend in ("egl", "osmesa"):
+        if backend == "egl":
+            from mujoco.egl import GLContext
+        else:
+            from mujoco.osmesa import GLContext
+        gl_context.GLContext = GLContext
+        gl_context._MUJOCO_GL = backend
     return mujoco
 
 
@@ -115,7 +122,7 @@ class _Panel:
         self.cam.azimuth = _AZIMUTH[view] if azimuth is None else float(azimuth)
         self.cam.elevation = float(elevation)
         height0 = max(float(r.height) for r in recs)
-        self.cam.distance = 2.2 * height0 if distance is None else float(distance)
+        self.cam.distance = 1.9 * height0 if distance is None else float(distance)
         self.look_height = 0.5 * height0
         # the overlay's spread of characters widens the view
         if distance is None and len(recs) > 1:
