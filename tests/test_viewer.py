@@ -104,6 +104,23 @@ def test_viewer_draws_each_recording_and_follows_the_timeline(browser):
             a, b = mask(before, colour(i)), mask(after, colour(i))
             assert (a ^ b).sum() > 100, f"{engines[i]} did not move with the timeline"
 
+        # the contact forces toggle on as green arrows at the feet, the pelvis paths as lines on the ground
+        def green(img):
+            # the arrows are green, lit: green leads both other channels (nothing else in the scene does)
+            img = img.astype(int)
+            return int(((img[..., 1] - np.maximum(img[..., 0], img[..., 2])) > 25).sum())
+
+        v.set_time(1.5)
+        time.sleep(2.0)
+        plain = screenshot(browser)
+        v.show_grf.value = True
+        v.show_path.value = True
+        wait_for(lambda: green(screenshot(browser)) > green(plain) + 100, 20, "the contact force arrows")
+        with_paths = screenshot(browser)
+        for i in range(len(recs)):
+            assert mask(with_paths, colour(i)).sum() > mask(plain, colour(i)).sum() + 50, \
+                f"{engines[i]}'s COM path is not drawn"
+
 
 def test_viewer_rejects_a_bad_layout():
     with pytest.raises(ValueError, match="layout must be one of side, overlay"):

@@ -75,6 +75,8 @@ class Viewer:
         self.server = viser.ViserServer(host=host, port=port, label="locotest", verbose=False)
         self.host, self.port = host, port
         self.spacing = float(spacing)
+        # where a new page's camera sits, from what it looks at: front left, a little above
+        self.camera_offset = np.array([2.6, 0.8, 3.2])
         self.samplers = [Sampler(r) for r in self.recordings]
         self.t0 = min(float(r.time[0]) for r in self.recordings)
         self.t1 = max(float(r.time[-1]) for r in self.recordings)
@@ -114,12 +116,14 @@ class Viewer:
             self.frames.append(bodies)
             root_idx = rec.model["root"]
             path = np.asarray(rec.com_world, float)[:, root_idx].copy()
-            path[:, 1] = 0.005
+            path[:, 1] = 0.01
             seg = np.stack([path[:-1], path[1:]], axis=1) if len(path) > 1 else np.zeros((1, 2, 3))
-            self.paths.append(sc.add_line_segments(f"/rec{i}/com_path", seg.astype(np.float32), rgb, thickness=0.02,
+            self.paths.append(sc.add_line_segments(f"/rec{i}/com_path", seg.astype(np.float32), rgb, thickness=0.035,
                                                    visible=False))
-            self.arrows.append(sc.add_arrows(f"/rec{i}/grf", np.zeros((2, 2, 3), np.float32), (30, 170, 60),
-                                             shaft_radius=0.015, head_radius=0.035, head_length=0.07, visible=False))
+            # one arrow per foot, hidden while the foot carries nothing (a zero-length arrow has no direction)
+            self.arrows.append([sc.add_arrows(f"/rec{i}/grf{side}", np.array([[[0, 0, 0], [0, 0.1, 0]]], np.float32),
+                                              (30, 170, 60), shaft_radius=0.025, head_radius=0.05, head_length=0.08,
+                                              visible=False) for side in range(2)])
             root_name = rec.model["bodies"][rec.model["root"]]["name"]
             sc.add_label(f"/rec{i}/{root_name}/label", self.labels[i], position=(0.0, 1.0, 0.0))
 
@@ -150,9 +154,12 @@ class Viewer:
 
         @self.server.on_client_connect
         def _(client):
-            self._aim(client, self._centre(self.time))
+            target = self._centre(self.time)
+            with client.atomic():
+                client.camera.look_at = tuple(target)
+                client.camera.position = tuple(target + self.camera_offset)
 
-        self.server.initial_camera.position = (3.2, 1.6, 3.6)
+        self.server.initial_camera.position = (2.4, 1.5, 2.8)
         self.server.initial_camera.look_at = (0.0, 0.9, 0.0)
         self.server.initial_camera.up = (0.0, 1.0, 0.0)
 
@@ -160,7 +167,7 @@ class Viewer:
         off = self._offsets(self.layout.value)
         roots = [s.at(t).positions[r.model["root"]] + o for s, r, o in zip(self.samplers, self.recordings, off)]
         c = np.mean(roots, axis=0)
-        c[1] = 0.9
+        c[1] = 0.8
         return c
 
     def _aim(self, client, target: np.ndarray):
@@ -168,7 +175,7 @@ class Viewer:
         cam = client.camera
         offset = np.asarray(cam.position) - np.asarray(cam.look_at)
         if not np.all(np.isfinite(offset)) or np.linalg.norm(offset) < 1e-3:
-            offset = np.array([3.2, 0.7, 3.6])
+            offset = self.camera_offset
         with client.atomic():
             cam.look_at = tuple(target)
             cam.position = tuple(target + offset)
@@ -200,16 +207,17 @@ class Viewer:
                     fr.position = tuple(f.positions[k])
                     fr.wxyz = tuple(f.orientations[k])
                 self.paths[i].visible = path_on
-                arrows = self.arrows[i]
-                arrows.visible = grf_on
-                if grf_on and {"lFoot", "rFoot"} <= set(smp.names):
-                    pts = np.zeros((2, 2, 3), np.float32)
-                    for side, name in enumerate(("lFoot", "rFoot")):
-                        base = f.positions[smp.names.index(name)].copy()
+                feet = {"lFoot", "rFoot"} <= set(smp.names)
+                # beside each foot, outwards, so that the leg does not hide it
+                left = np.array([np.cos(f.heading), 0.0, -np.sin(f.heading)])
+                for side, name in enumerate(("lFoot", "rFoot")):
+                    arrow = self.arrows[i][side]
+                    on = grf_on and feet and float(np.linalg.norm(f.grf[side])) > 1.0
+                    if on:
+                        base = f.positions[smp.names.index(name)] + (0.14 if side == 0 else -0.14) * left
                         base[1] = 0.0
-                        pts[side, 0] = base
-                        pts[side, 1] = base + 0.0015 * f.grf[side]
-                    arrows.points = pts
+                        arrow.points = np.array([[base, base + 0.0015 * f.grf[side]]], np.float32)
+                    arrow.visible = on
                 lines.append(f"{self.labels[i]}: step {f.cycle}")
             self.info.content = "  \n".join(lines)
         if self.follow.value:
