@@ -265,3 +265,28 @@ def test_to_mjcf_rejects_an_unknown_up_axis():
     c = w.add_character("instant")
     with pytest.raises(ValueError, match="up must be one of z, y, got 'x'"):
         w.to_mjcf(c, up="x")
+
+
+@pytest.mark.parametrize("fmt", ["mjcf", "urdf", "bvh"])
+def test_locotest_export_writes_each_format(fmt, tmp_path, capsys):
+    from locotest.cli import main
+    saved = walk("ode")[2].save(tmp_path / "ode.npz")
+    out = tmp_path / f"x.{fmt}"
+    main(["export", "--format", fmt, "--out", str(out), str(saved)])
+    assert f"{fmt}: {out}" in capsys.readouterr().out
+    text = out.read_text()
+    if fmt == "bvh":
+        nodes, frames, _ = parse_bvh(text)
+        assert len(frames) == len(walk("ode")[2])
+    else:
+        ET.fromstring(text.split("?>", 1)[-1])
+    if fmt == "mjcf":
+        assert mujoco.MjModel.from_xml_path(str(out)).nbody == 17
+
+
+def test_the_model_own_stops_are_the_worlds(character):
+    """A loaded recording has no world: its exports read the stops from the model as the world does."""
+    w = locotest.World("ode")
+    c = w.add_character(character)
+    model = locotest._core.character_model(locotest.character_path(character))
+    np.testing.assert_array_equal(export._model_limits(model), w.joint_limits(c))

@@ -162,3 +162,13 @@ def test_the_docs_example_runs_as_written(tmp_path, monkeypatch):
     exec(compile(block, "<docs/visualisation.md>", "exec"), {"__name__": "__doc_block__"})
     assert imageio_ffmpeg.count_frames_and_secs("out/two.mp4")[0] == 181
     assert locotest.load_recording("out/ode.npz").engine == "ode"
+
+
+def test_locotest_video_writes_what_it_says(tmp_path, capsys):
+    from locotest.cli import main
+    saved = walk("ode").save(tmp_path / "ode.npz")
+    out = tmp_path / "v.mp4"
+    main(["video", str(saved), "--out", str(out), "--width", "160", "--height", "120", "--fps", "10",
+          "--start", "0", "--end", "1", "--quiet", "--grf"])
+    assert "video: " in capsys.readouterr().out
+    assert imageio_ffmpeg.count_frames_and_secs(str(out))[0] == 10
