@@ -156,6 +156,7 @@ class Viewer:
         def _(client):
             target = self._centre(self.time)
             with client.atomic():
+                client.camera.up_direction = (0.0, 1.0, 0.0)
                 client.camera.look_at = tuple(target)
                 client.camera.position = tuple(target + self.camera_offset)
 
