@@ -156,9 +156,10 @@ class Viewer:
         def _(client):
             target = self._centre(self.time)
             with client.atomic():
+                # viser moves look_at along with a new position: position first
                 client.camera.up_direction = (0.0, 1.0, 0.0)
-                client.camera.look_at = tuple(target)
                 client.camera.position = tuple(target + self.camera_offset)
+                client.camera.look_at = tuple(target)
 
         self.server.initial_camera.position = (2.4, 1.5, 2.8)
         self.server.initial_camera.look_at = (0.0, 0.9, 0.0)
@@ -178,8 +179,8 @@ class Viewer:
         if not np.all(np.isfinite(offset)) or np.linalg.norm(offset) < 1e-3:
             offset = self.camera_offset
         with client.atomic():
-            cam.look_at = tuple(target)
             cam.position = tuple(target + offset)
+            cam.look_at = tuple(target)
 
     # -- time --------------------------------------------------------------------------------------------
     @property
