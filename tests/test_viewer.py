@@ -96,10 +96,17 @@ def test_viewer_draws_each_recording_and_follows_the_timeline(browser):
         thumb.click()
         thumb.send_keys(Keys.END)
         wait_for(lambda: v.time > v.t1 - 0.05, 20, "the server to see the slider move")
-        time.sleep(2.0)
-        after = screenshot(browser)
-        changed = np.abs(after.astype(int) - before.astype(int)).max(axis=-1) > 40
-        assert changed.mean() > 0.002, "the picture did not change when the timeline moved"
+        # the browser redraws when the server's new poses arrive: on a loaded machine that can take seconds
+        def changed_fraction():
+            img = screenshot(browser)
+            return (np.abs(img.astype(int) - before.astype(int)).max(axis=-1) > 40).mean(), img
+
+        t = time.time()
+        fraction, after = changed_fraction()
+        while fraction <= 0.002 and time.time() - t < 30:
+            time.sleep(0.5)
+            fraction, after = changed_fraction()
+        assert fraction > 0.002, f"the picture did not change when the timeline moved ({fraction:.4f} of pixels)"
         for i in range(len(recs)):
             a, b = mask(before, colour(i)), mask(after, colour(i))
             assert (a ^ b).sum() > 100, f"{engines[i]} did not move with the timeline"
