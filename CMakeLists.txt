@@ -13,6 +13,7 @@ option(LOCOTEST_WITH_ODE "Build the ODE adapters (ode, ode-quick)" ON)
 option(LOCOTEST_WITH_BULLET "Find Bullet (double precision) for the bullet adapter" ON)
 option(LOCOTEST_WITH_MUJOCO "Find MuJoCo from the installed mujoco wheel for the mujoco adapter" ON)
 option(LOCOTEST_WITH_DART "Find DART 6.12 (Debian libdart-dev) for the dart adapter" ON)
+option(LOCOTEST_WITH_PHYSX "Find PhysX 5 from the installed sapien wheel for the physx adapters" ON)
 
 find_package(PkgConfig)
 find_package(Threads REQUIRED)

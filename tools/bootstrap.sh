@@ -42,5 +42,8 @@ case "$mujoco_now" in
   [0-3].*) echo "locotest: uninstalling mujoco $mujoco_now before $MUJOCO_PIN"; .venv/bin/python -m pip uninstall -q -y mujoco ;;
 esac
 # build requirements live in the venv so the build directory can be reused between installs
-.venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11==3.1.0" "$MUJOCO_PIN" cmake ninja
+# PhysX's headers and libsapien.so come from the pinned sapien wheel (the physx adapters link it)
+SAPIEN_PIN=$(grep -o -m 1 '"sapien==[0-9][0-9.]*"' pyproject.toml | tr -d '"' || true)
+[ -n "$SAPIEN_PIN" ] || { echo "locotest: no sapien==X.Y.Z pin in pyproject.toml" >&2; exit 1; }
+.venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11==3.1.0" "$MUJOCO_PIN" "$SAPIEN_PIN" cmake ninja
 .venv/bin/python -m pip install -q --no-build-isolation ".[${LOCOTEST_EXTRAS:-test}]"

@@ -25,6 +25,30 @@ def _load_ode_rng() -> None:
 
 _load_ode_rng()
 
+
+def _load_oidn() -> None:
+    # the physx adapters link the sapien wheel's libsapien.so, whose renderer library asks for
+    # libOpenImageDenoise.so.2 by a name the wheel does not ship (only the versioned file): loading that file
+    # first lets the dynamic linker match it by its soname. Physics never calls it.
+    import ctypes
+    import importlib.util
+    import os
+    from pathlib import Path
+
+    spec = importlib.util.find_spec("sapien")
+    if spec is None or not spec.submodule_search_locations:
+        return
+    oidn = Path(list(spec.submodule_search_locations)[0]) / "oidn_library"
+    for name in ("libOpenImageDenoise_core.so.2.0.1", "libOpenImageDenoise.so.2.0.1"):
+        if (oidn / name).exists():
+            try:
+                ctypes.CDLL(str(oidn / name), mode=os.RTLD_LOCAL | os.RTLD_NOW)
+            except OSError:
+                pass
+
+
+_load_oidn()
+
 from ._core import SimulationDivergedError, build_info, engines_not_built
 from . import _core
 from .data import character_path, controller_path, characters, styles

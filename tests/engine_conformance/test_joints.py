@@ -63,8 +63,8 @@ def test_the_identity_pose_is_clear_of_every_stop(engine, character):
     w = locotest.World(engine=engine, dt=DT, gravity=0.0)
     c = w.add_character(character, position=(0, 2.0, 0), start="identity")
     w.step(1000)
-    assert np.abs(w.joint_angles(c)).max() < 1e-9
-    assert np.abs(w.body_angular_velocities(c)).max() < 1e-9
+    assert np.abs(w.joint_angles(c)).max() < tol("identity_rest", engine)
+    assert np.abs(w.body_angular_velocities(c)).max() < tol("identity_rest", engine)
 
 
 def _driven(engine, character, joint, torque_axis, seconds, every=50, torque=40.0):

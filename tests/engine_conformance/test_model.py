@@ -12,7 +12,7 @@ REFERENCE = "ode"  # sets body states verbatim, so its read-back is the pose the
 
 def test_engine_reports_its_identity(engine):
     info = locotest.World(engine=engine).engine_info
-    assert info["name"] == engine and info["precision"] == "double"
+    assert info["name"] == engine and info["precision"] == tol("precision", engine)
     assert info["library"] and info["solver"]
 
 

@@ -10,11 +10,17 @@ from __future__ import annotations
 
 TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
     # -- the model -----------------------------------------------------------------------------------------
+    "precision": {
+        "default": ("double", "every engine computes in double precision"),
+        "physx": ("single", "PhysX 5 computes in single precision (float32); the sapien wheel has no double build"),
+    },
     "mass_properties": {
         "default": (1e-9, "relative: masses and principal inertias are handed to the engine as given"),
+        "physx": (1e-6, "relative: PhysX holds them as float32 (measured: 4.8e-8)"),
     },
     "initial_pose": {
         "default": (1e-9, "m and quaternion units: the identity pose is set, not simulated"),
+        "physx": (1e-6, "float32 positions and quaternions (measured: 5.6e-8)"),
     },
     "start_state_pose": {
         "default": (1e-9, "against ode, which sets body states verbatim"),
@@ -22,6 +28,7 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                          "knees and ankles (its figures are rounded to 6 digits); MuJoCo keeps the reachable part"),
         "dart": (1e-6, "reduced coordinates, as mujoco: DART keeps the reachable part of bipv3's rounded state "
                        "(measured: 6e-8)"),
+        "physx": (1e-6, "float32 positions and quaternions"),
     },
     # -- the ragdoll --------------------------------------------------------------------------------------
     "ragdoll_rest_ke": {
@@ -39,6 +46,11 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                       "lcp_solver='pgs')"),
     },
     # -- joints --------------------------------------------------------------------------------------------
+    "identity_rest": {
+        "default": (1e-9, "rad and rad/s: a held-still figure without gravity keeps its zero pose for 0.5 s"),
+        "physx": (1e-3, "float32: the joint anchors of bodies stored in float32 are a few 1e-8 m apart, and the "
+                        "solver's correction turns the toes by 5.5e-5 rad in 0.5 s (measured)"),
+    },
     "torque_sign": {
         "default": (0.01, "relative error of the angular momentum a joint torque gives each side of the joint, "
                           "about the joint's anchor, after 5 ms from rest (measured: below 1e-3 everywhere)"),
@@ -89,10 +101,15 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
         "ode-quick": (None, "quickstep shuffles its constraint rows with one random stream per engine world, so "
                             "a character sharing a world gets other draws than alone and its walk drifts apart; "
                             "that it touches only the ground is still checked"),
+        "physx": (None, "PhysX's solver batches the constraints of every island of a scene together, so a character "
+                        "sharing a scene is solved in another order than alone (enhanced_determinism does not change "
+                        "it): the two characters move identically to each other and 3.1 mm from the lone walk after "
+                        "0.5 s (measured); that they touch only the ground is still checked"),
     },
     # -- state ---------------------------------------------------------------------------------------------
     "set_state_round_trip": {
         "default": (1e-12, "a state read back right after it was set (measured: mujoco 3e-15 through qpos)"),
+        "physx": (1e-6, "PhysX stores the state as float32 (measured: 1.2e-7)"),
     },
     "add_character_keeps_state": {
         "default": (1e-12, "the bodies of a character already in a shared world, before and after another is "
@@ -116,6 +133,10 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                    ""),
         "dart": ({"secondary_pgs": "DART's PGS fallback runs only on a step where Dantzig's pivoting fails, and "
                                    "none of the check's steps does"}, ""),
+        "physx": ({"enhanced_determinism": "it fixes the order of islands across scene changes; a scene that is "
+                                           "built once and stepped on one thread is already in one order",
+                   "cpu_workers": "PhysX's worker threads split the same work without changing its arithmetic: "
+                                  "the same bits with 0, 1 or 2 workers"}, ""),
     },
     # options that act only in a setting other than the defaults: the check compares both runs in it
     "option_setting": {
@@ -132,6 +153,11 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
            "equal by default; timeconst and dampratio are set together or not at all; a ball joint as three "
            "hinges steps the driven light bodies of the check stably only with armature (docs/engines.md pairs "
            "them)"),
+        "physx": ({
+            "friction_every_iteration": {"solver": "pgs"},
+            "swing_limit": {"ball_stops": "d6"},
+        }, "TGS always solves friction in every iteration, so the flag acts on PGS only; the swing limit shape "
+           "acts only where the ball-joint stops are PhysX's D6 limits"),
         "dart": ({
             "contact_erp": {"contact_error_allowance": 0.0},
             "contact_max_erv": {"contact_error_allowance": 0.0, "contact_erp": 1.0},

@@ -15,6 +15,9 @@
 #ifdef LOCOTEST_HAVE_DART
 #include "locotest/engines/dart/dart_engine.h"
 #endif
+#ifdef LOCOTEST_HAVE_PHYSX
+#include "locotest/engines/physx/physx_engine.h"
+#endif
 
 #include <sstream>
 
@@ -33,6 +36,9 @@ void register_builtin_engines(EngineRegistry& r) {
 #endif
 #ifdef LOCOTEST_HAVE_DART
   r.add(describe_dart_engine());
+#endif
+#ifdef LOCOTEST_HAVE_PHYSX
+  r.add(describe_physx_engine(/*articulation=*/false));
 #endif
   std::stringstream list(LOCOTEST_ENGINES_NOT_BUILT);  // "name (why);name (why)"
   for (std::string item; std::getline(list, item, ';');)

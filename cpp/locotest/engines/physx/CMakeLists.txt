@@ -1,0 +1,20 @@
+# physx and physx-articulation: PhysX 5.3.1 as the pinned sapien wheel carries it (pyproject.toml), linked
+# from C++ through libsapien.so (cmake/LocotestDependencies.cmake finds it)
+if(NOT LOCOTEST_WITH_PHYSX)
+  locotest_skip_engine("physx, physx-articulation" "configured with LOCOTEST_WITH_PHYSX=OFF")
+  return()
+endif()
+# libsvulkan2.so (which libsapien.so needs) asks for libOpenImageDenoise.so.2, and the wheel ships only the
+# versioned file: a link of that name in the build tree; the installed package preloads it (locotest/__init__.py)
+set(_oidn_dir ${CMAKE_BINARY_DIR}/physx_oidn)
+file(MAKE_DIRECTORY ${_oidn_dir})
+file(CREATE_LINK ${LOCOTEST_SAPIEN_DIR}/oidn_library/libOpenImageDenoise.so.2.0.1
+     ${_oidn_dir}/libOpenImageDenoise.so.2 SYMBOLIC)
+locotest_add_engine(ID PHYSX
+    SOURCES physx_engine.cc
+    LIBRARIES locotest_sapien
+    DEFINITIONS LOCOTEST_SAPIEN_VERSION="${LOCOTEST_SAPIEN_VERSION}"
+    BUILD_RPATH "${LOCOTEST_SAPIEN_DIR}/../sapien.libs" "${LOCOTEST_SAPIEN_DIR}/oidn_library" "${_oidn_dir}"
+    INSTALL_RPATH "$ORIGIN/../sapien.libs" "$ORIGIN/../sapien/oidn_library")
+# SAPIEN's headers use C++20 (std::derived_from, std::numbers); only this adapter is compiled as C++20
+set_target_properties(locotest_engine_physx PROPERTIES CXX_STANDARD 20 CXX_STANDARD_REQUIRED ON)
