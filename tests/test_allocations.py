@@ -100,6 +100,8 @@ def test_the_counter_sees_allocations(counts):
 LIBRARY_ALLOCATES = {
     "dart": (1000, "DART 6.12's World::step builds its collision result, constraint objects and LCP matrices "
                    "afresh every step (measured: 872 calls per step per walking bipv3, 396 in the air)"),
+    "physx": (4, "PhysX 5.3's ABP broad phase, which SAPIEN's scene is created with, allocates its sort buffers in "
+                 "BoxManager::prepareData every step (measured: 2 calls per step per walking bipv3)"),
 }
 
 

@@ -31,7 +31,10 @@ def test_each_character_walks_as_if_alone(engine):
     # character 0 sits where the lone one does; the others are the same walk moved by their offset
     assert np.array_equal(w.body_states(0), alone.body_states(c))
     moved = w.body_positions(3) - np.array([0.0, 0.0, 3.0])
-    assert np.allclose(moved, alone.body_positions(c), atol=1e-9)
+    # a float32 engine (physx) rounds positions 3 m from the origin otherwise (ulp 2.4e-7 m), and the walk
+    # amplifies that: measured 6 mm after 0.5 s
+    atol = 1e-9 if alone.engine_info["precision"] == "double" else 0.02
+    assert np.allclose(moved, alone.body_positions(c), atol=atol)
 
 
 def test_batches_of_worlds_match_stepping_each_alone():
