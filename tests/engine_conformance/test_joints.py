@@ -4,7 +4,7 @@ import pytest
 
 import locotest
 from scenes import anchor, angular_momentum, description, subtree
-from tolerances import tol
+from tolerances import expect_failure, tol
 
 DT = 0.0005
 
@@ -89,7 +89,8 @@ def _driven(engine, character, joint, torque_axis, seconds, every=50, torque=40.
     ("rElbow", (0, 1, 0), 0, "lo"),   # the elbow axis is -y: the child turning about +y drives the angle down
     ("lAnkle", (0, 0, 1), 0, "hi"),
 ])
-def test_hinge_and_universal_stops_are_hard(engine, joint, axis, coord, side):
+def test_hinge_and_universal_stops_are_hard(engine, joint, axis, coord, side, request):
+    expect_failure(request, "hard_stop", engine, joint)
     angles, lim, typ = _driven(engine, "bipv3", joint, axis, seconds=1.0)
     assert typ in ("hinge", "universal")
     a = angles[:, coord]

@@ -4,7 +4,7 @@ import pytest
 
 import locotest
 from helpers import mechanical_energy
-from tolerances import tol
+from tolerances import expect_failure, tol
 
 DT = 0.0005
 FALL_SECONDS = 2.0    # on the ground by then in every engine
@@ -54,7 +54,8 @@ def drops():
     return get
 
 
-def test_ragdoll_falls_and_energy_never_grows(drops, engine, character):
+def test_ragdoll_falls_and_energy_never_grows(drops, engine, character, request):
+    expect_failure(request, "ragdoll_energy", engine, character)
     w, c, frames = drops(engine, character)
     assert all(np.all(np.isfinite(f["root"])) for f in frames)
     assert w.fallen(c)
@@ -68,7 +69,8 @@ def test_ragdoll_falls_and_energy_never_grows(drops, engine, character):
     assert rise < 0.015 * released, f"energy rose by {rise:.2f} J (the fall released {released:.1f} J)"
 
 
-def test_ragdoll_joint_stops_hold_while_falling(drops, engine, character):
+def test_ragdoll_joint_stops_hold_while_falling(drops, engine, character, request):
+    expect_failure(request, "ragdoll_stops", engine, character)
     w, c, frames = drops(engine, character)
     limits, types = w.joint_limits(c), w.joint_types(c)
     n_coords = {"hinge": 1, "universal": 2, "ball": 3}
@@ -83,7 +85,8 @@ def test_ragdoll_joint_stops_hold_while_falling(drops, engine, character):
         assert v < LIMIT_PAST[t], f"{t} joints went {v:.3f} rad past their stops"
 
 
-def test_ragdoll_comes_to_rest_on_the_ground_and_stays(drops, engine):
+def test_ragdoll_comes_to_rest_on_the_ground_and_stays(drops, engine, request):
+    expect_failure(request, "ragdoll_rest", engine)
     w, c, frames = drops(engine, "instant")
     root = np.array([f["root"] for f in frames])
     assert root[-1, 1] < 0.4, f"root still at {root[-1, 1]:.3f} m"

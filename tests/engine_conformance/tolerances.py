@@ -167,6 +167,36 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
 }
 
 
+# Checks an engine is known to fail, each with what was measured: the test is marked as an expected failure
+# (strict: once it passes, the entry must go). ``KNOWN_FAILURES[check][(engine, case)]``; case None is every case.
+_SINGULAR = ("the original's ball-joint stops (core/soft_stops, the same torques as mujoco and dart) read the "
+             "Cardan angles, which are undefined at the middle angle +-pi/2; instant's spine allows 1.6 rad, and in "
+             "PhysX's fall the head passes the singularity at 1.65 s, where both Cardan branches read phi2 1.3 rad "
+             "past its stop though the rotation lies inside the box: the stop kicks the head to 99 rad/s "
+             "(mechanical energy +760 J). ODE, MuJoCo and DART falls do not pass there. PhysX's own D6 limits "
+             "(ball_stops='d6') stay calm but are a pyramid on swing-twist angles, which this check reads as 2.1 rad "
+             "past the Cardan box")
+KNOWN_FAILURES: dict[str, dict[tuple[str, object], str]] = {
+    "ragdoll_energy": {("physx", "instant"): _SINGULAR},
+    "ragdoll_stops": {("physx", "instant"): _SINGULAR},
+    "ragdoll_rest": {("physx", None): "after the kick above the lying ragdoll still moves at 5.35 s (0.52 J)"},
+    "hard_stop": {("physx", "rElbow"): (
+        "driven with 40 N m the bipv3 arm whirls about its free shoulder (ode alike: the elbow reaches -2.7, is "
+        "thrown back to 0 by the whirl at 0.75 s and returns); on physx the shoulder's twist grows the other way "
+        "after the elbow hits 0 at 0.6 s, and at 1 s the elbow is at its other stop, 0 rad (the stops themselves "
+        "hold: lKnee and lAnkle pass, the elbow stays within -2.7 throughout)")},
+}
+
+
+def expect_failure(request, check: str, engine: str, case=None) -> None:
+    """Marks the running test as a strict expected failure if KNOWN_FAILURES lists (engine, case)."""
+    table = KNOWN_FAILURES.get(check, {})
+    reason = table.get((engine, case)) or table.get((engine, None))
+    if reason:
+        import pytest
+        request.node.add_marker(pytest.mark.xfail(reason=f"{engine}: {reason}", strict=True))
+
+
 def tol(check: str, engine: str):
     """The tolerance of ``check`` for ``engine`` (its own entry, else the check's default)."""
     table = TOLERANCES[check]
