@@ -1,8 +1,6 @@
 #include "locotest/engines/physx/physx_engine.h"
 
 #include <sapien/entity.h>
-#include <sapien/physx/articulation.h>
-#include <sapien/physx/articulation_link_component.h>
 #include <sapien/physx/collision_shape.h>
 #include <sapien/physx/joint_component.h>
 #include <sapien/physx/material.h>
@@ -39,12 +37,12 @@ struct PhysxSettings {
   long cpu_workers;
 };
 
-OptionTable<PhysxSettings> physx_option_table(bool articulation) {
+OptionTable<PhysxSettings> physx_option_table() {
   using S = PhysxSettings;
   OptionTable<S> t;
   t.number("gravity", &S::gravity, -9.8, Bounds::closed(-1000, 1000), "vertical gravity (m/s^2), the original's")
       .word("solver", &S::solver, "tgs", {"tgs", "pgs"},
-            "PhysX's temporal Gauss-Seidel (PhysX 5's default for jointed bodies) or its older projected Gauss-Seidel")
+            "temporal Gauss-Seidel (SAPIEN's default) or projected Gauss-Seidel (PhysX's own default)")
       .integer("position_iterations", &S::position_iterations, 32L, Bounds::closed(1, 255),
                "solver position iterations per body (PhysX: 4): joints and stops stay tight under the controller's torques")
       .integer("velocity_iterations", &S::velocity_iterations, 4L, Bounds::closed(0, 255),
@@ -52,7 +50,7 @@ OptionTable<PhysxSettings> physx_option_table(bool articulation) {
       .flag("enhanced_determinism", &S::enhanced_determinism, false,
             "PhysX's eENABLE_ENHANCED_DETERMINISM; reruns are bit-identical without it (one world, one thread)")
       .flag("friction_every_iteration", &S::friction_every_iteration, true,
-            "solve friction in every iteration, not only the last few (SAPIEN's default; closer to the LCP)")
+            "PGS: solve friction in every iteration, not only the last few (SAPIEN's default); TGS always does")
       .flag("pcm", &S::pcm, true, "persistent contact manifolds (PhysX's default contact generation)")
       .flag("gyroscopic", &S::gyroscopic, true,
             "integrate the gyroscopic term of every body (PhysX: off); ODE, the original's engine, includes it")
@@ -62,8 +60,7 @@ OptionTable<PhysxSettings> physx_option_table(bool articulation) {
       .number("rest_offset", &S::rest_offset, 0.0, Bounds::closed_open(-0.1, 0.1),
               "distance (m) at which shapes come to rest (PhysX's default: touching)")
       .number("bounce_threshold", &S::bounce_threshold, 0.2, Bounds::closed(0, 1e6),
-              "smallest approach speed (m/s) that bounces (PhysX's default; the original's 1e-5 makes resting "
-              "contacts bounce)")
+              "smallest approach speed (m/s) that bounces (PhysX's default; SAPIEN's: 2; the original's: 1e-5)")
       .number("friction", &S::friction, -1, Bounds::closed(-1, 1e6),
               "Coulomb friction of every contact; < 0: min(body, ground), the original's rule")
       .number("restitution", &S::restitution, -1, Bounds::closed(-1, 1),
@@ -72,9 +69,8 @@ OptionTable<PhysxSettings> physx_option_table(bool articulation) {
               "largest velocity (m/s) at which contacts correct penetration: ODE's max correcting velocity "
               "(PhysX: unlimited)")
       .number("max_angular_velocity", &S::max_angular_velocity, 1e4, Bounds::above(0),
-              "cap on every body's angular velocity (rad/s) (PhysX: 100, which a swinging hand can reach)");
-  if (!articulation)
-    t.word("swing_limit", &S::swing_limit, "pyramid", {"pyramid", "cone"},
+              "cap on every body's angular velocity (rad/s) (PhysX: 100, which a falling head reaches here; ODE has none)");
+  t.word("swing_limit", &S::swing_limit, "pyramid", {"pyramid", "cone"},
            "ball-joint swing stops: a pyramid (one range per swing axis, as the original's per-axis stops) or "
            "PhysX's elliptical cone (symmetric, the larger bound of each axis)")
         .word("ball_stops", &S::ball_stops, "torques", {"torques", "d6"},
@@ -85,10 +81,9 @@ OptionTable<PhysxSettings> physx_option_table(bool articulation) {
   return t;
 }
 
-const OptionTable<PhysxSettings>& physx_options(bool articulation) {
-  static const OptionTable<PhysxSettings> maximal = physx_option_table(false);
-  static const OptionTable<PhysxSettings> reduced = physx_option_table(true);
-  return articulation ? reduced : maximal;
+const OptionTable<PhysxSettings>& physx_options() {
+  static const OptionTable<PhysxSettings> t = physx_option_table();
+  return t;
 }
 
 std::string physx_library() {
@@ -100,10 +95,6 @@ std::string physx_library() {
   return v;
 }
 
-std::string solver_name(bool articulation) {
-  return std::string(articulation ? "reduced-coordinate articulation, " : "rigid dynamics and D6 joints, ") +
-         "TGS or PGS (option solver)";
-}
 
 // SAPIEN's scene configuration is process-wide (PhysxDefault), and PhysX's factory is one per process: a world
 // is built, changed and released under this lock; worlds step in parallel without it
@@ -189,7 +180,6 @@ struct PxCharacter {
   std::vector<std::shared_ptr<spx::PhysxDriveComponent>> drives;  // maximal: one D6 joint per joint
   std::vector<px::PxD6Joint*> d6;
   std::vector<SoftBallStops> torque_stops;  // ball joints whose stops are torques
-  std::shared_ptr<spx::PhysxArticulation> articulation;
   std::vector<int> joint_dof;
   int root = 0;
   bool root_fixed = false;
@@ -199,13 +189,11 @@ struct PxCharacter {
 // ---- the engine -----------------------------------------------------------------------------------------
 class PhysxEngine final : public Engine {
  public:
-  PhysxEngine(const OptionMap& o, bool articulation) : articulation_(articulation) {
-    const char* name = articulation ? "physx-articulation" : "physx";
-    s_ = physx_options(articulation).parse(name, o);
-    if (articulation_) s_.ball_stops = "torques";
-    info_.name = name;
+  explicit PhysxEngine(const OptionMap& o) {
+    s_ = physx_options().parse("physx", o);
+    info_.name = "physx";
     info_.library = physx_library();
-    info_.solver = std::string(articulation ? "articulation, " : "D6 joints, ") + (s_.solver == "tgs" ? "TGS" : "PGS");
+    info_.solver = std::string("rigid dynamics, D6 joints, ") + (s_.solver == "tgs" ? "TGS" : "PGS");
     info_.precision = "single";
 
     std::lock_guard<std::mutex> lock(build_mutex());
@@ -252,7 +240,7 @@ class PhysxEngine final : public Engine {
   }
 
   const EngineInfo& info() const override { return info_; }
-  OptionMap options() const override { return physx_options(articulation_).values(s_); }
+  OptionMap options() const override { return physx_options().values(s_); }
 
   int add_character(const CharacterModel& m, const std::vector<BodyState>& pose) override {
     if (pose.size() != m.bodies.size()) throw std::invalid_argument("pose must hold one state per body");
@@ -263,10 +251,7 @@ class PhysxEngine final : public Engine {
     PxCharacter& c = *chars_.back();
     c.model = m;
     c.root = m.root;
-    if (articulation_)
-      build_articulation(id, c);
-    else
-      build_maximal(id, c);
+    build_bodies(id, c);
     size_t n_shapes = 0;
     for (size_t i = 0; i < m.bodies.size(); ++i) {
       n_shapes += m.bodies[i].shapes.size();
@@ -288,24 +273,13 @@ class PhysxEngine final : public Engine {
   void fix_root(int ch, bool fixed) override {
     PxCharacter& c = at(ch);
     if (fixed == c.root_fixed) return;
-    std::lock_guard<std::mutex> lock(build_mutex());
-    if (articulation_) {
-      auto* a = c.articulation->getPxArticulation();
-      const px::PxTransform root = a->getRootGlobalPose();
-      pxscene_->removeArticulation(*a);
-      a->setArticulationFlag(px::PxArticulationFlag::eFIX_BASE, fixed);
-      pxscene_->addArticulation(*a);
-      a->setRootGlobalPose(root);
-      a->setSleepThreshold(0.f);
-    } else {
-      auto* r = static_cast<px::PxRigidDynamic*>(c.bodies[size_t(c.root)].actor);
-      if (fixed) {
-        r->setLinearVelocity(px::PxVec3(0.f));
-        r->setAngularVelocity(px::PxVec3(0.f));
-      }
-      // a kinematic root holds exactly where it is; the joints pull the rest of the body against it
-      r->setRigidBodyFlag(px::PxRigidBodyFlag::eKINEMATIC, fixed);
+    auto* r = static_cast<px::PxRigidDynamic*>(c.bodies[size_t(c.root)].actor);
+    if (fixed) {
+      r->setLinearVelocity(px::PxVec3(0.f));
+      r->setAngularVelocity(px::PxVec3(0.f));
     }
+    // a kinematic root holds exactly where it is; the joints pull the rest of the body against it
+    r->setRigidBodyFlag(px::PxRigidBodyFlag::eKINEMATIC, fixed);
     c.root_fixed = fixed;
   }
 
@@ -316,10 +290,6 @@ class PhysxEngine final : public Engine {
       if (!s.position.allFinite() || !s.orientation.coeffs().allFinite() || !s.velocity.allFinite() ||
           !s.angular_velocity.allFinite() || s.orientation.norm() < 1e-12)
         throw std::invalid_argument("body state " + std::to_string(i) + " is not finite (or has a zero quaternion)");
-    }
-    if (articulation_) {
-      set_articulation_state(c, in);
-      return;
     }
     for (size_t i = 0; i < c.bodies.size(); ++i) {
       auto* a = static_cast<px::PxRigidDynamic*>(c.bodies[i].actor);
@@ -377,7 +347,7 @@ class PhysxEngine final : public Engine {
   void add_body_wrench(int ch, int body, const Vec3& f, const Vec3& t) override {
     PxCharacter& c = at(ch);
     if (body < 0 || size_t(body) >= c.bodies.size()) throw std::out_of_range("body index out of range");
-    if (c.root_fixed && body == c.root && !articulation_) return;
+    if (c.root_fixed && body == c.root) return;  // kinematic: it takes no forces
     c.bodies[size_t(body)].actor->addForce(pxv(f), px::PxForceMode::eFORCE, false);
     add_torque(c, body, pxv(t));
   }
@@ -417,7 +387,7 @@ class PhysxEngine final : public Engine {
   const PxCharacter& at(int c) const { return *character_record(chars_, c); }
 
   void add_torque(PxCharacter& c, int body, const px::PxVec3& t) {
-    if (c.root_fixed && body == c.root && !articulation_) return;  // kinematic: forces are ignored anyway
+    if (c.root_fixed && body == c.root) return;  // kinematic: it takes no forces
     c.bodies[size_t(body)].actor->addTorque(t, px::PxForceMode::eFORCE, false);
   }
 
@@ -486,8 +456,8 @@ class PhysxEngine final : public Engine {
     a.setRigidBodyFlag(px::PxRigidBodyFlag::eENABLE_GYROSCOPIC_FORCES, s_.gyroscopic);
   }
 
-  // ---- maximal coordinates ------------------------------------------------------------------------------
-  void build_maximal(int id, PxCharacter& c) {
+  // ---- maximal coordinates: one rigid dynamic per body, one D6 joint per joint ---------------------------
+  void build_bodies(int id, PxCharacter& c) {
     const CharacterModel& m = c.model;
     for (const Body& b : m.bodies) {
       auto comp = std::make_shared<spx::PhysxRigidDynamicComponent>();
@@ -564,7 +534,6 @@ class PhysxEngine final : public Engine {
 
   // the stops of every joint; the ball joints' soft stops are a spring k = ERP / (dt CFM), c = (1 - ERP) / CFM
   void set_limits(PxCharacter& c, double dt) {
-    if (articulation_) return;
     const CharacterModel& m = c.model;
     constexpr double kReach = M_PI - 1e-3;  // PhysX's swing and twist limits lie inside (-pi, pi)
     auto free_range = [](Range r) { return r.lo > r.hi || (r.lo <= -M_PI && r.hi >= M_PI); };
@@ -649,13 +618,13 @@ class PhysxEngine final : public Engine {
   // or one with the other locked; one swing limited and the other free (the shoulders) it does not support,
   // and the cone would make the one-sided stop symmetric: such a joint keeps the Euler-motor stops as torques
   bool d6_ball_stops(const CharacterModel& m, int ji) const {
-    if (articulation_ || s_.ball_stops != "d6") return false;
+    if (s_.ball_stops != "d6") return false;
     const Eigen::Matrix<double, 3, 2> L = joint_coordinate_limits(m, ji);
     auto free_range = [](double lo, double hi) { return lo > hi || (lo <= -M_PI && hi >= M_PI); };
     return free_range(L(0, 0), L(0, 1)) == free_range(L(1, 0), L(1, 1));
   }
 
-  // the original's Euler-motor stops as torque pairs (ball_stops = "torques" and the articulation)
+  // the original's Euler-motor stops as torque pairs (ball_stops = "torques", and the shoulders)
   void apply_torque_stops(PxCharacter& c, double dt) {
     for (const SoftBallStops& st : c.torque_stops) {
       const Joint& j = c.model.joints[size_t(st.joint)];
@@ -672,18 +641,6 @@ class PhysxEngine final : public Engine {
     }
   }
 
-  // ---- reduced coordinates --------------------------------------------------------------------------------
-  void build_articulation(int id, PxCharacter& c) {
-    (void)id;
-    (void)c;
-    throw std::invalid_argument("physx-articulation is not built yet");
-  }
-  void set_articulation_state(PxCharacter& c, const BodyState* in) {
-    (void)c;
-    (void)in;
-  }
-
-  bool articulation_;
   PhysxSettings s_;
   EngineInfo info_;
   double tuned_dt_ = 5e-4;
@@ -700,16 +657,14 @@ class PhysxEngine final : public Engine {
 
 }  // namespace
 
-EngineDescription describe_physx_engine(bool articulation) {
+EngineDescription describe_physx_engine() {
   EngineDescription d;
-  d.name = articulation ? "physx-articulation" : "physx";
+  d.name = "physx";
   d.library = physx_library();
-  d.solver = solver_name(articulation);
-  d.options = physx_options(articulation).specs();
+  d.solver = "rigid dynamics, D6 joints, TGS or PGS (option solver)";
+  d.options = physx_options().specs();
   d.profile_entry_points = {"physx::NpScene::simulate", "physx::NpScene::fetchResults"};
-  d.create = [articulation](const OptionMap& o) -> std::unique_ptr<Engine> {
-    return std::make_unique<PhysxEngine>(o, articulation);
-  };
+  d.create = [](const OptionMap& o) -> std::unique_ptr<Engine> { return std::make_unique<PhysxEngine>(o); };
   return d;
 }
 
