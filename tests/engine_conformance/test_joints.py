@@ -118,7 +118,8 @@ def test_ball_joint_stops_are_soft_springs(engine, axis, coord, side):
 
 # -- PD hold -----------------------------------------------------------------------------------------------
 
-def test_pd_hold_brings_a_knocked_figure_back_to_its_pose(engine, character):
+def test_pd_hold_brings_a_knocked_figure_back_to_its_pose(engine, character, request):
+    expect_failure(request, "pd_hold", engine, character)
     # without gravity the held pose is exactly the target, so convergence is measured, not the sag
     w = locotest.World(engine=engine, dt=DT, gravity=0.0)
     c = w.add_character(character, position=(0, 2.0, 0), start="identity")

@@ -2,10 +2,11 @@
 import numpy as np
 
 import locotest
-from tolerances import tol
+from tolerances import expect_failure, tol
 
 
-def test_set_state_round_trips(engine, character):
+def test_set_state_round_trips(engine, character, request):
+    expect_failure(request, "set_state_round_trip", engine, character)
     w = locotest.World(engine=engine)
     c = w.add_character(character, controller="normal")
     w.step(600)

@@ -13,14 +13,17 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
     "precision": {
         "default": ("double", "every engine computes in double precision"),
         "physx": ("single", "PhysX 5 computes in single precision (float32); the sapien wheel has no double build"),
+        "physx-articulation": ("single", "as physx"),
     },
     "mass_properties": {
         "default": (1e-9, "relative: masses and principal inertias are handed to the engine as given"),
         "physx": (1e-6, "relative: PhysX holds them as float32 (measured: 4.8e-8)"),
+        "physx-articulation": (1e-6, "as physx"),
     },
     "initial_pose": {
         "default": (1e-9, "m and quaternion units: the identity pose is set, not simulated"),
         "physx": (1e-6, "float32 positions and quaternions (measured: 5.6e-8)"),
+        "physx-articulation": (1e-6, "as physx"),
     },
     "start_state_pose": {
         "default": (1e-9, "against ode, which sets body states verbatim"),
@@ -29,6 +32,9 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
         "dart": (1e-6, "reduced coordinates, as mujoco: DART keeps the reachable part of bipv3's rounded state "
                        "(measured: 6e-8)"),
         "physx": (1e-6, "float32 positions and quaternions"),
+        "physx-articulation": (6e-4, "a PhysX articulation has no universal joint: the ankle is a two-axis "
+                                     "spherical joint, exp(alpha a + beta b), which cannot take bipv3's recorded "
+                                     "ankle rotation Q(beta, b) Q(alpha, a) exactly: its toes sit 5.5e-4 m off (measured)"),
     },
     # -- the ragdoll --------------------------------------------------------------------------------------
     "ragdoll_rest_ke": {
@@ -50,6 +56,7 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
         "default": (1e-9, "rad and rad/s: a held-still figure without gravity keeps its zero pose for 0.5 s"),
         "physx": (1e-3, "float32: the joint anchors of bodies stored in float32 are a few 1e-8 m apart, and the "
                         "solver's correction turns the toes by 5.5e-5 rad in 0.5 s (measured)"),
+        "physx-articulation": (1e-3, "as physx"),
     },
     "torque_sign": {
         "default": (0.01, "relative error of the angular momentum a joint torque gives each side of the joint, "
@@ -110,6 +117,7 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
     "set_state_round_trip": {
         "default": (1e-12, "a state read back right after it was set (measured: mujoco 3e-15 through qpos)"),
         "physx": (1e-6, "PhysX stores the state as float32 (measured: 1.2e-7)"),
+        "physx-articulation": (1e-6, "as physx"),
     },
     "add_character_keeps_state": {
         "default": (1e-12, "the bodies of a character already in a shared world, before and after another is "
@@ -137,6 +145,9 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                                            "built once and stepped on one thread is already in one order",
                    "cpu_workers": "PhysX's worker threads split the same work without changing its arithmetic: "
                                   "the same bits with 0, 1 or 2 workers"}, ""),
+        "physx-articulation": ({"enhanced_determinism": "as physx", "cpu_workers": "as physx",
+                                "friction_every_iteration": "the check's run steps the same bits with it off, "
+                                                            "with TGS and with PGS (measured)"}, ""),
     },
     # options that act only in a setting other than the defaults: the check compares both runs in it
     "option_setting": {
@@ -176,15 +187,42 @@ _SINGULAR = ("the original's ball-joint stops (core/soft_stops, the same torques
              "(mechanical energy +760 J). ODE, MuJoCo and DART falls do not pass there. PhysX's own D6 limits "
              "(ball_stops='d6') stay calm but are a pyramid on swing-twist angles, which this check reads as 2.1 rad "
              "past the Cardan box")
+_UNIVERSAL = ("a PhysX articulation has no universal joint: the ankle is a two-axis spherical joint, "
+              "exp(alpha a + beta b) in its frame, not the original's Q(beta, b) Q(alpha, a)")
 KNOWN_FAILURES: dict[str, dict[tuple[str, object], str]] = {
-    "ragdoll_energy": {("physx", "instant"): _SINGULAR},
-    "ragdoll_stops": {("physx", "instant"): _SINGULAR},
-    "ragdoll_rest": {("physx", None): "after the kick above the lying ragdoll still moves at 5.35 s (0.52 J)"},
-    "hard_stop": {("physx", "rElbow"): (
-        "driven with 40 N m the bipv3 arm whirls about its free shoulder (ode alike: the elbow reaches -2.7, is "
-        "thrown back to 0 by the whirl at 0.75 s and returns); on physx the shoulder's twist grows the other way "
-        "after the elbow hits 0 at 0.6 s, and at 1 s the elbow is at its other stop, 0 rad (the stops themselves "
-        "hold: lKnee and lAnkle pass, the elbow stays within -2.7 throughout)")},
+    "ragdoll_energy": {
+        ("physx", "instant"): _SINGULAR,
+        ("physx-articulation", "instant"): "as physx: the head passes the spine's Cardan singularity and the "
+                                           "Euler-motor stop torques kick it (+1640 J, measured)",
+    },
+    "ragdoll_stops": {
+        ("physx", "instant"): _SINGULAR,
+        ("physx-articulation", None): _UNIVERSAL + ": bipv3's ankles go 0.12 rad past the original's stops, and "
+                                      "instant's ball joints 0.59 rad after the kick (measured)",
+    },
+    "ragdoll_rest": {
+        ("physx", None): "after the kick above the lying ragdoll still moves at 5.35 s (0.52 J)",
+        ("physx-articulation", None): "after the kick the lying instant ragdoll is not at rest by the check's time "
+                                      "(the ground carries 1.053 of its weight, measured)",
+    },
+    "hard_stop": {
+        ("physx", "rElbow"): (
+            "driven with 40 N m the bipv3 arm whirls about its free shoulder (ode alike: the elbow reaches -2.7, is "
+            "thrown back to 0 by the whirl at 0.75 s and returns); on physx the shoulder's twist grows the other "
+            "way after the elbow hits 0 at 0.6 s, and at 1 s the elbow is at its other stop, 0 rad (the stops "
+            "themselves hold: lKnee and lAnkle pass, the elbow stays within -2.7 throughout)"),
+        ("physx-articulation", "lAnkle"): _UNIVERSAL + ": its stop bounds the exponential coordinate, and driven "
+                                          "with 40 N m the ankle rests 0.21 rad from the original's stop (measured)",
+    },
+    "pd_hold": {
+        ("physx-articulation", "bipv3"): _UNIVERSAL + ": the knocked bipv3 comes back to within 0.063 rad of its "
+                                         "pose, not 0.05 (measured)",
+    },
+    "set_state_round_trip": {
+        ("physx-articulation", None): _UNIVERSAL + ": the check's state, an original universal rotation at each "
+                                      "ankle, reads back 2.5e-3 (bipv3) and 1.0e-2 (instant) off, its part about "
+                                      "a x b not being representable (measured)",
+    },
 }
 
 

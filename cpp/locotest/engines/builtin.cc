@@ -38,7 +38,8 @@ void register_builtin_engines(EngineRegistry& r) {
   r.add(describe_dart_engine());
 #endif
 #ifdef LOCOTEST_HAVE_PHYSX
-  r.add(describe_physx_engine());
+  r.add(describe_physx_engine(/*articulation=*/false));
+  r.add(describe_physx_engine(/*articulation=*/true));
 #endif
   std::stringstream list(LOCOTEST_ENGINES_NOT_BUILT);  // "name (why);name (why)"
   for (std::string item; std::getline(list, item, ';');)

@@ -1,6 +1,8 @@
 #include "locotest/engines/physx/physx_engine.h"
 
 #include <sapien/entity.h>
+#include <sapien/physx/articulation.h>
+#include <sapien/physx/articulation_link_component.h>
 #include <sapien/physx/collision_shape.h>
 #include <sapien/physx/joint_component.h>
 #include <sapien/physx/material.h>
@@ -37,7 +39,7 @@ struct PhysxSettings {
   long cpu_workers;
 };
 
-OptionTable<PhysxSettings> physx_option_table() {
+OptionTable<PhysxSettings> physx_option_table(bool articulation) {
   using S = PhysxSettings;
   OptionTable<S> t;
   t.number("gravity", &S::gravity, -9.8, Bounds::closed(-1000, 1000), "vertical gravity (m/s^2), the original's")
@@ -52,8 +54,7 @@ OptionTable<PhysxSettings> physx_option_table() {
       .flag("friction_every_iteration", &S::friction_every_iteration, true,
             "PGS: solve friction in every iteration, not only the last few (SAPIEN's default); TGS always does")
       .flag("pcm", &S::pcm, true, "persistent contact manifolds (PhysX's default contact generation)")
-      .flag("gyroscopic", &S::gyroscopic, true,
-            "integrate the gyroscopic term of every body (PhysX: off); ODE, the original's engine, includes it")
+
       .number("contact_offset", &S::contact_offset, 0.002, Bounds::closed_open(0.0, 1.0),
               "distance (m) at which a shape starts generating contacts (PhysX: 0.02); small, so that only "
               "touching points are reported")
@@ -70,7 +71,12 @@ OptionTable<PhysxSettings> physx_option_table() {
               "(PhysX: unlimited)")
       .number("max_angular_velocity", &S::max_angular_velocity, 1e4, Bounds::above(0),
               "cap on every body's angular velocity (rad/s) (PhysX: 100, which a falling head reaches here; ODE has none)");
-  t.word("swing_limit", &S::swing_limit, "pyramid", {"pyramid", "cone"},
+  // an articulation's links integrate their gyroscopic terms in reduced coordinates already
+  if (!articulation)
+    t.flag("gyroscopic", &S::gyroscopic, true,
+           "integrate the gyroscopic term of every body (PhysX: off); ODE, the original's engine, includes it");
+  if (!articulation)
+    t.word("swing_limit", &S::swing_limit, "pyramid", {"pyramid", "cone"},
            "ball-joint swing stops: a pyramid (one range per swing axis, as the original's per-axis stops) or "
            "PhysX's elliptical cone (symmetric, the larger bound of each axis)")
         .word("ball_stops", &S::ball_stops, "torques", {"torques", "d6"},
@@ -81,9 +87,16 @@ OptionTable<PhysxSettings> physx_option_table() {
   return t;
 }
 
-const OptionTable<PhysxSettings>& physx_options() {
-  static const OptionTable<PhysxSettings> t = physx_option_table();
-  return t;
+const OptionTable<PhysxSettings>& physx_options(bool articulation) {
+  static const OptionTable<PhysxSettings> maximal = physx_option_table(false);
+  static const OptionTable<PhysxSettings> reduced = physx_option_table(true);
+  return articulation ? reduced : maximal;
+}
+
+const char* engine_name(bool articulation) { return articulation ? "physx-articulation" : "physx"; }
+const char* solver_text(bool articulation) {
+  return articulation ? "reduced-coordinate articulation, TGS or PGS (option solver)"
+                      : "rigid dynamics, D6 joints, TGS or PGS (option solver)";
 }
 
 std::string physx_library() {
@@ -180,6 +193,9 @@ struct PxCharacter {
   std::vector<std::shared_ptr<spx::PhysxDriveComponent>> drives;  // maximal: one D6 joint per joint
   std::vector<px::PxD6Joint*> d6;
   std::vector<SoftBallStops> torque_stops;  // ball joints whose stops are torques
+  std::shared_ptr<spx::PhysxArticulation> articulation;       // physx-articulation
+  std::vector<px::PxArticulationJointReducedCoordinate*> arts;  // per joint, its child link's inbound joint
+  std::vector<Quat> frames;                                     // per joint, the joint frame (both bodies)
   std::vector<int> joint_dof;
   int root = 0;
   bool root_fixed = false;
@@ -189,11 +205,13 @@ struct PxCharacter {
 // ---- the engine -----------------------------------------------------------------------------------------
 class PhysxEngine final : public Engine {
  public:
-  explicit PhysxEngine(const OptionMap& o) {
-    s_ = physx_options().parse("physx", o);
-    info_.name = "physx";
+  PhysxEngine(const OptionMap& o, bool articulation) : articulation_(articulation) {
+    s_ = physx_options(articulation).parse(engine_name(articulation), o);
+    if (articulation_) s_.ball_stops = "torques";
+    info_.name = engine_name(articulation);
     info_.library = physx_library();
-    info_.solver = std::string("rigid dynamics, D6 joints, ") + (s_.solver == "tgs" ? "TGS" : "PGS");
+    info_.solver = std::string(articulation ? "articulation, " : "rigid dynamics, D6 joints, ") +
+                   (s_.solver == "tgs" ? "TGS" : "PGS");
     info_.precision = "single";
 
     std::lock_guard<std::mutex> lock(build_mutex());
@@ -240,7 +258,7 @@ class PhysxEngine final : public Engine {
   }
 
   const EngineInfo& info() const override { return info_; }
-  OptionMap options() const override { return physx_options().values(s_); }
+  OptionMap options() const override { return physx_options(articulation_).values(s_); }
 
   int add_character(const CharacterModel& m, const std::vector<BodyState>& pose) override {
     if (pose.size() != m.bodies.size()) throw std::invalid_argument("pose must hold one state per body");
@@ -251,7 +269,10 @@ class PhysxEngine final : public Engine {
     PxCharacter& c = *chars_.back();
     c.model = m;
     c.root = m.root;
-    build_bodies(id, c);
+    if (articulation_)
+      build_articulation(id, c);
+    else
+      build_bodies(id, c);
     size_t n_shapes = 0;
     for (size_t i = 0; i < m.bodies.size(); ++i) {
       n_shapes += m.bodies[i].shapes.size();
@@ -273,6 +294,19 @@ class PhysxEngine final : public Engine {
   void fix_root(int ch, bool fixed) override {
     PxCharacter& c = at(ch);
     if (fixed == c.root_fixed) return;
+    if (articulation_) {
+      // the base flag is set with the articulation out of its scene; its state is put back afterwards
+      std::vector<BodyState> keep(c.bodies.size());
+      read_bodies(ch, keep.data());
+      auto* a = c.articulation->getPxArticulation();
+      pxscene_->removeArticulation(*a);
+      a->setArticulationFlag(px::PxArticulationFlag::eFIX_BASE, fixed);
+      pxscene_->addArticulation(*a);
+      c.root_fixed = fixed;
+      if (fixed) keep[size_t(c.root)].velocity = keep[size_t(c.root)].angular_velocity = Vec3::Zero();
+      set_bodies(ch, keep.data());
+      return;
+    }
     auto* r = static_cast<px::PxRigidDynamic*>(c.bodies[size_t(c.root)].actor);
     if (fixed) {
       r->setLinearVelocity(px::PxVec3(0.f));
@@ -290,6 +324,10 @@ class PhysxEngine final : public Engine {
       if (!s.position.allFinite() || !s.orientation.coeffs().allFinite() || !s.velocity.allFinite() ||
           !s.angular_velocity.allFinite() || s.orientation.norm() < 1e-12)
         throw std::invalid_argument("body state " + std::to_string(i) + " is not finite (or has a zero quaternion)");
+    }
+    if (articulation_) {
+      set_articulation_state(c, in);
+      return;
     }
     for (size_t i = 0; i < c.bodies.size(); ++i) {
       auto* a = static_cast<px::PxRigidDynamic*>(c.bodies[i].actor);
@@ -347,7 +385,7 @@ class PhysxEngine final : public Engine {
   void add_body_wrench(int ch, int body, const Vec3& f, const Vec3& t) override {
     PxCharacter& c = at(ch);
     if (body < 0 || size_t(body) >= c.bodies.size()) throw std::out_of_range("body index out of range");
-    if (c.root_fixed && body == c.root) return;  // kinematic: it takes no forces
+    if (c.root_fixed && body == c.root && !articulation_) return;  // kinematic: it takes no forces
     c.bodies[size_t(body)].actor->addForce(pxv(f), px::PxForceMode::eFORCE, false);
     add_torque(c, body, pxv(t));
   }
@@ -387,7 +425,7 @@ class PhysxEngine final : public Engine {
   const PxCharacter& at(int c) const { return *character_record(chars_, c); }
 
   void add_torque(PxCharacter& c, int body, const px::PxVec3& t) {
-    if (c.root_fixed && body == c.root) return;  // kinematic: it takes no forces
+    if (c.root_fixed && body == c.root && !articulation_) return;  // kinematic: it takes no forces
     c.bodies[size_t(body)].actor->addTorque(t, px::PxForceMode::eFORCE, false);
   }
 
@@ -534,6 +572,7 @@ class PhysxEngine final : public Engine {
 
   // the stops of every joint; the ball joints' soft stops are a spring k = ERP / (dt CFM), c = (1 - ERP) / CFM
   void set_limits(PxCharacter& c, double dt) {
+    if (articulation_) return;  // hard stops, set when built; the ball joints' stops are torques
     const CharacterModel& m = c.model;
     constexpr double kReach = M_PI - 1e-3;  // PhysX's swing and twist limits lie inside (-pi, pi)
     auto free_range = [](Range r) { return r.lo > r.hi || (r.lo <= -M_PI && r.hi >= M_PI); };
@@ -617,8 +656,129 @@ class PhysxEngine final : public Engine {
   // whether a ball joint's stops are D6 limits: asked for, and expressible. PhysX's pyramid limits both swings
   // or one with the other locked; one swing limited and the other free (the shoulders) it does not support,
   // and the cone would make the one-sided stop symmetric: such a joint keeps the Euler-motor stops as torques
+  // ---- reduced coordinates: one articulation per character ------------------------------------------------
+  // Links in breadth-first order from the root; each inbound joint's frame is joint_frame() in both bodies.
+  // PhysX's joint pose is J = exp(twist x + swing1 y + swing2 z) in the joint frame: a hinge is a revolute
+  // joint about x, a ball joint a spherical one with its three axes free (its stops are torques), and a
+  // universal joint a spherical one with swing2 locked, exp(alpha a + beta b), which is not the original's
+  // Q(beta, b) Q(alpha, a) (PhysX articulations have no universal joint; they agree to first order).
+  void build_articulation(int id, PxCharacter& c) {
+    const CharacterModel& m = c.model;
+    std::vector<std::shared_ptr<spx::PhysxArticulationLinkComponent>> links(m.bodies.size());
+    c.bodies.resize(m.bodies.size());
+    c.arts.assign(m.joints.size(), nullptr);
+    c.frames.assign(m.joints.size(), Quat::Identity());
+    c.joint_dof.assign(m.joints.size(), 0);
+    auto make_link = [&](int b, std::shared_ptr<spx::PhysxArticulationLinkComponent> parent) {
+      auto link = spx::PhysxArticulationLinkComponent::Create(parent);
+      dress_body(id, m.bodies[size_t(b)], *link);
+      auto e = std::make_shared<sp::Entity>();
+      e->addComponent(link);
+      e->setPose(sp::Pose(spv(m.bodies[size_t(b)].position)));
+      links[size_t(b)] = link;
+      c.bodies[size_t(b)] = {e, link, link->getPxActor()};
+    };
+    make_link(m.root, nullptr);
+    c.articulation = links[size_t(m.root)]->getArticulation();
+    for (int ji : m.breadth_first_joints()) {
+      const Joint& j = m.joints[size_t(ji)];
+      make_link(j.child, links[size_t(j.parent)]);
+      auto joint = links[size_t(j.child)]->getJoint();
+      const bool revolute = j.type == JointType::kHinge;
+      // SAPIEN's own joint type setter has no spherical joint: the raw joint gets its type below
+      if (revolute) joint->setType(px::PxArticulationJointType::eREVOLUTE);
+      const Quat frame = joint_frame(m, j);
+      joint->setAnchorPoseInParent(sp::Pose(spv(j.anchor_parent), spq(frame)));
+      joint->setAnchorPoseInChild(sp::Pose(spv(j.anchor_child), spq(frame)));
+      c.frames[size_t(ji)] = frame;
+      px::PxArticulationJointReducedCoordinate* pj = links[size_t(j.child)]->getPxActor()->getInboundJoint();
+      c.arts[size_t(ji)] = pj;
+      pj->setJointType(revolute ? px::PxArticulationJointType::eREVOLUTE : px::PxArticulationJointType::eSPHERICAL);
+      auto motion = [&](px::PxArticulationAxis::Enum ax, Range r, bool free_axis) {
+        if (free_axis || r.lo > r.hi || (r.lo <= -M_PI && r.hi >= M_PI)) {
+          pj->setMotion(ax, px::PxArticulationMotion::eFREE);
+        } else {
+          pj->setMotion(ax, px::PxArticulationMotion::eLIMITED);
+          pj->setLimitParams(ax, px::PxArticulationLimit(float(std::max(r.lo, -M_PI + 1e-3)),
+                                                         float(std::min(r.hi, M_PI - 1e-3))));
+        }
+      };
+      for (auto ax : {px::PxArticulationAxis::eTWIST, px::PxArticulationAxis::eSWING1, px::PxArticulationAxis::eSWING2})
+        pj->setMotion(ax, px::PxArticulationMotion::eLOCKED);
+      switch (j.type) {
+        case JointType::kHinge:
+          motion(px::PxArticulationAxis::eTWIST, j.limit, false);
+          c.joint_dof[size_t(ji)] = 1;
+          break;
+        case JointType::kUniversal: {
+          const bool rev = m.quirks.universal_axes_reversed;
+          motion(px::PxArticulationAxis::eTWIST, rev ? j.limit_a : j.limit_b, false);
+          motion(px::PxArticulationAxis::eSWING1, rev ? j.limit_b : j.limit_a, false);
+          c.joint_dof[size_t(ji)] = 2;
+          break;
+        }
+        case JointType::kBall:
+          for (auto ax : {px::PxArticulationAxis::eTWIST, px::PxArticulationAxis::eSWING1, px::PxArticulationAxis::eSWING2})
+            motion(ax, {}, true);
+          c.joint_dof[size_t(ji)] = 3;
+          break;
+      }
+      pj->setMaxJointVelocity(float(s_.max_angular_velocity));
+      pj->setFrictionCoefficient(0.f);
+    }
+    for (PxBody& b : c.bodies) scene_->addEntity(b.entity);
+    for (PxBody& b : c.bodies) {
+      b.actor->setLinearDamping(0.f);
+      b.actor->setAngularDamping(0.f);
+      b.actor->setMaxDepenetrationVelocity(float(s_.max_depenetration_velocity));
+    }
+    auto* a = c.articulation->getPxArticulation();
+    a->setSolverIterationCounts(px::PxU32(s_.position_iterations), px::PxU32(s_.velocity_iterations));
+    a->setSleepThreshold(0.f);
+    a->setStabilizationThreshold(0.f);
+    a->setMaxCOMAngularVelocity(float(s_.max_angular_velocity));
+    a->wakeUp();
+  }
+
+  // the root's pose and velocities, then each joint's position (the rotation vector of its joint pose J) and
+  // velocity (the relative angular velocity in the child's joint frame), then the links' poses from them
+  void set_articulation_state(PxCharacter& c, const BodyState* in) {
+    const CharacterModel& m = c.model;
+    auto* a = c.articulation->getPxArticulation();
+    const BodyState& r = in[size_t(c.root)];
+    a->setRootGlobalPose(px::PxTransform(pxv(r.position), pxq(r.orientation.normalized())));
+    a->setRootLinearVelocity(pxv(c.root_fixed ? Vec3::Zero() : r.velocity));
+    a->setRootAngularVelocity(pxv(c.root_fixed ? Vec3::Zero() : r.angular_velocity));
+    for (size_t ji = 0; ji < m.joints.size(); ++ji) {
+      const Joint& j = m.joints[ji];
+      const Quat qp = in[size_t(j.parent)].orientation.normalized(), qc = in[size_t(j.child)].orientation.normalized();
+      const Quat& f = c.frames[ji];
+      Quat jq = f.conjugate() * qp.conjugate() * qc * f;
+      if (jq.w() < 0) jq.coeffs() = -jq.coeffs();
+      const Eigen::AngleAxisd aa(jq);
+      Vec3 rv = aa.angle() * aa.axis();
+      // in the child's joint frame, whose axes carry the spherical joint's velocities (a hinge: either)
+      const Vec3 w = f.conjugate() * (qc.conjugate() * (in[size_t(j.child)].angular_velocity - in[size_t(j.parent)].angular_velocity));
+      px::PxArticulationJointReducedCoordinate* pj = c.arts[ji];
+      if (j.type == JointType::kHinge) {
+        pj->setJointPosition(px::PxArticulationAxis::eTWIST, float(joint_coordinates(m, int(ji), qp, qc)[0]));
+        pj->setJointVelocity(px::PxArticulationAxis::eTWIST, float(w.x()));
+        continue;
+      }
+      pj->setJointPosition(px::PxArticulationAxis::eTWIST, float(rv.x()));
+      pj->setJointPosition(px::PxArticulationAxis::eSWING1, float(rv.y()));
+      pj->setJointVelocity(px::PxArticulationAxis::eTWIST, float(w.x()));
+      pj->setJointVelocity(px::PxArticulationAxis::eSWING1, float(w.y()));
+      if (j.type == JointType::kBall) {
+        pj->setJointPosition(px::PxArticulationAxis::eSWING2, float(rv.z()));
+        pj->setJointVelocity(px::PxArticulationAxis::eSWING2, float(w.z()));
+      }
+    }
+    a->updateKinematic(px::PxArticulationKinematicFlag::ePOSITION);
+  }
+
   bool d6_ball_stops(const CharacterModel& m, int ji) const {
-    if (s_.ball_stops != "d6") return false;
+    if (articulation_ || s_.ball_stops != "d6") return false;
     const Eigen::Matrix<double, 3, 2> L = joint_coordinate_limits(m, ji);
     auto free_range = [](double lo, double hi) { return lo > hi || (lo <= -M_PI && hi >= M_PI); };
     return free_range(L(0, 0), L(0, 1)) == free_range(L(1, 0), L(1, 1));
@@ -641,6 +801,7 @@ class PhysxEngine final : public Engine {
     }
   }
 
+  bool articulation_;
   PhysxSettings s_;
   EngineInfo info_;
   double tuned_dt_ = 5e-4;
@@ -657,14 +818,16 @@ class PhysxEngine final : public Engine {
 
 }  // namespace
 
-EngineDescription describe_physx_engine() {
+EngineDescription describe_physx_engine(bool articulation) {
   EngineDescription d;
-  d.name = "physx";
+  d.name = engine_name(articulation);
   d.library = physx_library();
-  d.solver = "rigid dynamics, D6 joints, TGS or PGS (option solver)";
-  d.options = physx_options().specs();
+  d.solver = solver_text(articulation);
+  d.options = physx_options(articulation).specs();
   d.profile_entry_points = {"physx::NpScene::simulate", "physx::NpScene::fetchResults"};
-  d.create = [](const OptionMap& o) -> std::unique_ptr<Engine> { return std::make_unique<PhysxEngine>(o); };
+  d.create = [articulation](const OptionMap& o) -> std::unique_ptr<Engine> {
+    return std::make_unique<PhysxEngine>(o, articulation);
+  };
   return d;
 }
 

@@ -6,7 +6,8 @@
 
 namespace locotest {
 
-/// "physx": its options (solver, iterations, offsets, ball_stops, ...) are listed in docs/engines.md.
-EngineDescription describe_physx_engine();
+/// "physx" (articulation false) or "physx-articulation" (the same character as one reduced-coordinate
+/// articulation); their options are listed in docs/engines.md.
+EngineDescription describe_physx_engine(bool articulation);
 
 }  // namespace locotest
