@@ -102,6 +102,7 @@ LIBRARY_ALLOCATES = {
                    "afresh every step (measured: 872 calls per step per walking bipv3, 396 in the air)"),
     "physx": (4, "PhysX 5.3's ABP broad phase, which SAPIEN's scene is created with, allocates its sort buffers in "
                  "BoxManager::prepareData every step (measured: 2 calls per step per walking bipv3)"),
+    "physx-articulation": (4, "the same ABP broad phase as physx"),
 }
 
 
