@@ -10,9 +10,9 @@ from locotest.data import character_path
 
 def test_unknown_engine_lists_available():
     with pytest.raises(ValueError) as e:
-        locotest.World(engine="physx")
+        locotest.World(engine="vortex")
     msg = str(e.value)
-    assert "unknown engine 'physx'" in msg
+    assert "unknown engine 'vortex'" in msg
     for name in locotest.engines():
         assert name in msg
 

@@ -51,6 +51,13 @@ def test_every_style_walks_on_instant(walks, engine, style):
     assert np.sign(speed) == np.sign(ref["speed"]) or abs(ref["speed"]) < 0.05
 
 
+# bipv3 outcomes that differ from the original's, measured (20 s, dt = 0.5 ms): walks (True) or falls (False)
+BIPV3_OTHERWISE = {
+    ("physx", "sneak"): False,              # falls at 2.77 s
+    ("physx-articulation", "jump"): True,   # walks backwards, 40 steps
+}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("engine", [e for e in ENGINES if e not in ODE_ENGINES])
 @pytest.mark.parametrize("style", STYLES)
@@ -61,8 +68,10 @@ def test_bipv3_outcome_is_recorded(walks, engine, style, record_property):
     record_property("outcome", f"falls at {w.fall_time(c):.2f} s" if w.fallen(c) else "walks")
     record_property("gait_steps", w.controller(c).cycle)
     assert np.all(np.isfinite(rec.com_world))
-    # measured: on bullet and mujoco too, bipv3 walks the styles the original walks and falls in happy and jump
-    assert w.fallen(c) != ORIGINAL["styles"]["bipv3"][style]["walks"]
+    # measured: on bullet and mujoco too, bipv3 walks the styles the original walks and falls in happy and jump;
+    # the engines whose outcome differs are listed with it (docs/engines.md has their tables)
+    walks_here = BIPV3_OTHERWISE.get((engine, style), ORIGINAL["styles"]["bipv3"][style]["walks"])
+    assert w.fallen(c) != walks_here
 
 
 @pytest.mark.slow
