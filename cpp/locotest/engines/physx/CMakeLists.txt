@@ -1,7 +1,7 @@
-# physx: PhysX 5.3.1 as the pinned sapien wheel carries it (pyproject.toml), linked
+# physx and physx-articulation: PhysX 5.3.1 as the pinned sapien wheel carries it (pyproject.toml), linked
 # from C++ through libsapien.so (cmake/LocotestDependencies.cmake finds it)
 if(NOT LOCOTEST_WITH_PHYSX)
-  locotest_skip_engine("physx" "configured with LOCOTEST_WITH_PHYSX=OFF")
+  locotest_skip_engine("physx, physx-articulation" "configured with LOCOTEST_WITH_PHYSX=OFF")
   return()
 endif()
 # libsvulkan2.so (which libsapien.so needs) asks for libOpenImageDenoise.so.2, and the wheel ships only the
