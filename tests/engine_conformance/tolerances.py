@@ -10,11 +10,20 @@ from __future__ import annotations
 
 TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
     # -- the model -----------------------------------------------------------------------------------------
+    "precision": {
+        "default": ("double", "every engine computes in double precision"),
+        "physx": ("single", "PhysX 5 computes in single precision (float32); the sapien wheel has no double build"),
+        "physx-articulation": ("single", "as physx"),
+    },
     "mass_properties": {
         "default": (1e-9, "relative: masses and principal inertias are handed to the engine as given"),
+        "physx": (1e-6, "relative: PhysX holds them as float32 (measured: 4.8e-8)"),
+        "physx-articulation": (1e-6, "as physx"),
     },
     "initial_pose": {
         "default": (1e-9, "m and quaternion units: the identity pose is set, not simulated"),
+        "physx": (1e-6, "float32 positions and quaternions (measured: 5.6e-8)"),
+        "physx-articulation": (1e-6, "as physx"),
     },
     "start_state_pose": {
         "default": (1e-9, "against ode, which sets body states verbatim"),
@@ -22,6 +31,10 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                          "knees and ankles (its figures are rounded to 6 digits); MuJoCo keeps the reachable part"),
         "dart": (1e-6, "reduced coordinates, as mujoco: DART keeps the reachable part of bipv3's rounded state "
                        "(measured: 6e-8)"),
+        "physx": (1e-6, "float32 positions and quaternions"),
+        "physx-articulation": (6e-4, "a PhysX articulation has no universal joint: the ankle is a two-axis "
+                                     "spherical joint, exp(alpha a + beta b), which cannot take bipv3's recorded "
+                                     "ankle rotation Q(beta, b) Q(alpha, a) exactly: its toes sit 5.5e-4 m off (measured)"),
     },
     # -- the ragdoll --------------------------------------------------------------------------------------
     "ragdoll_rest_ke": {
@@ -39,6 +52,12 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                       "lcp_solver='pgs')"),
     },
     # -- joints --------------------------------------------------------------------------------------------
+    "identity_rest": {
+        "default": (1e-9, "rad and rad/s: a held-still figure without gravity keeps its zero pose for 0.5 s"),
+        "physx": (1e-3, "float32: the joint anchors of bodies stored in float32 are a few 1e-8 m apart, and the "
+                        "solver's correction turns the toes by 5.5e-5 rad in 0.5 s (measured)"),
+        "physx-articulation": (1e-3, "as physx"),
+    },
     "torque_sign": {
         "default": (0.01, "relative error of the angular momentum a joint torque gives each side of the joint, "
                           "about the joint's anchor, after 5 ms from rest (measured: below 1e-3 everywhere)"),
@@ -99,10 +118,16 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
         "ode-quick": (None, "quickstep shuffles its constraint rows with one random stream per engine world, so "
                             "a character sharing a world gets other draws than alone and its walk drifts apart; "
                             "that it touches only the ground is still checked"),
+        "physx": (None, "PhysX's solver batches the constraints of every island of a scene together, so a character "
+                        "sharing a scene is solved in another order than alone (enhanced_determinism does not change "
+                        "it): the two characters move identically to each other and 3.1 mm from the lone walk after "
+                        "0.5 s (measured); that they touch only the ground is still checked"),
     },
     # -- state ---------------------------------------------------------------------------------------------
     "set_state_round_trip": {
         "default": (1e-12, "a state read back right after it was set (measured: mujoco 3e-15 through qpos)"),
+        "physx": (1e-6, "PhysX stores the state as float32 (measured: 1.2e-7)"),
+        "physx-articulation": (1e-6, "as physx"),
     },
     "add_character_keeps_state": {
         "default": (1e-12, "the bodies of a character already in a shared world, before and after another is "
@@ -126,6 +151,13 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                    ""),
         "dart": ({"secondary_pgs": "DART's PGS fallback runs only on a step where Dantzig's pivoting fails, and "
                                    "none of the check's steps does"}, ""),
+        "physx": ({"enhanced_determinism": "it fixes the order of islands across scene changes; a scene that is "
+                                           "built once and stepped on one thread is already in one order",
+                   "cpu_workers": "PhysX's worker threads split the same work without changing its arithmetic: "
+                                  "the same bits with 0, 1 or 2 workers"}, ""),
+        "physx-articulation": ({"enhanced_determinism": "as physx", "cpu_workers": "as physx",
+                                "friction_every_iteration": "the check's run steps the same bits with it off, "
+                                                            "with TGS and with PGS (measured)"}, ""),
     },
     # options that act only in a setting other than the defaults: the check compares both runs in it
     "option_setting": {
@@ -142,6 +174,11 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
            "equal by default; timeconst and dampratio are set together or not at all; a ball joint as three "
            "hinges steps the driven light bodies of the check stably only with armature (docs/engines.md pairs "
            "them)"),
+        "physx": ({
+            "friction_every_iteration": {"solver": "pgs"},
+            "swing_limit": {"ball_stops": "d6"},
+        }, "TGS always solves friction in every iteration, so the flag acts on PGS only; the swing limit shape "
+           "acts only where the ball-joint stops are PhysX's D6 limits"),
         "dart": ({
             "contact_erp": {"contact_error_allowance": 0.0},
             "contact_max_erv": {"contact_error_allowance": 0.0, "contact_erp": 1.0},
@@ -149,6 +186,63 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
            "only without an allowance, and its speed cap only when it corrects all of the error in one step"),
     },
 }
+
+
+# Checks an engine is known to fail, each with what was measured: the test is marked as an expected failure
+# (strict: once it passes, the entry must go). ``KNOWN_FAILURES[check][(engine, case)]``; case None is every case.
+_SINGULAR = ("the original's ball-joint stops (core/soft_stops, the same torques as mujoco and dart) read the "
+             "Cardan angles, which are undefined at the middle angle +-pi/2; instant's spine allows 1.6 rad, and in "
+             "PhysX's fall the head passes the singularity at 1.65 s, where both Cardan branches read phi2 1.3 rad "
+             "past its stop though the rotation lies inside the box: the stop kicks the head to 99 rad/s "
+             "(mechanical energy +760 J). ODE, MuJoCo and DART falls do not pass there. PhysX's own D6 limits "
+             "(ball_stops='d6') stay calm but are a pyramid on swing-twist angles, which this check reads as 2.1 rad "
+             "past the Cardan box")
+_UNIVERSAL = ("a PhysX articulation has no universal joint: the ankle is a two-axis spherical joint, "
+              "exp(alpha a + beta b) in its frame, not the original's Q(beta, b) Q(alpha, a)")
+KNOWN_FAILURES: dict[str, dict[tuple[str, object], str]] = {
+    "ragdoll_energy": {
+        ("physx", "instant"): _SINGULAR,
+        ("physx-articulation", "instant"): "as physx: the head passes the spine's Cardan singularity and the "
+                                           "Euler-motor stop torques kick it (+1640 J, measured)",
+    },
+    "ragdoll_stops": {
+        ("physx", "instant"): _SINGULAR,
+        ("physx-articulation", None): _UNIVERSAL + ": bipv3's ankles go 0.12 rad past the original's stops, and "
+                                      "instant's ball joints 0.59 rad after the kick (measured)",
+    },
+    "ragdoll_rest": {
+        ("physx", None): "after the kick above the lying ragdoll still moves at 5.35 s (0.52 J)",
+        ("physx-articulation", None): "after the kick the lying instant ragdoll is not at rest by the check's time "
+                                      "(the ground carries 1.053 of its weight, measured)",
+    },
+    "hard_stop": {
+        ("physx", "rElbow"): (
+            "driven with 40 N m the bipv3 arm whirls about its free shoulder (ode alike: the elbow reaches -2.7, is "
+            "thrown back to 0 by the whirl at 0.75 s and returns); on physx the shoulder's twist grows the other "
+            "way after the elbow hits 0 at 0.6 s, and at 1 s the elbow is at its other stop, 0 rad (the stops "
+            "themselves hold: lKnee and lAnkle pass, the elbow stays within -2.7 throughout)"),
+        ("physx-articulation", "lAnkle"): _UNIVERSAL + ": its stop bounds the exponential coordinate, and driven "
+                                          "with 40 N m the ankle rests 0.21 rad from the original's stop (measured)",
+    },
+    "pd_hold": {
+        ("physx-articulation", "bipv3"): _UNIVERSAL + ": the knocked bipv3 comes back to within 0.063 rad of its "
+                                         "pose, not 0.05 (measured)",
+    },
+    "set_state_round_trip": {
+        ("physx-articulation", None): _UNIVERSAL + ": the check's state, an original universal rotation at each "
+                                      "ankle, reads back 2.5e-3 (bipv3) and 1.0e-2 (instant) off, its part about "
+                                      "a x b not being representable (measured)",
+    },
+}
+
+
+def expect_failure(request, check: str, engine: str, case=None) -> None:
+    """Marks the running test as a strict expected failure if KNOWN_FAILURES lists (engine, case)."""
+    table = KNOWN_FAILURES.get(check, {})
+    reason = table.get((engine, case)) or table.get((engine, None))
+    if reason:
+        import pytest
+        request.node.add_marker(pytest.mark.xfail(reason=f"{engine}: {reason}", strict=True))
 
 
 def tol(check: str, engine: str):
