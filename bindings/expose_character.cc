@@ -48,6 +48,7 @@ void expose_character(py::module_& m) {
   auto world = py::reinterpret_borrow<py::class_<World>>(m.attr("World"));
   world.def("body_names",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              std::vector<std::string> n;
              for (const auto& b : w.character(c).model.bodies) n.push_back(b.name);
              return n;
@@ -55,6 +56,7 @@ void expose_character(py::module_& m) {
            py::arg("character"))
       .def("foot_bodies",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              std::vector<int> feet;
              const CharacterModel& m = w.character(c).model;
              for (size_t b = 0; b < m.bodies.size(); ++b)
@@ -66,6 +68,7 @@ void expose_character(py::module_& m) {
            "bodies whose contacts count as ground reaction forces and whose ground contact is not a fall.")
       .def("joint_names",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              std::vector<std::string> n;
              for (const auto& j : w.character(c).model.joints) n.push_back(j.name);
              return n;
@@ -73,6 +76,7 @@ void expose_character(py::module_& m) {
            py::arg("character"))
       .def("joint_types",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              std::vector<std::string> n;
              for (const auto& j : w.character(c).model.joints)
                n.push_back(j.type == JointType::kBall ? "ball" : j.type == JointType::kHinge ? "hinge" : "universal");
@@ -81,15 +85,19 @@ void expose_character(py::module_& m) {
            py::arg("character"))
       .def("joint_parents_children",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              std::vector<std::pair<int, int>> n;
              for (const auto& j : w.character(c).model.joints) n.emplace_back(j.parent, j.child);
              return n;
            },
            py::arg("character"))
-      .def("character_name", [](const World& w, int c) { return w.character(c).model.name; }, py::arg("character"))
-      .def("character_height", [](const World& w, int c) { return w.character(c).model.height; }, py::arg("character"))
+      .def("character_name", [](const World& w, int c) {
+             World::Use use(w, "reading its state"); return w.character(c).model.name; }, py::arg("character"))
+      .def("character_height", [](const World& w, int c) {
+             World::Use use(w, "reading its state"); return w.character(c).model.height; }, py::arg("character"))
       .def("body_masses",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              std::vector<double> m;
              for (const auto& b : w.character(c).model.bodies) m.push_back(b.mass);
              return vec_to_array(m, {py::ssize_t(m.size())});
@@ -97,6 +105,7 @@ void expose_character(py::module_& m) {
            py::arg("character"))
       .def("body_inertias",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              std::vector<double> m;
              for (const auto& b : w.character(c).model.bodies)
                for (int k = 0; k < 3; ++k) m.push_back(b.inertia[k]);
@@ -104,21 +113,26 @@ void expose_character(py::module_& m) {
            },
            py::arg("character"))
       .def("body_positions",
-           [](const World& w, int c) { return body_array(w, c, 3, [](const BodyState& b, double* p) { put3(p, b.position); }); },
+           [](const World& w, int c) {
+             World::Use use(w, "reading its state"); return body_array(w, c, 3, [](const BodyState& b, double* p) { put3(p, b.position); }); },
            py::arg("character"))
       .def("body_orientations",
-           [](const World& w, int c) { return body_array(w, c, 4, [](const BodyState& b, double* p) { put4(p, b.orientation); }); },
+           [](const World& w, int c) {
+             World::Use use(w, "reading its state"); return body_array(w, c, 4, [](const BodyState& b, double* p) { put4(p, b.orientation); }); },
            py::arg("character"))
       .def("body_linear_velocities",
-           [](const World& w, int c) { return body_array(w, c, 3, [](const BodyState& b, double* p) { put3(p, b.velocity); }); },
+           [](const World& w, int c) {
+             World::Use use(w, "reading its state"); return body_array(w, c, 3, [](const BodyState& b, double* p) { put3(p, b.velocity); }); },
            py::arg("character"))
       .def("body_angular_velocities",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              return body_array(w, c, 3, [](const BodyState& b, double* p) { put3(p, b.angular_velocity); });
            },
            py::arg("character"))
       .def("body_states",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              return body_array(w, c, 13, [](const BodyState& b, double* p) {
                put3(p, b.position);
                put4(p + 3, b.orientation);
@@ -129,6 +143,7 @@ void expose_character(py::module_& m) {
            py::arg("character"))
       .def("character_shapes",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              py::list out;
              for (const auto& b : w.character(c).model.bodies) {
                py::list shapes;
@@ -153,6 +168,7 @@ void expose_character(py::module_& m) {
            py::arg("character"), "Per body, its collision shapes in the body frame (dicts).")
       .def("engine_mass_properties",
            [](const World& w, int c) -> py::object {
+             World::Use use(w, "reading its state");
              std::vector<double> m;
              std::vector<Vec3> I;
              if (!w.engine_mass_properties(c, &m, &I)) return py::none();
@@ -161,10 +177,16 @@ void expose_character(py::module_& m) {
              return py::make_tuple(vec_to_array(m, {py::ssize_t(m.size())}), inertia);
            },
            py::arg("character"), "(masses (n,), principal inertias (n, 3)) as the engine holds them, or None.")
-      .def("degrees_of_freedom", &World::degrees_of_freedom, py::arg("character"),
+      .def("degrees_of_freedom",
+           [](const World& w, int c) {
+             World::Use use(w, "reading its state");
+             return w.degrees_of_freedom(c);
+           },
+           py::arg("character"),
            "Degrees of freedom of the character as the engine built it (-1 if the engine cannot tell).")
       .def("lowest_points",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              const CharacterData& s = w.character(c);
              std::vector<double> low;
              for (size_t i = 0; i < s.state.size(); ++i) low.push_back(lowest_shape_point(s.model.bodies[i], s.state[i]));
@@ -173,6 +195,7 @@ void expose_character(py::module_& m) {
            py::arg("character"), "(n_bodies,) lowest height (m) of each body's collision shapes.")
       .def("joint_angles",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              const CharacterData& s = w.character(c);
              Array a({py::ssize_t(s.model.joints.size()), py::ssize_t(3)});
              auto r = a.mutable_unchecked<2>();
@@ -186,6 +209,7 @@ void expose_character(py::module_& m) {
            py::arg("character"))
       .def("joint_limits",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              const CharacterData& s = w.character(c);
              Array a({py::ssize_t(s.model.joints.size()), py::ssize_t(3), py::ssize_t(2)});
              auto r = a.mutable_unchecked<3>();
@@ -201,6 +225,7 @@ void expose_character(py::module_& m) {
            py::arg("character"))
       .def("joint_torques",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              const CharacterData& s = w.character(c);
              Array a({py::ssize_t(s.torques.size()), py::ssize_t(3)});
              auto r = a.mutable_unchecked<2>();
@@ -210,6 +235,7 @@ void expose_character(py::module_& m) {
            py::arg("character"))
       .def("contacts",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              const auto& cs = w.contacts(c);
              const auto k = py::ssize_t(cs.size());
              py::array_t<int> body({k});

@@ -1,41 +1,77 @@
-// The walking controller in Python: the WalkController class, a character's controller reached through
-// World.controller. The tests' hooks into the controller live in locotest._testing (bindings/testing/).
+// The walking controller in Python: the WalkController class, a handle on a character's controller reached
+// through World.controller (controller_handle.h). The tests' hooks into the controller live in
+// locotest._testing (bindings/testing/).
 #include <pybind11/pybind11.h>
 
+#include "controller_handle.h"
 #include "expose.h"
 #include "locotest/controller/walk_controller.h"
 
 namespace py = pybind11;
 
 namespace locotest {
+namespace {
+
+using bindings::ControllerHandle;
+
+// every read and write goes through the handle's World, under its Use
+template <class R>
+auto get(R (WalkController::*f)() const) {
+  return [f](const ControllerHandle& h) {
+    World::Use use(h.world(), "reading a controller");
+    return (h.get().*f)();
+  };
+}
+template <class V>
+auto set(void (WalkController::*f)(V)) {
+  return [f](const ControllerHandle& h, double v) {
+    World::Use use(h.world(), "changing a controller");
+    (h.get().*f)(v);
+  };
+}
+
+}  // namespace
 
 void expose_controller(py::module_& m) {
-  py::class_<WalkController>(m, "WalkController",
-                             "The walking controller of one character: style parameters and FSM state.")
-      .def_property("speed", &WalkController::speed, &WalkController::set_speed, "Desired forward speed, m/s.")
-      .def_property("sideways_speed", &WalkController::sideways_speed, &WalkController::set_sideways_speed,
+  py::class_<ControllerHandle>(m, "WalkController",
+                               "The walking controller of one character: style parameters and FSM state.")
+      .def_property("speed", get(&WalkController::speed), set(&WalkController::set_speed), "Desired forward speed, m/s.")
+      .def_property("sideways_speed", get(&WalkController::sideways_speed), set(&WalkController::set_sideways_speed),
                     "Desired sideways speed, m/s (+ = the character's left).")
-      .def_property("heading", &WalkController::heading, &WalkController::set_heading,
+      .def_property("heading", get(&WalkController::heading), set(&WalkController::set_heading),
                     "Requested heading, rad about +y (a turn starts now if < 1 rad away, else at the next step).")
-      .def_property("step_width", &WalkController::step_width, &WalkController::set_step_width, "Step width, m.")
-      .def_property("cycle_duration", &WalkController::cycle_duration, &WalkController::set_cycle_duration,
+      .def_property("step_width", get(&WalkController::step_width), set(&WalkController::set_step_width),
+                    "Step width, m.")
+      .def_property("cycle_duration", get(&WalkController::cycle_duration), set(&WalkController::set_cycle_duration),
                     "Duration of one step (the study's cycle), s; applied at the next stance change.")
-      .def_property("step_height", &WalkController::step_height, &WalkController::set_step_height,
+      .def_property("step_height", get(&WalkController::step_height), set(&WalkController::set_step_height),
                     "Extra swing-foot height at mid-step, m.")
-      .def_property_readonly("phase", &WalkController::phase, "Phase of the current step in [0, 1).")
-      .def_property_readonly("stance", [](const WalkController& c) { return c.stance() == 0 ? "left" : "right"; },
+      .def_property_readonly("phase", get(&WalkController::phase), "Phase of the current step in [0, 1).")
+      .def_property_readonly("stance",
+                             [](const ControllerHandle& h) {
+                               World::Use use(h.world(), "reading a controller");
+                               return h.get().stance() == 0 ? "left" : "right";
+                             },
                              "The stance foot: 'left' or 'right'.")
-      .def_property_readonly("cycle", &WalkController::cycle, "Completed steps (stance changes).")
-      .def_property_readonly("state_duration", &WalkController::state_duration,
+      .def_property_readonly("cycle", get(&WalkController::cycle), "Completed steps (stance changes).")
+      .def_property_readonly("state_duration", get(&WalkController::state_duration),
                              "Duration of the current step, s (what the FSM runs on).")
-      .def_property_readonly("heading_now", &WalkController::heading_now, "Current heading of the pelvis, rad.")
-      .def_property_readonly("desired_heading", &WalkController::desired_heading)
-      .def_property_readonly("turning", &WalkController::turning)
-      .def_property_readonly("style", &WalkController::style_name)
-      .def("set_upper_body_pose", &WalkController::set_upper_body_pose, py::arg("lean_sagittal"),
-           py::arg("lean_coronal"), py::arg("twist"))
-      .def("set_knee_bend", &WalkController::set_knee_bend, py::arg("angle"))
-      .def("set_duck_foot", &WalkController::set_duck_foot, py::arg("angle"));
+      .def_property_readonly("heading_now", get(&WalkController::heading_now), "Current heading of the pelvis, rad.")
+      .def_property_readonly("desired_heading", get(&WalkController::desired_heading))
+      .def_property_readonly("turning", get(&WalkController::turning))
+      .def_property_readonly("style",
+                             [](const ControllerHandle& h) {
+                               World::Use use(h.world(), "reading a controller");
+                               return h.get().style_name();
+                             })
+      .def("set_upper_body_pose",
+           [](const ControllerHandle& h, double lean_sagittal, double lean_coronal, double twist) {
+             World::Use use(h.world(), "changing a controller");
+             h.get().set_upper_body_pose(lean_sagittal, lean_coronal, twist);
+           },
+           py::arg("lean_sagittal"), py::arg("lean_coronal"), py::arg("twist"))
+      .def("set_knee_bend", set(&WalkController::set_knee_bend), py::arg("angle"))
+      .def("set_duck_foot", set(&WalkController::set_duck_foot), py::arg("angle"));
 }
 
 }  // namespace locotest

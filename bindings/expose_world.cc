@@ -5,11 +5,14 @@
 #include <pybind11/stl.h>
 
 #include "arrays.h"
+#include "controller_handle.h"
 #include "expose.h"
 #include "options_convert.h"
 #include "locotest/controller/controller_spec.h"
 #include "locotest/controller/walk_controller.h"
 #include "locotest/world.h"
+
+#include <cmath>
 
 namespace py = pybind11;
 
@@ -17,11 +20,29 @@ namespace locotest {
 namespace {
 
 using bindings::Array;
+using bindings::ControllerHandle;
 using bindings::put3;
 
 Vec3 vec3_arg(const std::vector<double>& v, const char* what) {
   if (v.size() != 3) throw std::invalid_argument(std::string(what) + " must have 3 components, got " + std::to_string(v.size()));
   return Vec3(v[0], v[1], v[2]);
+}
+
+// One call's use of a World (World::Use): a second thread's call meanwhile gets WorldBusy (a RuntimeError).
+// The wrapper takes it for the member functions bound directly.
+template <class R, class... A>
+auto used(const char* activity, R (World::*f)(A...)) {
+  return [f, activity](World& w, A... a) -> R {
+    World::Use use(w, activity);
+    return (w.*f)(a...);
+  };
+}
+template <class R, class... A>
+auto used(const char* activity, R (World::*f)(A...) const) {
+  return [f, activity](const World& w, A... a) -> R {
+    World::Use use(w, activity);
+    return (w.*f)(a...);
+  };
 }
 
 void check_signals() {
@@ -45,8 +66,8 @@ void expose_world(py::module_& m) {
       .def_property_readonly("shared", &World::shared, "Whether all characters share one engine world.")
       .def_property_readonly("engine", &World::engine_name)
       .def_property_readonly("dt", &World::dt)
-      .def_property_readonly("time", &World::time)
-      .def_property_readonly("steps_taken", &World::steps_taken)
+      .def_property_readonly("time", used("reading its state", &World::time))
+      .def_property_readonly("steps_taken", used("reading its state", &World::steps_taken))
       .def_property_readonly("options", [](const World& w) { return bindings::options_to_py(w.options()); })
       .def_property_readonly("engine_info", [](const World& w) {
         const EngineInfo& i = w.engine_info();
@@ -57,12 +78,17 @@ void expose_world(py::module_& m) {
         d["precision"] = i.precision;
         return d;
       })
-      .def_readwrite("max_speed", &World::max_speed, "A body faster than this (m/s) counts as a blow-up.")
-      .def_readwrite("fall_height", &World::fall_height, "A root CM below this height (m) counts as a fall.")
-      .def_property_readonly("n_characters", &World::n_characters)
+      .def_property("max_speed", used("reading its state", &World::get_max_speed),
+                    used("changing a setting", &World::set_max_speed),
+                    "A body faster than this (m/s) counts as a blow-up: a finite speed in (0, 1e12].")
+      .def_property("fall_height", used("reading its state", &World::get_fall_height),
+                    used("changing a setting", &World::set_fall_height),
+                    "A root CM below this height (m) counts as a fall.")
+      .def_property_readonly("n_characters", used("reading its state", &World::n_characters))
       .def("add_character",
            [](World& w, const std::string& path, std::optional<std::vector<double>> position, double heading,
               bool use_start_state, std::optional<std::vector<double>> offset) {
+             World::Use use(w, "adding a character");
              std::optional<Vec3> p;
              if (position) p = vec3_arg(*position, "position");
              return w.add_character(load_character(path), p, heading, use_start_state,
@@ -71,31 +97,51 @@ void expose_world(py::module_& m) {
            py::arg("path"), py::arg("position") = py::none(), py::arg("heading") = 0.0,
            py::arg("use_start_state") = true, py::arg("offset") = py::none())
       .def("set_controller",
-           [](World& w, int c, const std::string& path) { w.set_controller(c, load_controller(path)); },
+           [](World& w, int c, const std::string& path) {
+             World::Use use(w, "setting a controller");
+             w.set_controller(c, load_controller(path));
+           },
            py::arg("character"), py::arg("path"))
-      .def("controller", &World::controller, py::arg("character"), py::return_value_policy::reference_internal,
-           "The character's WalkController, or None.")
+      .def("controller",
+           [](World& w, int c) -> std::optional<ControllerHandle> {
+             World::Use use(w, "reading its state");
+             if (!w.controller(c)) return std::nullopt;
+             return ControllerHandle(w, c);
+           },
+           py::arg("character"), py::keep_alive<0, 1>(),
+           "The character's WalkController, or None. The handle follows this controller only: after "
+           "set_controller it raises (take a new one).")
       .def("step",
            [](World& w, long n) {
+             // the GIL goes first and comes back last: a reader of a recording on another thread never sees the
+             // world held while this thread waits for the GIL
              py::gil_scoped_release nogil;
+             World::Use use(w, "stepping");
              w.step(n, check_signals, 2000);
            },
            py::arg("n") = 1, "Advance n fixed steps of dt seconds (in C++, without the GIL).")
       .def("run",
            [](World& w, double seconds, bool stop_on_fall) {
+             // the GIL goes first and comes back last: a reader of a recording on another thread never sees the
+             // world held while this thread waits for the GIL
              py::gil_scoped_release nogil;
+             World::Use use(w, "stepping");
              return w.run(seconds, stop_on_fall, check_signals, 2000);
            },
            py::arg("seconds"), py::arg("stop_on_fall") = false)
-      .def("fix_root", &World::fix_root, py::arg("character"), py::arg("fixed") = true)
+      .def("fix_root", used("changing a character", &World::fix_root), py::arg("character"), py::arg("fixed") = true)
       .def("hold_pose",
-           [](World& w, int c, double frequency, double damping_ratio) { w.hold_pose(c, frequency, damping_ratio, {}); },
+           [](World& w, int c, double frequency, double damping_ratio) {
+             World::Use use(w, "changing a character");
+             w.hold_pose(c, frequency, damping_ratio, {});
+           },
            py::arg("character"), py::arg("frequency") = 30.0, py::arg("damping_ratio") = 1.0,
            "Holds every joint at the identity pose with a PD sized to the inertia it carries (kp = I w^2, "
            "kd = 2 zeta I w).")
-      .def("release_pose", &World::release_pose, py::arg("character"))
+      .def("release_pose", used("changing a character", &World::release_pose), py::arg("character"))
       .def("set_joint_torques",
            [](World& w, int c, std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>> tau) {
+             World::Use use(w, "changing a character");
              std::vector<Vec3> t;
              if (tau) {
                if (tau->ndim() != 2 || tau->shape(1) != 3)
@@ -108,6 +154,7 @@ void expose_world(py::module_& m) {
            py::arg("character"), py::arg("torques"))
       .def("set_state",
            [](World& w, int c, py::array_t<double, py::array::c_style | py::array::forcecast> st) {
+             World::Use use(w, "changing a character");
              if (st.ndim() != 2 || st.shape(1) != 13)
                throw std::invalid_argument("states must have shape (n_bodies, 13)");
              auto r = st.unchecked<2>();
@@ -115,7 +162,11 @@ void expose_world(py::module_& m) {
              for (size_t i = 0; i < b.size(); ++i) {
                const auto k = py::ssize_t(i);
                b[i].position = Vec3(r(k, 0), r(k, 1), r(k, 2));
-               b[i].orientation = Quat(r(k, 3), r(k, 4), r(k, 5), r(k, 6)).normalized();
+               const Quat q(r(k, 3), r(k, 4), r(k, 5), r(k, 6));
+               // normalised here; one of (almost) zero length or not finite goes as it is, for World::set_state to
+               // refuse with the body named
+               const double qn = q.norm();
+               b[i].orientation = std::isfinite(qn) && qn > 1e-6 ? Quat(q.coeffs() / qn) : q;
                b[i].velocity = Vec3(r(k, 7), r(k, 8), r(k, 9));
                b[i].angular_velocity = Vec3(r(k, 10), r(k, 11), r(k, 12));
              }
@@ -124,13 +175,15 @@ void expose_world(py::module_& m) {
            py::arg("character"), py::arg("states"))
       .def("push",
            [](World& w, int c, int body, const std::vector<double>& f, const std::vector<double>& t, double dur) {
+             World::Use use(w, "changing a character");
              w.push(c, body, vec3_arg(f, "force"), vec3_arg(t, "torque"), dur);
            },
            py::arg("character"), py::arg("body"), py::arg("force"), py::arg("torque"), py::arg("duration"))
-      .def("capture_torques", &World::capture_torques, py::arg("character"), py::arg("steps"),
+      .def("capture_torques", used("changing a character", &World::capture_torques), py::arg("character"), py::arg("steps"),
            "Records the joint torques applied in each of the next `steps` steps.")
       .def("captured_torques",
            [](const World& w, int c) {
+             World::Use use(w, "reading its state");
              const auto& t = w.captured_torques(c);
              const auto nj = py::ssize_t(w.character(c).model.joints.size());
              Array a({py::ssize_t(t.size()) / nj, nj, py::ssize_t(3)});
@@ -141,6 +194,7 @@ void expose_world(py::module_& m) {
            py::arg("character"), "(steps, joints, 3) the torques captured so far.")
       .def("replay_torques",
            [](World& w, int c, py::array_t<double, py::array::c_style | py::array::forcecast> a) {
+             World::Use use(w, "changing a character");
              if (a.ndim() != 3 || a.shape(2) != 3) throw std::invalid_argument("torques must have shape (steps, joints, 3)");
              std::vector<Vec3> t(size_t(a.shape(0) * a.shape(1)));
              const double* p = a.data();
@@ -149,17 +203,18 @@ void expose_world(py::module_& m) {
            },
            py::arg("character"), py::arg("torques"),
            "Applies these (steps, joints, 3) torques, one row per step, instead of the character's own.")
-      .def("fallen", &World::fallen, py::arg("character"))
-      .def("fall_time", &World::fall_time, py::arg("character"))
-      .def("state_hash", &World::state_hash);
+      .def("fallen", used("reading its state", &World::fallen), py::arg("character"))
+      .def("fall_time", used("reading its state", &World::fall_time), py::arg("character"))
+      .def("state_hash", used("reading its state", &World::state_hash));
 
   m.def("step_worlds",
         [](const std::vector<World*>& worlds, long n, int threads) {
           py::gil_scoped_release nogil;
-          step_worlds(worlds, n, threads);
+          step_worlds(worlds, n, threads, check_signals, 2000);
         },
         py::arg("worlds"), py::arg("n"), py::arg("threads") = 0,
-        "Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL.");
+        "Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL; "
+        "each World at most once, Ctrl-C honoured every 2000 steps.");
 }
 
 }  // namespace locotest

@@ -24,6 +24,7 @@ void Recording::reserve(size_t extra) {
   cycle.reserve(f);
   grf.reserve(f * 6);
   joint_angles.reserve(f * n_joints * 3);
+  capacity_frames = f;
 }
 
 void sample(Recording& r, const CharacterData& s, const WalkController* controller, double time) {
@@ -70,6 +71,7 @@ void sample(Recording& r, const CharacterData& s, const WalkController* controll
     for (int k = 0; k < 3; ++k) r.joint_angles.push_back(a[k]);
   }
   r.next_time += 1.0 / r.hz;
+  r.published.store(r.time.size(), std::memory_order_release);
 }
 
 }  // namespace locotest

@@ -1,6 +1,7 @@
 // Recordings of a character, sampled at a fixed rate while the World steps.
 #pragma once
 
+#include <atomic>
 #include <cstddef>
 #include <vector>
 
@@ -31,7 +32,18 @@ struct Recording {
   std::vector<double> joint_angles;   // (frames, joints, 3): joint coordinates (joint_coordinates.h)
   size_t n_joints = 0;
   size_t frames() const { return time.size(); }
+  /// Makes room for `extra` more frames (every buffer at once); never while a snapshot reader is inside.
   void reserve(size_t extra);
+  size_t capacity_frames = 0;  ///< frames every buffer holds without reallocating
+
+  // Reading while the World steps on another thread (World::read_recording): the stepping thread stores
+  // `published` after each complete frame, and lets readers in (`open`) only while no buffer can move.
+  std::atomic<size_t> published{0};
+  std::atomic<bool> open{false};
+  mutable std::atomic<int> readers{0};
+  Recording() = default;
+  Recording(const Recording&) = delete;
+  Recording& operator=(const Recording&) = delete;
 };
 
 /// Appends one frame of character `ch` at `time` to r and moves r's next sampling time on by 1 / hz.

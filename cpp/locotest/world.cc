@@ -2,27 +2,83 @@
 
 #include <cmath>
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <set>
 #include <thread>
 #include <utility>
-#include <cstring>
 
 #include "locotest/controller/walk_controller.h"
 
 namespace locotest {
+namespace {
+
+std::string num(double x) {
+  // the shortest text that reads back as x, in full (2000, not 2e+03) where that is short
+  std::string first;
+  for (int p = 1; p <= 17; ++p) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%.*g", p, x);
+    if (std::strtod(b, nullptr) != x) continue;
+    const std::string t = b;
+    if (first.empty()) first = t;
+    const double a = std::fabs(x);
+    if (t.find('e') == std::string::npos || a >= 1e6 || a < 1e-4) return t;
+  }
+  return first.empty() ? std::to_string(x) : first;
+}
+
+/// x / dt as a step count, checked: the caller's name for x in the error. @throws std::invalid_argument
+long steps_of(double seconds, double dt, const char* what, bool at_least_one) {
+  const double limit = kMaxSteps * dt;
+  if (!std::isfinite(seconds) || seconds < 0 || (at_least_one && seconds == 0) || seconds > limit)
+    throw std::invalid_argument(std::string(what) + " must be a finite number of seconds in " +
+                                (at_least_one ? "(0, " : "[0, ") + num(limit) + "] (at most " + num(kMaxSteps) +
+                                " steps of dt = " + num(dt) + " s), got " + num(seconds));
+  return std::lround(seconds / dt);
+}
+
+void check_load(const Vec3& v, const std::string& what) {
+  for (int k = 0; k < 3; ++k)
+    if (!std::isfinite(v[k]) || std::fabs(v[k]) > kMaxLoad)
+      throw std::invalid_argument(what + " must have finite components in [-" + num(kMaxLoad) + ", " + num(kMaxLoad) +
+                                  "], got (" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + ")");
+}
+
+}  // namespace
+
+static WorldBusy busy_error(const char* holder, const char* activity) {
+  return WorldBusy(std::string("World is busy ") + (holder ? holder : "") +
+                   ": a World is used by one thread at a time, one call at a time (this call, " + activity +
+                   ", came while another was still running); wait for that call to return, or give each thread a "
+                   "World of its own");
+}
+
+World::Use::Use(const World& w, const char* activity) : w_(w) {
+  const char* expected = nullptr;
+  if (!w.activity_.compare_exchange_strong(expected, activity, std::memory_order_acq_rel))
+    throw busy_error(expected, activity);
+}
+
+World::Use::~Use() { w_.activity_.store(nullptr, std::memory_order_release); }
 
 World::World(const std::string& engine, double dt, const OptionMap& options, const WorldLayout& layout)
     : engine_name_(engine), dt_(dt), engine_options_(options), layout_(layout) {
   if (!std::isfinite(dt) || !(dt > 0))
     throw std::invalid_argument("dt must be a positive finite number of seconds, got " + std::to_string(dt));
   if (dt > 0.1) throw std::invalid_argument("dt must be at most 0.1 s, got " + std::to_string(dt));
-  if (layout.threads < 0) throw std::invalid_argument("threads must be >= 0 (0 = every core)");
+  if (layout.threads < 0 || layout.threads > kMaxThreads)
+    throw std::invalid_argument("threads must be in [0, " + std::to_string(kMaxThreads) + "] (0 = every core), got " +
+                                std::to_string(layout.threads));
   // the first engine validates the options now, and serves the first character
   description_ = EngineRegistry::global().find(engine);
   engines_.push_back(description_->create(options));
   int threads = layout.threads > 0 ? layout.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   // an engine that may not step on several threads at once (one written in Python) steps on the caller's
   if (!description_->concurrent) threads = 1;
-  if (threads > 1 && !layout.shared) pool_ = std::make_unique<StepPool>(threads);
+  // the pool is made at the first step, no larger than the characters need (World::advance_block)
+  wanted_threads_ = layout.shared ? 1 : threads;
   step_task_ = [this](int i) { advance_character(i, block_first_, block_length_); };
 }
 
@@ -102,13 +158,20 @@ void World::set_controller(int c, const ControllerSpec& spec) {
   } else {
     style = CompiledStyle::compile(d.model, spec);
   }
-  controller = std::make_unique<WalkController>(std::move(style));
-  controller->reset(d.state.data());
+  auto next = std::make_unique<WalkController>(std::move(style));
+  next->reset(d.state.data());
+  controller = std::move(next);
+  ++chars_[c].controller_serial;
 }
 
 WalkController* World::controller(int c) {
   character(c);
   return chars_[c].actuation.controller.get();
+}
+
+uint64_t World::controller_serial(int c) const {
+  character(c);
+  return chars_[size_t(c)].controller_serial;
 }
 
 void World::fix_root(int c, bool fixed) {
@@ -119,9 +182,11 @@ void World::fix_root(int c, bool fixed) {
 void World::hold_pose(int c, double frequency, double damping_ratio, const std::vector<Quat>& targets) {
   character(c);
   CharacterSlot& s = chars_[c];
-  if (!(frequency > 0) || !std::isfinite(frequency)) throw std::invalid_argument("hold_pose: frequency must be > 0 rad/s");
-  if (!(damping_ratio >= 0) || !std::isfinite(damping_ratio))
-    throw std::invalid_argument("hold_pose: damping_ratio must be >= 0");
+  // w^2 I must stay far from overflow, and a PD stiffer than 1/dt is explicit-unstable anyway
+  if (!(frequency > 0) || !(frequency <= 1e5))
+    throw std::invalid_argument("hold_pose: frequency must be a finite number in (0, 100000] rad/s, got " + num(frequency));
+  if (!(damping_ratio >= 0) || !(damping_ratio <= 1e3))
+    throw std::invalid_argument("hold_pose: damping_ratio must be a finite number in [0, 1000], got " + num(damping_ratio));
   const CharacterModel& m = s.data.model;
   if (!targets.empty() && targets.size() != m.joints.size())
     throw std::invalid_argument("hold_pose expects one target rotation per joint (" + std::to_string(m.joints.size()) +
@@ -142,8 +207,9 @@ void World::set_joint_torques(int c, const std::vector<Vec3>& tau) {
   if (tau.size() != s.data.model.joints.size())
     throw std::invalid_argument("expected one torque per joint (" + std::to_string(s.data.model.joints.size()) +
                                 "), got " + std::to_string(tau.size()));
-  for (const auto& t : tau)
-    if (!t.allFinite()) throw std::invalid_argument("joint torques must be finite");
+  for (size_t j = 0; j < tau.size(); ++j)
+    check_load(tau[j], "set_joint_torques: the torque of joint " + std::to_string(j) + " ('" +
+                           s.data.model.joints[j].name + "'), N m,");
   extra.tau = tau;
   extra.active = true;
 }
@@ -151,14 +217,27 @@ void World::set_joint_torques(int c, const std::vector<Vec3>& tau) {
 void World::set_state(int c, const std::vector<BodyState>& bodies) {
   check_usable();
   CharacterData& s = slot(c).data;
-  if (bodies.size() != s.model.bodies.size()) throw std::invalid_argument("expected one state per body");
+  if (bodies.size() != s.model.bodies.size())
+    throw std::invalid_argument("set_state: expected one state per body (" + std::to_string(s.model.bodies.size()) +
+                                "), got " + std::to_string(bodies.size()));
   // every engine gets the same check; some would take a NaN and fail only at the next step
   for (size_t i = 0; i < bodies.size(); ++i) {
     const BodyState& b = bodies[i];
     if (!b.position.allFinite() || !b.orientation.coeffs().allFinite() || !b.velocity.allFinite() ||
         !b.angular_velocity.allFinite())
       throw std::invalid_argument("set_state: the state of body " + std::to_string(i) + " ('" + s.model.bodies[i].name +
-                                  "') is not finite (or its quaternion is zero)");
+                                  "') is not finite");
+    const double qn = b.orientation.norm();
+    if (!(std::fabs(qn - 1.0) < 1e-6))
+      throw std::invalid_argument("set_state: the quaternion (w, x, y, z) of body " + std::to_string(i) + " ('" +
+                                  s.model.bodies[i].name + "') has length " + num(qn) +
+                                  "; expected a unit quaternion (Python's World.set_state normalises any other "
+                                  "non-zero one)");
+    if (b.position.cwiseAbs().maxCoeff() > 1e6 || b.velocity.cwiseAbs().maxCoeff() > 1e6 ||
+        b.angular_velocity.cwiseAbs().maxCoeff() > 1e6)
+      throw std::invalid_argument("set_state: the state of body " + std::to_string(i) + " ('" + s.model.bodies[i].name +
+                                  "') is out of range: every position, velocity and angular velocity component must "
+                                  "be within [-1e6, 1e6] (m, m/s, rad/s)");
   }
   s.engine->set_bodies(s.engine_id, bodies.data());
   s.engine->read_bodies(s.engine_id, s.state.data());
@@ -167,20 +246,26 @@ void World::set_state(int c, const std::vector<BodyState>& bodies) {
 
 void World::push(int c, int body, const Vec3& force, const Vec3& torque, double duration) {
   CharacterSlot& s = slot(c);
-  if (body < 0 || size_t(body) >= s.data.model.bodies.size()) throw std::out_of_range("push: body index out of range");
-  if (!force.allFinite() || !torque.allFinite()) throw std::invalid_argument("push: force must be finite");
-  if (!std::isfinite(duration) || duration <= 0) throw std::invalid_argument("push: duration must be > 0 seconds");
+  const size_t nb = s.data.model.bodies.size();
+  if (body < 0 || size_t(body) >= nb)
+    throw std::out_of_range("push: body index " + std::to_string(body) + " is out of range: character " +
+                            std::to_string(c) + " has bodies 0.." + std::to_string(nb - 1));
+  check_load(force, "push: force (N)");
+  check_load(torque, "push: torque (N m)");
+  if (s.actuation.pushes.active.size() >= 64)
+    throw std::invalid_argument("push: character " + std::to_string(c) + " already has 64 pushes under way");
   Push p;
   p.body = body;
   p.force = force;
   p.torque = torque;
-  p.steps_left = std::max(1L, std::lround(duration / dt_));
+  p.steps_left = std::max(1L, steps_of(duration, dt_, "push: duration", true));
   s.actuation.pushes.active.push_back(p);
 }
 
 void World::capture_torques(int c, long steps) {
   character(c);
-  if (steps < 0) throw std::invalid_argument("capture_torques: steps must be >= 0");
+  if (steps < 0 || double(steps) > 1e9)
+    throw std::invalid_argument("capture_torques: steps must be in [0, 1e9], got " + std::to_string(steps));
   CharacterSlot& s = chars_[c];
   s.actuation.capture.start(steps, s.data.model.joints.size());
 }
@@ -209,6 +294,12 @@ void World::control(CharacterSlot& slot) {
   if (a.hold.active) a.hold.add_torques(s.model, s.state, s.torques);
   if (a.extra.active) a.extra.add_to(s.torques);
   a.capture.record(s.torques);
+  // nothing non-finite reaches an engine: a controller (a file's gains) or a hold may still overflow
+  for (size_t j = 0; j < s.torques.size(); ++j)
+    if (!s.torques[j].allFinite() || s.torques[j].cwiseAbs().maxCoeff() > kMaxTorqueApplied)
+      throw SimulationDiverged("the joint torque of '" + s.model.joints[j].name + "' is " +
+                               (s.torques[j].allFinite() ? "beyond " + num(kMaxTorqueApplied) + " N m" : "not finite") +
+                               " (its controller, hold or user torque overflowed)");
   e.add_joint_torques(s.engine_id, s.torques.data());
   a.pushes.apply(e, s.engine_id);
 }
@@ -243,9 +334,18 @@ void World::after_step(CharacterSlot& slot, int index, long step) {
       if (s.foot_side[size_t(ct.body)] < 0) fell = true;
     if (fell) s.fall_time = t;
   }
-  for (int r : s.recordings)
-    if (recording_active_[size_t(r)] && t >= recordings_[size_t(r)].next_time - 1e-9 * dt_)
-      sample(recordings_[size_t(r)], s, controller, t);
+  for (int r : s.recordings) {
+    Recording& rec = *recordings_[size_t(r)];
+    if (!recording_active_[size_t(r)] || t < rec.next_time - 1e-9 * dt_) continue;
+    if (rec.frames() >= rec.capacity_frames) {
+      // more frames than reserved (cannot happen for hz <= 1/dt): move the buffers with no reader inside
+      rec.open.store(false);
+      while (rec.readers.load() > 0) std::this_thread::yield();
+      rec.reserve(64);
+      rec.open.store(true);
+    }
+    sample(rec, s, controller, t);
+  }
 }
 
 void World::advance_character(int i, long first, long m) {
@@ -309,6 +409,10 @@ void World::shared_step() {
 }
 
 long World::advance_block(long m, bool pooled, bool stop_on_fall) {
+  if (pooled && !pool_ && wanted_threads_ > 1 && chars_.size() > 1)
+    pool_ = std::make_unique<StepPool>(std::min(wanted_threads_, int(chars_.size())));
+  else if (pool_ && pool_->threads() < std::min(wanted_threads_, int(chars_.size())))
+    pool_ = std::make_unique<StepPool>(std::min(wanted_threads_, int(chars_.size())));
   block_first_ = steps_;
   block_length_ = m;
   block_stop_on_fall_ = stop_on_fall;
@@ -344,33 +448,66 @@ long World::advance(long m, bool pooled, bool stop_on_fall) {
 long World::advance_in_blocks(long n, bool pooled, bool stop_on_fall, const std::function<void()>& interrupt,
                               long every) {
   reserve_recordings(n);
-  const long block = every > 0 ? every : std::max(1L, n);
+  // snapshot readers (read_recording) may copy published frames while the buffers stay where they are
+  struct Open {
+    World* w;
+    ~Open() { w->open_recordings(false); }
+  } open{this};
+  open_recordings(true);
+  // the interrupt is checked every `every` steps, or sooner where steps are slow (many bodies): a block is cut
+  // to what takes about 0.1 s, so that Ctrl-C answers; the results do not depend on the blocking. The block
+  // starts small in a new world and keeps the length it grew to from one call to the next.
+  long block = every > 0 ? (interrupt ? std::min(every, interrupt_block_) : every) : std::max(1L, n);
   for (long done = 0; done < n;) {
     const long m = std::min(block, n - done);
+    const auto t0 = std::chrono::steady_clock::now();
     const long taken = advance(m, pooled, stop_on_fall);
     done += taken;
     if (taken < m) return done;
-    if (interrupt && every > 0) interrupt();
+    if (interrupt && every > 0) {
+      interrupt();
+      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (secs > 0.2) block = std::max(1L, long(double(m) * 0.1 / secs));
+      else if (secs < 0.05 && block < every && m == block) block = std::min(every, 2 * block);
+      interrupt_block_ = block;
+    }
   }
   return n;
 }
 
 void World::step(long n, const std::function<void()>& interrupt, long every) {
   check_usable();
-  if (n < 0) throw std::invalid_argument("step count must be >= 0, got " + std::to_string(n));
+  if (n < 0 || double(n) > kMaxSteps)
+    throw std::invalid_argument("step count must be >= 0 and <= " + num(kMaxSteps) + ", got " + std::to_string(n));
   advance_in_blocks(n, /*pooled=*/true, /*stop_on_fall=*/false, interrupt, every);
 }
 
 void World::step_on_this_thread(long n) {
   check_usable();
-  if (n < 0) throw std::invalid_argument("step count must be >= 0, got " + std::to_string(n));
+  if (n < 0 || double(n) > kMaxSteps)
+    throw std::invalid_argument("step count must be >= 0 and <= " + num(kMaxSteps) + ", got " + std::to_string(n));
   advance_in_blocks(n, /*pooled=*/false, /*stop_on_fall=*/false, {}, 0);
 }
 
-void step_worlds(const std::vector<World*>& worlds, long n, int threads) {
-  if (n < 0) throw std::invalid_argument("step count must be >= 0, got " + std::to_string(n));
-  for (World* w : worlds)
-    if (!w) throw std::invalid_argument("step_worlds: null world");
+void step_worlds(const std::vector<World*>& worlds, long n, int threads, const std::function<void()>& interrupt,
+                 long every) {
+  if (n < 0 || double(n) > kMaxSteps)
+    throw std::invalid_argument("step_worlds: step count must be >= 0 and <= " + num(kMaxSteps) + ", got " +
+                                std::to_string(n));
+  if (threads < 0 || threads > kMaxThreads)
+    throw std::invalid_argument("step_worlds: threads must be in [0, " + std::to_string(kMaxThreads) +
+                                "] (0 = every core), got " + std::to_string(threads));
+  std::map<const World*, size_t> seen;
+  for (size_t i = 0; i < worlds.size(); ++i) {
+    if (!worlds[i]) throw std::invalid_argument("step_worlds: world " + std::to_string(i) + " is null");
+    auto it = seen.emplace(worlds[i], i);
+    if (!it.second)
+      throw std::invalid_argument("step_worlds: worlds " + std::to_string(it.first->second) + " and " +
+                                  std::to_string(i) + " are the same World; give each World once");
+  }
+  // every world is held for the whole call; one busy elsewhere fails the call before any steps
+  std::vector<std::unique_ptr<World::Use>> uses;
+  for (World* w : worlds) uses.push_back(std::make_unique<World::Use>(*w, "stepping"));
   // worlds of an engine that may not step concurrently (one written in Python) all step on this thread
   std::vector<size_t> parallel, serial;
   for (size_t i = 0; i < worlds.size(); ++i)
@@ -378,56 +515,138 @@ void step_worlds(const std::vector<World*>& worlds, long n, int threads) {
   const int hw = int(std::max(1u, std::thread::hardware_concurrency()));
   const int t = std::max(1, std::min(int(parallel.size()), threads > 0 ? threads : hw));
   std::vector<std::exception_ptr> errors(worlds.size());
+  long round = 0;
   auto step_one = [&](size_t i) {
+    if (errors[i]) return;  // a world that failed stays where it failed
     try {
-      worlds[i]->step_on_this_thread(n);
+      worlds[i]->step_on_this_thread(round);
     } catch (...) {
       errors[i] = std::current_exception();
     }
   };
-  auto work = [&](int k) {
+  std::function<void(int)> work = [&](int k) {
     for (size_t j = size_t(k); j < parallel.size(); j += size_t(t)) step_one(parallel[j]);
   };
-  std::vector<std::thread> pool;
-  for (int k = 1; k < t; ++k) pool.emplace_back(work, k);
-  work(0);
-  for (size_t i : serial) step_one(i);
-  for (auto& th : pool) th.join();
+  // rounds of `every` steps, the interrupt between them (each world's steps do not depend on the rounds)
+  std::unique_ptr<StepPool> pool = t > 1 ? std::make_unique<StepPool>(t) : nullptr;
+  const long block = interrupt && every > 0 ? every : std::max(1L, n);
+  for (long done = 0; done < n; done += round) {
+    round = std::min(block, n - done);
+    if (pool)
+      pool->run(t, work);
+    else
+      work(0);
+    for (size_t i : serial) step_one(i);
+    if (interrupt && every > 0 && done + round < n) interrupt();
+  }
   for (auto& e : errors)
     if (e) std::rethrow_exception(e);
 }
 
 long World::run(double seconds, bool stop_on_fall, const std::function<void()>& interrupt, long every) {
   check_usable();
-  if (!std::isfinite(seconds) || seconds < 0) throw std::invalid_argument("run: seconds must be >= 0");
-  return advance_in_blocks(std::lround(seconds / dt_), /*pooled=*/true, stop_on_fall, interrupt, every);
+  return advance_in_blocks(steps_of(seconds, dt_, "run: seconds", false), /*pooled=*/true, stop_on_fall, interrupt,
+                           every);
 }
 
 void World::reserve_recordings(long steps) {
+  // at most one frame a step (record checks hz <= 1/dt), and the first of a run
   for (size_t r = 0; r < recordings_.size(); ++r)
-    if (recording_active_[r]) recordings_[r].reserve(size_t(double(steps) * dt_ * recordings_[r].hz) + 2);
+    if (recording_active_[r]) {
+      const double frames = std::min(double(steps), double(steps) * dt_ * recordings_[r]->hz) + 2;
+      recordings_[r]->reserve(size_t(frames));
+    }
+}
+
+void World::open_recordings(bool open) {
+  for (size_t r = 0; r < recordings_.size(); ++r) {
+    Recording& rec = *recordings_[r];
+    if (open) {
+      rec.open.store(true);  // a stopped recording does not change either
+    } else {
+      rec.open.store(false);
+      while (rec.readers.load() > 0) std::this_thread::yield();
+    }
+  }
+}
+
+void World::read_recording(int r, const std::function<void(const Recording&, size_t frames)>& read) const {
+  const char* holder = nullptr;
+  // a few tries: the other call may just be returning, or a step just be starting (its recordings are opened
+  // to readers once their buffers are reserved, microseconds in)
+  for (int attempt = 0; attempt < 2000; ++attempt) {
+    if (attempt > 0) std::this_thread::yield();
+    holder = nullptr;
+    if (activity_.compare_exchange_strong(holder, "reading a recording", std::memory_order_acq_rel)) {
+      struct Release {
+        const World* w;
+        ~Release() { w->activity_.store(nullptr, std::memory_order_release); }
+      } release{this};
+      if (r < 0 || size_t(r) >= recordings_.size()) throw std::out_of_range(recording_range(r));
+      const Recording& rec = *recordings_[size_t(r)];
+      read(rec, rec.frames());
+      return;
+    }
+    // another thread holds the world: while it steps, the frames published so far are a consistent snapshot
+    // (recordings_ itself changes only in record(), which needs the world to itself)
+    if (holder == std::string("stepping") && r >= 0 && size_t(r) < recordings_.size()) {
+      const Recording& rec = *recordings_[size_t(r)];
+      rec.readers.fetch_add(1);
+      struct Leave {
+        const Recording& r;
+        ~Leave() { r.readers.fetch_sub(1); }
+      } leave{rec};
+      if (rec.open.load()) {
+        read(rec, rec.published.load(std::memory_order_acquire));
+        return;
+      }
+      continue;
+    }
+    if (attempt >= 1) break;  // busy with something other than stepping: one retry only
+  }
+  throw busy_error(holder, "reading a recording");
+}
+
+std::string World::recording_range(int r) const {
+  return "recording handle " + std::to_string(r) + " is out of range: " +
+         (recordings_.empty() ? std::string("the world has no recordings")
+                              : "valid handles are 0.." + std::to_string(recordings_.size() - 1));
+}
+
+void World::set_max_speed(double v) {
+  if (!(v > 0) || !(v <= 1e12))
+    throw std::invalid_argument("max_speed must be a finite speed in (0, 1e12] m/s, got " + num(v));
+  max_speed = v;
+}
+
+void World::set_fall_height(double h) {
+  if (!std::isfinite(h) || std::fabs(h) > 1e6)
+    throw std::invalid_argument("fall_height must be a finite height in [-1e6, 1e6] m, got " + num(h));
+  fall_height = h;
 }
 
 int World::record(int c, double hz) {
   const CharacterData& s = character(c);
-  if (!std::isfinite(hz) || hz <= 0) throw std::invalid_argument("record: hz must be > 0");
-  Recording r;
-  r.character = c;
-  r.hz = hz;
-  r.n_bodies = s.model.bodies.size();
-  r.n_joints = s.model.joints.size();
-  r.next_time = time_;
+  if (!(hz > 0) || !(hz <= 1.0 / dt_))
+    throw std::invalid_argument("record: hz must be a finite rate in (0, 1/dt = " + num(1.0 / dt_) +
+                                "] frames per second (one frame a step at most), got " + num(hz));
+  auto r = std::make_unique<Recording>();
+  r->character = c;
+  r->hz = hz;
+  r->n_bodies = s.model.bodies.size();
+  r->n_joints = s.model.joints.size();
+  r->next_time = time_;
+  r->reserve(64);
   recordings_.push_back(std::move(r));
   recording_active_.push_back(true);
   chars_[c].data.recordings.push_back(int(recordings_.size()) - 1);
-  recordings_.back().reserve(64);
-  sample(recordings_.back(), s, chars_[c].actuation.controller.get(), time_);
+  sample(*recordings_.back(), s, chars_[c].actuation.controller.get(), time_);
   return int(recordings_.size()) - 1;
 }
 
 Recording& World::recording(int r) {
-  if (r < 0 || size_t(r) >= recordings_.size()) throw std::out_of_range("recording handle out of range");
-  return recordings_[r];
+  if (r < 0 || size_t(r) >= recordings_.size()) throw std::out_of_range(recording_range(r));
+  return *recordings_[size_t(r)];
 }
 
 void World::stop_recording(int r) {

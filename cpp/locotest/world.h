@@ -1,6 +1,7 @@
 // A World owns one engine, its characters, their controllers and recorders, and the stepping loop.
 #pragma once
 
+#include <atomic>
 #include <functional>
 #include <map>
 #include <memory>
@@ -28,7 +29,23 @@ struct ControllerSpec;
 struct CharacterSlot {
   CharacterData data;
   Actuation actuation;
+  uint64_t controller_serial = 0;  ///< counts set_controller calls (stale controller handles)
 };
+
+/// A second thread (or a re-entrant call) used a World while another call was still using it.
+class WorldBusy : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// The most threads a World or step_worlds accepts (the 0 default means every core).
+constexpr int kMaxThreads = 256;
+/// The most physics steps one step(), run() or push duration may span (about 16 years at dt = 0.5 ms).
+constexpr double kMaxSteps = 1e12;
+/// The largest magnitude of a joint torque (N m), push force (N) or push torque (N m) a World accepts.
+constexpr double kMaxLoad = 1e9;
+/// A joint torque beyond this (N m) after every source is summed ends the step as a divergence.
+constexpr double kMaxTorqueApplied = 1e12;
 
 /// How a World lays out its characters and threads.
 struct WorldLayout {
@@ -39,8 +56,25 @@ struct WorldLayout {
   int threads = 0;
 };
 
+/// Threading: a World is used by one thread at a time. Its methods are not synchronised themselves; a caller
+/// that may share a World across threads holds a World::Use for the duration of each call (the Python bindings
+/// take one for every call, and step_worlds one per world), so that a second concurrent call fails with
+/// WorldBusy instead of racing. Recordings may still be read while the world steps (read_recording).
 class World {
  public:
+  /// The use of the world by one call, for as long as it lives; one atomic exchange, no lock.
+  /// @throws WorldBusy ("World is busy stepping ...") while another Use is alive
+  class Use {
+   public:
+    Use(const World& w, const char* activity);
+    ~Use();
+    Use(const Use&) = delete;
+    Use& operator=(const Use&) = delete;
+
+   private:
+    const World& w_;
+  };
+
   /// @throws std::invalid_argument for an unknown engine, a bad dt or a bad option
   World(const std::string& engine, double dt, const OptionMap& options = {}, const WorldLayout& layout = {});
   ~World();
@@ -50,7 +84,7 @@ class World {
   const EngineDescription& engine_description() const { return *description_; }
   OptionMap options() const { return engines_.front()->options(); }
   bool shared() const { return layout_.shared; }
-  int threads() const { return pool_ ? pool_->threads() : 1; }
+  int threads() const { return wanted_threads_; }
   double dt() const { return dt_; }
   double time() const { return time_; }
   long steps_taken() const { return steps_; }
@@ -64,6 +98,9 @@ class World {
   /// style (by the fingerprints of the texts they were parsed from) and shared by every character using it.
   void set_controller(int c, const ControllerSpec& spec);
   WalkController* controller(int c);
+  /// Counts the controllers character c has been given: a controller handle taken at one count is stale at
+  /// the next.
+  uint64_t controller_serial(int c) const;
   size_t n_characters() const { return chars_.size(); }
   /// @throws std::out_of_range naming the handle and the valid range when `c` is not a character of this world
   const CharacterData& character(int c) const;
@@ -102,9 +139,22 @@ class World {
   bool fallen(int c) const { return character(c).fall_time >= 0; }
   double fall_time(int c) const { return character(c).fall_time; }
 
+  /// @throws std::invalid_argument for hz outside (0, 1/dt]
   int record(int c, double hz);
   Recording& recording(int r);
   void stop_recording(int r);
+  /// Calls `read` with recording r and the number of its complete frames. While no other Use is alive it takes
+  /// one itself; while another thread steps the world it reads the frames completed so far (a consistent
+  /// snapshot: the stepping thread appends into reserved buffers and publishes each frame once written).
+  /// @throws WorldBusy when neither is possible (the world is busy with something other than stepping)
+  void read_recording(int r, const std::function<void(const Recording&, size_t frames)>& read) const;
+
+  /// The blow-up speed (m/s); @throws std::invalid_argument unless finite and > 0
+  void set_max_speed(double v);
+  double get_max_speed() const { return max_speed; }
+  /// The fall height (m); @throws std::invalid_argument unless finite
+  void set_fall_height(double h);
+  double get_fall_height() const { return fall_height; }
 
   /// FNV-1a over the raw bytes of every body state, in character and body order.
   uint64_t state_hash() const;
@@ -133,6 +183,11 @@ class World {
   void control(CharacterSlot& s);
   void after_step(CharacterSlot& s, int index, long step);
   void reserve_recordings(long steps);
+  /// Lets snapshot readers into the active recordings (true), or waits until none is inside (false).
+  void open_recordings(bool open);
+  std::string recording_range(int r) const;
+  /// The activity of the Use alive now (nullptr: none); see Use.
+  mutable std::atomic<const char*> activity_{nullptr};
 
   std::string engine_name_;
   std::shared_ptr<const EngineDescription> description_;  // kept: the engine may be unregistered meanwhile
@@ -141,13 +196,15 @@ class World {
   WorldLayout layout_;
   std::vector<std::unique_ptr<Engine>> engines_;  // one per character, or one shared
   bool first_engine_used_ = false;
-  std::unique_ptr<StepPool> pool_;
+  std::unique_ptr<StepPool> pool_;  // made at the first step that needs it, for min(threads, characters)
+  int wanted_threads_ = 1;
+  long interrupt_block_ = 16;  // steps between interrupt checks, grown towards `every` while steps are fast
   std::function<void(int)> step_task_;  // one character's steps of the current block (independent engines)
   long block_first_ = 0, block_length_ = 0;
   bool block_stop_on_fall_ = false;
   std::vector<CharacterSlot> chars_;
   std::map<std::pair<uint64_t, uint64_t>, std::shared_ptr<const CompiledStyle>> styles_;  // by model, style fingerprint
-  std::vector<Recording> recordings_;
+  std::vector<std::unique_ptr<Recording>> recordings_;  // stable addresses: a snapshot reader holds one
   std::vector<bool> recording_active_;
   double time_ = 0;
   long steps_ = 0;
@@ -156,6 +213,10 @@ class World {
 
 /// Steps independent worlds n steps each on up to `threads` threads (0 = every core); the result of each
 /// world is bit-identical to stepping it alone. The first failure (in world order) is rethrown.
-void step_worlds(const std::vector<World*>& worlds, long n, int threads);
+/// Each world is held (World::Use) for the call: a World given twice is an std::invalid_argument, one busy
+/// elsewhere a WorldBusy. `interrupt` is called on the calling thread every `every` steps (Ctrl-C); it may throw,
+/// leaving every world at a completed step.
+void step_worlds(const std::vector<World*>& worlds, long n, int threads, const std::function<void()>& interrupt = {},
+                 long every = 2000);
 
 }  // namespace locotest

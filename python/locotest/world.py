@@ -30,6 +30,9 @@ class Recording:
 
     def __init__(self, world: "World", core_id: int, character: int, hz: float):
         self._world = world
+        # the core world the recording was made in: after World.reset() it is not the world's current one, and
+        # the recording keeps reading (and stopping) its own
+        self._core = world._core
         self._id = core_id
         self.character = character
         self.hz = hz
@@ -37,15 +40,14 @@ class Recording:
         self.joint_names = world.joint_names(character)
         self.height = world.character_height(character)
         self._cache: dict[str, np.ndarray] | None = None
-        self._cache_key = None
+        self._cache_frames = -1
 
     def _arrays(self) -> dict[str, np.ndarray]:
-        key = (self._world._core_id, self._world.steps_taken)
-        if self._cache is None or self._cache_key != key:
-            if self._world._core_id != self._core_world_id:
-                raise RuntimeError("this recording belongs to a world that has been reset")
-            self._cache = self._world._core.recording_arrays(self._id)
-            self._cache_key = key
+        # frames only ever grow; reading them is safe while another thread steps the world (a snapshot)
+        frames = self._core.recording_frames(self._id)
+        if self._cache is None or self._cache_frames != frames:
+            self._cache = self._core.recording_arrays(self._id)
+            self._cache_frames = len(self._cache["time"])
         return self._cache
 
     def __getattr__(self, name: str) -> np.ndarray:
@@ -54,8 +56,9 @@ class Recording:
         raise AttributeError(name)
 
     def stop(self) -> None:
-        """Stops sampling; the frames so far stay readable."""
-        self._world._core.stop_recording(self._id)
+        """Stops sampling; the frames so far stay readable. After ``World.reset()`` a recording made before it
+        stops itself only (it was already done sampling: its world is gone)."""
+        self._core.stop_recording(self._id)
 
     def __len__(self) -> int:
         return len(self._arrays()["time"])
@@ -231,7 +234,8 @@ class World:
     def reset(self) -> None:
         """Back to time 0: a fresh engine world with the same characters, controllers and start poses.
 
-        Recordings taken before the reset stay readable only through their own arrays copies. The world's
+        Recordings taken before the reset stay readable and keep the frames they had; they belong to the
+        world before the reset, so stopping one does not touch a recording of the new world. The world's
         settings (``max_speed``, ``fall_height``) are kept."""
         settings = {name: getattr(self._core, name) for name in _SETTINGS}
         self._new_core()
@@ -299,9 +303,7 @@ class World:
     def record(self, character: int, hz: float = 30.0) -> Recording:
         """Starts recording a character at ``hz`` frames per second (the first frame is now)."""
         rid = self._core.record(_check_int(character, "character"), float(hz))
-        rec = Recording(self, rid, character, float(hz))
-        rec._core_world_id = self._core_id
-        return rec
+        return Recording(self, rid, character, float(hz))
 
     def fallen(self, character: int) -> bool:
         """Whether the character has fallen: its root CM went below ``fall_height`` (0.35 m) or a body

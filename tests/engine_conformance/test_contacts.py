@@ -1,5 +1,5 @@
-"""Contacts: a character touches only the ground (never itself, never another character), within the
-friction pyramid, and the ground carries its weight."""
+"""Contacts: a character touches the ground and, in a shared world, the other characters (never itself),
+within the friction pyramid, and the ground carries its weight."""
 import numpy as np
 import pytest
 
@@ -93,9 +93,10 @@ def test_bodies_of_one_character_pass_through_each_other(engine):
     assert len(w.contacts(c)["body"]) == 0
 
 
-def _walk_together(engine, n, shared, steps=1000):
+def _walk_together(engine, n, shared, steps=1000, apart=0.0, first=0):
     w = locotest.World(engine=engine, dt=DT, shared_world=shared, threads=1)
-    cs = [w.add_character("instant", controller="normal") for _ in range(n)]  # all in the same place
+    # side by side along x, `apart` metres between neighbours (0: all in the same place)
+    cs = [w.add_character("instant", controller="normal", offset=(apart * (first + k), 0, 0)) for k in range(n)]
     heights = []
     for _ in range(steps // 50):
         w.step(50)
@@ -110,12 +111,46 @@ def test_characters_in_worlds_of_their_own_do_not_interact(engine):
         assert np.array_equal(w.body_states(c), alone.body_states(a)), "a character walked differently beside another"
 
 
-def test_characters_sharing_an_engine_world_touch_only_the_ground(engine):
-    alone, (a,), _ = _walk_together(engine, 1, shared=False)
-    w, cs, height = _walk_together(engine, 2, shared=True)
-    assert height < tol("contact_height", engine), "a contact off the ground: the characters touched"
+def test_characters_apart_in_a_shared_world_walk_as_alone(engine):
+    # 3 m apart they never meet: each walks as it does in a world of its own at the same place
+    w, cs, height = _walk_together(engine, 2, shared=True, apart=3.0)
+    assert height < tol("contact_height", engine), "a contact off the ground"
     atol = tol("shared_world_motion", engine)
     if atol is not None:
-        for c in cs:
+        for k, c in enumerate(cs):
+            alone, (a,), _ = _walk_together(engine, 1, shared=False, apart=3.0, first=k)
             d = np.abs(w.body_positions(c) - alone.body_positions(a)).max()
             assert d < atol, f"a character sharing the world moved {d:.3g} m away from its walk alone"
+
+
+def _drop_onto_another(engine, shared):
+    """A ragdoll held in the identity pose, dropped from 0.3 m above another one whose root is held fixed;
+    returns the world, the two, and the lowest point (m) the dropped one reached in 0.7 s (a free fall reaches
+    the ground after 0.65 s) and whether it touched the ground meanwhile."""
+    w = locotest.World(engine=engine, dt=DT, shared_world=shared, threads=1)
+    below = w.add_character("bipv3", start="identity")
+    w.fix_root(below)
+    w.hold_pose(below, frequency=30)
+    above = w.add_character("bipv3", start="identity", offset=(0, 2.1, 0))
+    w.hold_pose(above, frequency=30)
+    lowest, touched = np.inf, False
+    for _ in range(28):
+        w.step(50)
+        lowest = min(lowest, w.lowest_points(above).min())
+        touched = touched or len(w.contacts(above)["body"]) > 0
+    return w, below, above, lowest, touched
+
+
+def test_a_character_dropped_onto_another_in_a_shared_world_lands_on_it(engine):
+    # the crowd case: characters sharing an engine world collide with each other (each still never with itself)
+    w, below, above, lowest, touched = _drop_onto_another(engine, shared=True)
+    assert lowest > 0.5, f"the dropped character went through the other one: its lowest point came to {lowest:.3f} m"
+    assert not touched, "the dropped character reached the ground"
+    # contacts() are the ground's only: the touch between the two is not reported as a ground contact
+    assert len(w.contacts(below)["body"]) == 0
+
+
+def test_a_character_dropped_in_a_world_of_its_own_falls_to_the_ground(engine):
+    # the same drop with each character in an engine world of its own: nothing stops it
+    w, below, above, lowest, touched = _drop_onto_another(engine, shared=False)
+    assert lowest < 0.2

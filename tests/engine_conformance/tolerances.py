@@ -85,7 +85,7 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                          "rocks, loses contact for some steps and gains speed 2.7 % slower (measured)"),
     },
     "shared_world_motion": {
-        "default": (1e-9, "m: two characters in one engine world move as each does alone (they never touch)"),
+        "default": (1e-9, "m: two characters 3 m apart in one engine world move as each does alone (they never meet)"),
         "ode-quick": (None, "quickstep shuffles its constraint rows with one random stream per engine world, so "
                             "a character sharing a world gets other draws than alone and its walk drifts apart; "
                             "that it touches only the ground is still checked"),

@@ -185,6 +185,18 @@ class TunedWorld final : public btDiscreteDynamicsWorld {
 constexpr int kCharacterGroup = btBroadphaseProxy::CharacterFilter;
 constexpr int kGroundGroup = btBroadphaseProxy::StaticFilter;
 
+/// Bodies of different characters (a shared world) collide, bodies of one character never: a character body's
+/// user index is its character, the ground's -1. The group and mask test of Bullet's own filter comes first.
+struct OtherCharactersFilter final : btOverlapFilterCallback {
+  bool needBroadphaseCollision(btBroadphaseProxy* a, btBroadphaseProxy* b) const override {
+    if (!(a->m_collisionFilterGroup & b->m_collisionFilterMask) || !(b->m_collisionFilterGroup & a->m_collisionFilterMask))
+      return false;
+    const auto* oa = static_cast<const btCollisionObject*>(a->m_clientObject);
+    const auto* ob = static_cast<const btCollisionObject*>(b->m_clientObject);
+    return oa->getUserIndex() < 0 || ob->getUserIndex() < 0 || oa->getUserIndex() != ob->getUserIndex();
+  }
+};
+
 class BulletEngine final : public Engine {
  public:
   explicit BulletEngine(const OptionMap& o) {
@@ -208,6 +220,7 @@ class BulletEngine final : public Engine {
     broadphase_ = std::make_unique<btDbvtBroadphase>();
     solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
     world_ = std::make_unique<TunedWorld>(dispatcher_.get(), broadphase_.get(), solver_.get(), config_.get(), this);
+    world_->getPairCache()->setOverlapFilterCallback(&filter_);
     world_->setGravity(btVector3(0, s_.gravity, 0));
     btContactSolverInfo& si = world_->getSolverInfo();
     si.m_numIterations = int(s_.iterations);
@@ -263,7 +276,7 @@ class BulletEngine final : public Engine {
       body->setFlags(gyroscopic_flag());
       body->setUserIndex(id);
       body->setUserIndex2(int(i));
-      world_->addRigidBody(body.get(), kCharacterGroup, kGroundGroup);
+      world_->addRigidBody(body.get(), kCharacterGroup, kGroundGroup | kCharacterGroup);
       cb.bodies.push_back(std::move(body));
       cb.materials.push_back({b.friction, b.restitution, b.soft_cfm, b.soft_erp});
       cb.last_orientation.push_back(Quat::Identity());
@@ -590,6 +603,7 @@ class BulletEngine final : public Engine {
       const bool first = material(o0) != nullptr;
       const btCollisionObject* body = first ? o0 : o1;
       if (!material(body)) continue;
+      if (first && material(o1)) continue;  // two characters of a shared world: not a ground contact
       const double sign = first ? 1.0 : -1.0;  // Bullet's impulses act on body 0
       CharacterBodies& cb = chars_[body->getUserIndex()];
       for (int i = 0; i < mf->getNumContacts(); ++i) {
@@ -611,6 +625,7 @@ class BulletEngine final : public Engine {
   std::unique_ptr<btDefaultCollisionConfiguration> config_;
   std::unique_ptr<btCollisionDispatcher> dispatcher_;
   std::unique_ptr<btDbvtBroadphase> broadphase_;
+  OtherCharactersFilter filter_;
   std::unique_ptr<btSequentialImpulseConstraintSolver> solver_;
   std::unique_ptr<btCollisionShape> anchor_shape_;
   std::unique_ptr<btRigidBody> anchor_;

@@ -143,13 +143,12 @@ std::mutex& cerr_mutex() {
   return m;
 }
 
-/// Only pairs of a character shape and the ground collide: no self-collision, no character-character contact.
-class GroundOnlyFilter final : public dl::CollisionFilter {
+/// Pairs of shapes of two skeletons collide: a character with the ground and with the other characters of a
+/// shared world, never with itself (each character is one skeleton).
+class OtherSkeletonsFilter final : public dl::CollisionFilter {
  public:
-  explicit GroundOnlyFilter(const dd::Skeleton* ground) : ground_(ground) {}
   bool ignoresCollision(const dl::CollisionObject* a, const dl::CollisionObject* b) const override {
-    const bool ga = skeleton_of(a) == ground_, gb = skeleton_of(b) == ground_;
-    return ga == gb;
+    return skeleton_of(a) == skeleton_of(b);
   }
 
  private:
@@ -157,7 +156,6 @@ class GroundOnlyFilter final : public dl::CollisionFilter {
     const dd::ShapeNode* sn = o->getShapeFrame()->asShapeNode();
     return sn ? sn->getSkeleton().get() : nullptr;
   }
-  const dd::Skeleton* ground_;
 };
 
 // the original's soft Euler-motor stops of ball joints, applied as torques (core/soft_stops.h)
@@ -229,7 +227,7 @@ class DartEngine final : public Engine {
     auto& opt = solver->getCollisionOption();
     opt.enableContact = true;
     opt.maxNumContacts = size_t(s_.max_contacts);
-    opt.collisionFilter = std::make_shared<GroundOnlyFilter>(ground_.get());
+    opt.collisionFilter = std::make_shared<OtherSkeletonsFilter>();
   }
 
   const EngineInfo& info() const override { return info_; }
@@ -567,6 +565,8 @@ class DartEngine final : public Engine {
       // the solver's force acts on the first object's body, its opposite on the second's
       auto it = body_of_.find(b1);
       Vec3 f = con.force;
+      // two characters of a shared world touching: not a ground contact
+      if (it != body_of_.end() && body_of_.count(b2)) continue;
       if (it == body_of_.end()) {
         it = body_of_.find(b2);
         f = -f;

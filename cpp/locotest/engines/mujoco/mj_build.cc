@@ -57,7 +57,10 @@ void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const MjSet
   plane->quat[0] = std::sqrt(0.5);
   plane->quat[1] = -std::sqrt(0.5);
   plane->quat[2] = plane->quat[3] = 0;
-  // ground: contype 2, affinity 1; character geoms: contype 1, affinity 2 -> only character-ground pairs
+  // ground: contype 2, affinity 1; character geoms: contype 1, affinity 2 -> only character-ground pairs; with
+  // several characters their geoms take affinity 3 as well (character-character pairs), and every pair of
+  // bodies of one character is excluded (no self-collision)
+  const bool crowd = chars.size() > 1;
   plane->contype = 2;
   plane->conaffinity = 1;
   plane->condim = 3;
@@ -113,7 +116,7 @@ void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const MjSet
             break;
         }
         g->contype = 1;
-        g->conaffinity = 2;
+        g->conaffinity = crowd ? 3 : 2;
         g->condim = 3;
         // the character geom decides friction and softness of its ground contacts
         g->priority = 1;
@@ -190,6 +193,14 @@ void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const MjSet
         }
         b.joints[j][k] = h;
       }
+    }
+    if (crowd) {
+      for (size_t i = 0; i < cm.bodies.size(); ++i)
+        for (size_t k = i + 1; k < cm.bodies.size(); ++k) {
+          mjsExclude* ex = mjs_addExclude(spec);
+          mjs_setString(ex->bodyname1, (prefix + cm.bodies[i].name).c_str());
+          mjs_setString(ex->bodyname2, (prefix + cm.bodies[k].name).c_str());
+        }
     }
   }
 }

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdarg>
+#include <cstdio>
 #include <cstring>
 #include <mutex>
 
@@ -17,6 +18,22 @@ static_assert(sizeof(dReal) == sizeof(double), "locotest needs a double-precisio
 
 // ODE's informational messages (e.g. an LCP that needed a retry) are not errors: keep them off stderr
 void quiet_message(int, const char*, va_list) {}
+
+/// An internal failure ODE reported (a failed assertion on a non-finite or degenerate value, a bad argument).
+class OdeFailure : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// ODE reports internal failures through its error and debug handlers and calls abort() when a handler returns.
+// locotest's handler does not return: it throws, and the exception unwinds out of the ODE call (ODE is C++ and
+// built with unwind tables; its self-threaded job manager runs every job on the calling thread, so no other
+// thread is left waiting). The engine world it happened in is never stepped again (OdeEngine::broken_).
+[[noreturn]] void throw_ode_failure(int num, const char* msg, va_list ap) {
+  char text[600];
+  std::vsnprintf(text, sizeof text, msg, ap);
+  throw OdeFailure("ODE error " + std::to_string(num) + ": " + text);
+}
 
 void init_ode_thread() {
   // every thread that steps a world needs ODE's per-thread data
@@ -79,6 +96,8 @@ void init_ode_once() {
   std::call_once(once, [] {
     dInitODE2(0);
     dSetMessageHandler(&quiet_message);
+    dSetErrorHandler(&throw_ode_failure);
+    dSetDebugHandler(&throw_ode_failure);
     if (!dCheckConfiguration("ODE_double_precision"))
       throw std::runtime_error("the ODE library is not built with double precision");
   });
@@ -177,6 +196,9 @@ class OdeEngine final : public Engine {
   }
 
   ~OdeEngine() override {
+    // after an internal failure ODE's world may be half way through a step: leaving it be is safer than
+    // handing it back to ODE's destructors (a few objects leak, once per failed world)
+    if (broken_) return;
     dJointGroupDestroy(contact_group_);
     dSpaceDestroy(space_);  // destroys the geoms it holds
     dWorldSetStepThreadingImplementation(world_, nullptr, nullptr);
@@ -189,6 +211,16 @@ class OdeEngine final : public Engine {
   OptionMap options() const override { return ode_options(quick_).values(s_); }
 
   int add_character(const CharacterModel& m, const std::vector<BodyState>& pose) override {
+    check_usable();
+    try {
+      return build_character(m, pose);
+    } catch (const OdeFailure& e) {
+      broken_ = true;
+      throw std::invalid_argument("ODE cannot build character '" + m.name + "': " + e.what());
+    }
+  }
+
+  int build_character(const CharacterModel& m, const std::vector<BodyState>& pose) {
     if (!ground_) add_ground(m.ground);
     const int id = int(chars_.size());
     chars_.emplace_back();
@@ -279,11 +311,12 @@ class OdeEngine final : public Engine {
     cb.contacts.reserve(slots);
     feedback_.resize(feedback_.size() + slots);
     slots_.resize(feedback_.size());
-    set_bodies(id, pose.data());
+    put_bodies(id, pose.data());
     return id;
   }
 
   void fix_root(int ch, bool fixed) override {
+    check_usable();
     CharacterBodies& cb = at(ch);
     if (fixed && !cb.root_fix) {
       cb.root_fix = dJointCreateFixed(world_, nullptr);
@@ -296,6 +329,16 @@ class OdeEngine final : public Engine {
   }
 
   void set_bodies(int ch, const BodyState* in) override {
+    check_usable();
+    try {
+      put_bodies(ch, in);
+    } catch (const OdeFailure& e) {
+      broken_ = true;
+      throw std::invalid_argument(std::string("ODE rejected the body states: ") + e.what());
+    }
+  }
+
+  void put_bodies(int ch, const BodyState* in) {
     CharacterBodies& cb = at(ch);
     for (size_t i = 0; i < cb.bodies.size(); ++i) {
       const BodyState& s = in[i];
@@ -341,6 +384,17 @@ class OdeEngine final : public Engine {
   }
 
   void step(double dt) override {
+    check_usable();
+    try {
+      step_world(dt);
+    } catch (const OdeFailure& e) {
+      broken_ = true;
+      throw SimulationDiverged(std::string("ODE stopped inside its step (a state or force it could not handle): ") +
+                               e.what());
+    }
+  }
+
+  void step_world(double dt) {
     init_ode_thread();
     dJointGroupEmpty(contact_group_);
     n_slots_ = 0;
@@ -349,28 +403,36 @@ class OdeEngine final : public Engine {
     } else {
       // the ground is the only static geometry: every character geom against it, in creation order
       for (dGeomID g : char_geoms_) collide(g, ground_);
+      // characters sharing this world collide with each other (never with themselves)
+      if (chars_.size() > 1) dSpaceCollide(space_, this, &OdeEngine::near_callback_characters);
     }
     if (quick_) {
       // quickstep shuffles constraint rows with ODE's process-wide RNG: each world has a stream of its own,
       // so that results do not depend on the threads. With the hook in use the stream is this thread's
       // for the duration of the step; without it, one world at a time gets the global seed.
       RngHook& h = rng_hook();
+      // the thread's stream is bound back on every way out, an ODE failure's exception included
+      struct Bound {
+        RngHook& h;
+        unsigned long* previous;
+        ~Bound() {
+          if (h.bind) h.bind(previous);
+        }
+      };
       if (h.verified.load(std::memory_order_acquire)) {
-        unsigned long* previous = h.bind(&rng_seed_);
+        Bound bound{h, h.bind(&rng_seed_)};
         dWorldQuickStep(world_, dt);
-        h.bind(previous);
       } else {
         std::lock_guard<std::mutex> lock(ode_rng_mutex());
         dRandSetSeed(rng_seed_);
-        unsigned long* previous = nullptr;
         unsigned long before = 0;
-        if (h.bind) {
-          previous = h.bind(&rng_seed_);
-          before = h.draws();
+        bool hooked = false;
+        {
+          Bound bound{h, h.bind ? h.bind(&rng_seed_) : nullptr};
+          if (h.bind) before = h.draws();
+          dWorldQuickStep(world_, dt);
+          hooked = h.bind && h.draws() != before;
         }
-        dWorldQuickStep(world_, dt);
-        const bool hooked = h.bind && h.draws() != before;
-        if (h.bind) h.bind(previous);
         if (hooked) {
           h.why_not.clear();
           h.verified.store(true, std::memory_order_release);
@@ -458,11 +520,41 @@ class OdeEngine final : public Engine {
     static_cast<OdeEngine*>(data)->collide(o1, o2);
   }
 
+  static void near_callback_characters(void* data, dGeomID o1, dGeomID o2) {
+    const GeomInfo* a = static_cast<const GeomInfo*>(dGeomGetData(o1));
+    const GeomInfo* b = static_cast<const GeomInfo*>(dGeomGetData(o2));
+    if (a->character >= 0 && b->character >= 0) static_cast<OdeEngine*>(data)->collide(o1, o2);
+  }
+
+  /// Two bodies of different characters in a shared world: contact joints between them, not reported as
+  /// contacts (those are the ground's, what the controllers and the fall test read).
+  void collide_characters(dGeomID o1, dGeomID o2, const GeomInfo* a, const GeomInfo* b) {
+    dContactGeom cg[64];
+    const int n = dCollide(o1, o2, int(s_.max_contacts_per_pair), cg, sizeof(dContactGeom));
+    for (int k = 0; k < n; ++k) {
+      dContact c;
+      std::memset(&c, 0, sizeof(c));
+      c.surface.mode = dContactSoftERP | dContactSoftCFM | dContactApprox1 | dContactBounce;
+      c.surface.mu = s_.friction >= 0 ? s_.friction : std::min(a->friction, b->friction);
+      c.surface.bounce = std::min(a->restitution, b->restitution);
+      c.surface.bounce_vel = s_.bounce_velocity;
+      c.surface.soft_cfm = std::max(a->soft_cfm, b->soft_cfm);
+      c.surface.soft_erp = std::min(a->soft_erp, b->soft_erp);
+      c.geom = cg[k];
+      dJointID j = dJointCreateContact(world_, contact_group_, &c);
+      dJointAttach(j, dGeomGetBody(o1), dGeomGetBody(o2));
+    }
+  }
+
   void collide(dGeomID o1, dGeomID o2) {
     const GeomInfo* a = static_cast<const GeomInfo*>(dGeomGetData(o1));
     const GeomInfo* b = static_cast<const GeomInfo*>(dGeomGetData(o2));
-    // only character-versus-static pairs: no self-collision, no character-character contact
-    if ((a->character >= 0) == (b->character >= 0)) return;
+    // character-versus-static pairs, and pairs of two characters; never a character with itself
+    if (a->character >= 0 && b->character >= 0) {
+      if (a->character != b->character) collide_characters(o1, o2, a, b);
+      return;
+    }
+    if (a->character < 0 && b->character < 0) return;
     if (a->character < 0) {
       std::swap(o1, o2);
       std::swap(a, b);
@@ -490,7 +582,12 @@ class OdeEngine final : public Engine {
     }
   }
 
+  void check_usable() const {
+    if (broken_) throw std::runtime_error("this ODE world stopped after an internal error and cannot be used again");
+  }
+
   bool quick_;
+  bool broken_ = false;  ///< ODE failed inside a call: the world is not touched again
   bool hash_space_ = false;  ///< broadphase "hash", decided once rather than by a string compare per step
   OdeSettings s_;
   EngineInfo info_;
