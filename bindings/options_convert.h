@@ -16,7 +16,15 @@ namespace py = pybind11;
 /// A Python bool, int, float or str as an option value; `key` names it in the error.
 inline OptionValue option_from_py(py::handle v, const std::string& key) {
   if (py::isinstance<py::bool_>(v)) return v.cast<bool>();
-  if (py::isinstance<py::int_>(v)) return v.cast<long>();
+  if (py::isinstance<py::int_>(v)) {
+    // an integer beyond a C++ long (2**63 and up) would not convert: say so with the option named
+    int overflow = 0;
+    const long l = PyLong_AsLongAndOverflow(v.ptr(), &overflow);
+    if (overflow != 0)
+      throw std::invalid_argument("option '" + key + "' got " + std::string(py::str(v)) +
+                                  ", an integer beyond the range of any option");
+    return l;
+  }
   if (py::isinstance<py::float_>(v)) return v.cast<double>();
   if (py::isinstance<py::str>(v)) return v.cast<std::string>();
   throw std::invalid_argument("option '" + key + "' has a value of type " +

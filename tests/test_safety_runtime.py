@@ -486,3 +486,27 @@ def test_ctrl_c_answers_within_a_block_when_steps_are_slow():
     words = out.split()
     assert words[0] == "interrupted"
     assert float(words[1]) < 8.0, f"Ctrl-C took {float(words[1]):.1f} s to answer"
+
+
+# -- shared worlds: the engine written in Python collides characters as the C++ adapters do ----------------------
+
+def test_the_python_mujoco_engine_drops_one_character_onto_another():
+    from locotest.python_engines.mujoco_python import register_mujoco_python
+    register_mujoco_python("mujoco-python-safety", replace=True)
+    try:
+        lows = {}
+        for shared in (True, False):
+            w = locotest.World("mujoco-python-safety", shared_world=shared)
+            below = w.add_character("bipv3", start="identity")
+            w.fix_root(below)
+            w.hold_pose(below, frequency=30)
+            above = w.add_character("bipv3", start="identity", offset=(0, 2.1, 0))
+            w.hold_pose(above, frequency=30)
+            low = np.inf
+            for _ in range(14):
+                w.step(100)
+                low = min(low, w.lowest_points(above).min())
+            lows[shared] = low
+        assert lows[True] > 0.5 and lows[False] < 0.2, lows
+    finally:
+        locotest.unregister_engine("mujoco-python-safety")

@@ -464,6 +464,10 @@ long World::advance_in_blocks(long n, bool pooled, bool stop_on_fall, const std:
     const long taken = advance(m, pooled, stop_on_fall);
     done += taken;
     if (taken < m) return done;
+    // a fall on the last step of a block stops the run too
+    if (stop_on_fall)
+      for (const CharacterSlot& s : chars_)
+        if (s.data.fall_time >= 0) return done;
     if (interrupt && every > 0) {
       interrupt();
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -25,7 +25,7 @@ def _load_ode_rng() -> None:
 
 _load_ode_rng()
 
-from ._core import SimulationDivergedError, build_info, engines_not_built
+from ._core import SimulationDivergedError, WorldBusyError, build_info, engines_not_built
 from . import _core
 from .data import character_path, controller_path, characters, styles
 from .world import Controller, Recording, World, step_worlds
@@ -41,7 +41,8 @@ def engines() -> list[str]:
 
 
 __all__ = [
-    "World", "Controller", "Recording", "step_worlds", "SimulationDivergedError", "engines", "engines_not_built",
+    "World", "Controller", "Recording", "step_worlds", "SimulationDivergedError", "WorldBusyError", "engines",
+    "engines_not_built",
     "build_info", "characters", "styles", "character_path", "controller_path", "PythonEngine", "engine_info",
     "engine_options", "load_engine_plugin", "register_engine", "unregister_engine",
 ]

@@ -6,8 +6,10 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'build_info', 'character_model', 'character_summary', 'engine_info', 'engine_options', 'engines', 'engines_not_built', 'load_engine_plugin', 'register_python_engine', 'step_worlds', 'unregister_engine']
+__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'WorldBusyError', 'build_info', 'character_model', 'character_summary', 'engine_info', 'engine_options', 'engines', 'engines_not_built', 'load_engine_plugin', 'register_python_engine', 'step_worlds', 'unregister_engine']
 class SimulationDivergedError(RuntimeError):
+    pass
+class WorldBusyError(RuntimeError):
     pass
 class WalkController:
     """
@@ -143,9 +145,9 @@ class World:
         """
     def contacts(self, character: typing.SupportsInt | typing.SupportsIndex) -> dict:
         ...
-    def controller(self, character: typing.SupportsInt | typing.SupportsIndex) -> WalkController:
+    def controller(self, character: typing.SupportsInt | typing.SupportsIndex) -> WalkController | None:
         """
-        The character's WalkController, or None.
+        The character's WalkController, or None. The handle follows this controller only: after set_controller it raises (take a new one).
         """
     def degrees_of_freedom(self, character: typing.SupportsInt | typing.SupportsIndex) -> int:
         """
@@ -190,7 +192,13 @@ class World:
     def record(self, character: typing.SupportsInt | typing.SupportsIndex, hz: typing.SupportsFloat | typing.SupportsIndex) -> int:
         ...
     def recording_arrays(self, recording: typing.SupportsInt | typing.SupportsIndex) -> dict:
-        ...
+        """
+        Every buffer of a recording, as arrays of the frames so far. While another thread steps the world these are the frames complete at the moment of the call (a consistent snapshot).
+        """
+    def recording_frames(self, recording: typing.SupportsInt | typing.SupportsIndex) -> int:
+        """
+        Frames recorded so far (also while another thread steps the world).
+        """
     def release_pose(self, character: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     def replay_torques(self, character: typing.SupportsInt | typing.SupportsIndex, torques: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
@@ -228,15 +236,15 @@ class World:
         A root CM below this height (m) counts as a fall.
         """
     @fall_height.setter
-    def fall_height(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def fall_height(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def max_speed(self) -> float:
         """
-        A body faster than this (m/s) counts as a blow-up.
+        A body faster than this (m/s) counts as a blow-up: a finite speed in (0, 1e12].
         """
     @max_speed.setter
-    def max_speed(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def max_speed(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def n_characters(self) -> int:
@@ -298,7 +306,7 @@ def register_python_engine(name: str, factory: typing.Any, options: collections.
     """
 def step_worlds(worlds: collections.abc.Sequence[World], n: typing.SupportsInt | typing.SupportsIndex, threads: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
     """
-    Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL.
+    Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL; each World at most once, Ctrl-C honoured every 2000 steps.
     """
 def unregister_engine(name: str) -> bool:
     """

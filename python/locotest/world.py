@@ -16,7 +16,8 @@ from .data import character_path, controller_path
 class Recording:
     """A character's motion sampled at a fixed rate while the world steps.
 
-    Every array is a fresh numpy copy of the frames recorded so far:
+    Every array is a fresh numpy copy of the frames recorded so far; while another thread steps the world,
+    of the frames complete at that moment (every array cut to the same count), so a live plot can follow a run:
     ``time`` (frames,) s; ``com_world`` and ``com_root`` (frames, bodies, 3) m, every link's centre of mass
     in the world and in the character root frame (pelvis position, heading rotation); ``orientations``
     (frames, bodies, 4) wxyz; ``root_position`` (frames, 3); ``root_orientation`` (frames, 4);
@@ -132,11 +133,20 @@ class World:
         dt: the fixed time step in seconds (the original's is 0.0005).
         threads: threads that step the characters, each in an engine world of its own (default: every
             core); the trajectories are bit-identical whatever the count.
-        shared_world: put every character in one engine world (one solver call per step, no threads).
+        shared_world: put every character in one engine world (one solver call per step, no threads); the
+            characters collide with each other there (on ode, ode-quick, bullet, mujoco and dart; an engine
+            registered at run time decides for itself), never a character with itself.
         **options: the engine's own settings (``World(...).options`` lists them with their defaults).
 
     Raises:
-        ValueError: an unknown engine (the message lists the available ones), a bad dt, an unknown option.
+        ValueError: an unknown engine (the message lists the available ones), a bad dt, an unknown option or
+            one out of its range, threads outside 0..256.
+
+    Threads: a World is used by one thread at a time. While ``step`` or ``run`` is under way (they release the
+    GIL), a call on the same World from another thread raises :class:`locotest.WorldBusyError`, a
+    ``RuntimeError`` ("World is busy stepping ..."), and changes nothing; reading a :class:`Recording` is safe
+    meanwhile (a snapshot of the frames so far). Give each thread a World of its own, or step many at once with
+    :func:`step_worlds`.
     """
 
     def __init__(self, engine: str = "ode", dt: float = 0.0005, threads: int | None = None,
@@ -258,8 +268,11 @@ class World:
         each, on the thread pool); the result is bit-identical to stepping them together step by step.
 
         Raises:
-            ValueError: n < 0.
-            SimulationDivergedError: a state became non-finite or a body exceeded ``max_speed``.
+            ValueError: n < 0 or n > 1e12.
+            SimulationDivergedError: a state became non-finite or a body exceeded ``max_speed`` (an engine's
+                own internal failure, such as ODE's, included); the world is unusable afterwards.
+            WorldBusyError: another thread is using this World.
+            KeyboardInterrupt: Ctrl-C, checked every 2000 steps or about every 0.1 s where steps are slow.
         """
         self._core.step(_check_int(n, "n"))
 
@@ -296,12 +309,17 @@ class World:
     # -- perturbations and recording ------------------------------------------------------------------
     def push(self, character: int, body: str | int = "torso", force: Sequence[float] = (0, 0, 0),
              duration: float = 0.2, torque: Sequence[float] = (0, 0, 0)) -> None:
-        """A constant force (N, world frame) at a body's centre of mass, from now for ``duration`` seconds."""
+        """A constant force (N, world frame) at a body's centre of mass, from now for ``duration`` seconds.
+
+        Force and torque components are finite and at most 1e9 in magnitude, ``duration`` in (0, 1e12 dt]; a
+        character has at most 64 pushes under way. Raises ValueError otherwise, IndexError for a body index
+        outside the character's bodies (the message gives the range)."""
         self._core.push(character, self._body_index(character, body), [float(v) for v in force],
                         [float(v) for v in torque], float(duration))
 
     def record(self, character: int, hz: float = 30.0) -> Recording:
-        """Starts recording a character at ``hz`` frames per second (the first frame is now)."""
+        """Starts recording a character at ``hz`` frames per second (the first frame is now); ``hz`` is in
+        (0, 1/dt]: at most one frame a step."""
         rid = self._core.record(_check_int(character, "character"), float(hz))
         return Recording(self, rid, character, float(hz))
 
@@ -354,5 +372,7 @@ class World:
 def step_worlds(worlds: Sequence[World], n: int, threads: int | None = None) -> None:
     """Steps independent worlds n steps each, in C++ on up to ``threads`` threads (default every core).
 
-    Each world ends exactly as if it had been stepped alone."""
+    Each world ends exactly as if it had been stepped alone. Every world is held for the call: one given twice
+    is a ``ValueError``, one another thread is using a :class:`locotest.WorldBusyError` (before any steps).
+    Ctrl-C is honoured every 2000 steps, every world left at a completed step."""
     _core.step_worlds([w._core for w in worlds], _check_int(n, "n"), 0 if threads is None else _check_int(threads, "threads"))

@@ -5,8 +5,8 @@ model dict a Python engine receives: one MuJoCo body per character body with its
 mass (so MuJoCo's body frame, inertial frame and the project's CM frame coincide), a free root joint,
 hinge chains for hinges and universal joints (the universal axes in the order the character's quirk
 gives), MuJoCo ball joints for ball joints with the original's soft Euler-motor stops applied as torques
-(``ball_stops`` of the dict, the quirks applied), a ground plane, and contacts only between a character
-and the ground. The solver settings default to the C++ adapter's: semi-implicit Euler, Newton, pyramidal
+(``ball_stops`` of the dict, the quirks applied), a ground plane, and contacts between a character and
+the ground and, in a shared world, between characters (never within one). The solver settings default to the C++ adapter's: semi-implicit Euler, Newton, pyramidal
 cone, 100 iterations, tolerance 1e-10; ODE's contact softness (ERP, CFM per body) becomes a MuJoCo
 reference per unit ``contact_mass`` at the current step, as in the C++ adapter. Friction is the smaller of the
 body's and the ground's; restitution has no MuJoCo counterpart and is left out, as the C++ adapter does.
@@ -358,7 +358,9 @@ class MujocoPythonEngine:
 
         ground = self._chars[0].model["ground"]
         # MuJoCo planes face +z: turn +z onto +y. Ground: contype 2, affinity 1; character geoms: contype 1,
-        # affinity 2 -> only character-ground pairs collide
+        # affinity 2 -> only character-ground pairs collide; with several characters (a shared world) their
+        # geoms take affinity 3 too, and every pair of bodies of one character is excluded (no self-collision)
+        crowd = len(self._chars) > 1
         spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1],
                                 quat=[math.sqrt(0.5), -math.sqrt(0.5), 0, 0], contype=2, conaffinity=1, condim=3,
                                 priority=0, friction=[ground["friction"], 0.005, 0.0001])
@@ -377,7 +379,7 @@ class MujocoPythonEngine:
                 for k, sh in enumerate(bd["shapes"]):
                     name = f"{prefix}{bd['name']}/{k}"
                     # the character geom decides friction and softness of its ground contacts (priority 1)
-                    common = dict(name=name, contype=1, conaffinity=2, condim=3, priority=1,
+                    common = dict(name=name, contype=1, conaffinity=3 if crowd else 2, condim=3, priority=1,
                                   friction=[mu, 0.005, 0.0001], mass=0.0, density=0.0)
                     if sh["type"] == "capsule":
                         mb.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=list(sh["p1"]) + list(sh["p2"]),
@@ -428,6 +430,12 @@ class MujocoPythonEngine:
                         h.range = [lo, hi]
                         h.solref_limit = list(_LIMIT_SOLREF)
                         h.solimp_limit = list(_LIMIT_SOLIMP)
+
+            if crowd:
+                names = [prefix + b["name"] for b in cm["bodies"]]
+                for i in range(len(names)):
+                    for k in range(i + 1, len(names)):
+                        spec.add_exclude(bodyname1=names[i], bodyname2=names[k])
 
         m = spec.compile()  # raises ValueError on a model MuJoCo refuses; the old model stays in place
         d = mujoco.MjData(m)
