@@ -139,9 +139,14 @@ def test_step_worlds_refuses_a_world_busy_in_another_thread():
         import threading
         a, b = locotest.World("ode", threads=1), locotest.World("ode", threads=1)
         for w in (a, b): w.add_character("instant", controller="normal")
-        t = threading.Thread(target=a.step, args=(6000,))
+        started = threading.Event()
+        def stepper():
+            started.set()
+            a.step(60000)  # 30 s of walking: seconds of stepping
+        t = threading.Thread(target=stepper)
         t.start()
-        import time; time.sleep(0.2)
+        started.wait()
+        import time; time.sleep(0.3)
         try:
             locotest.step_worlds([b, a], 100)
             refused = False
@@ -149,8 +154,10 @@ def test_step_worlds_refuses_a_world_busy_in_another_thread():
             assert "World is busy stepping" in str(e), e
             refused = True
         t.join()
+        assert refused, "step_worlds stepped a World another thread was stepping"
         # refused as a whole: the world that was free did not step either
-        assert not refused or b.steps_taken == 0, b.steps_taken
+        assert b.steps_taken == 0, b.steps_taken
+        assert a.steps_taken == 60000
     """)
 
 
