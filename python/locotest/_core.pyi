@@ -6,8 +6,10 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'build_info', 'character_model', 'character_summary', 'engine_info', 'engine_options', 'engines', 'engines_not_built', 'load_engine_plugin', 'register_python_engine', 'step_worlds', 'terrain_height', 'unregister_engine']
+__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'WorldBusyError', 'build_info', 'character_model', 'character_summary', 'engine_info', 'engine_options', 'engines', 'engines_not_built', 'load_engine_plugin', 'register_python_engine', 'step_worlds', 'unregister_engine']
 class SimulationDivergedError(RuntimeError):
+    pass
+class WorldBusyError(RuntimeError):
     pass
 class WalkController:
     """
@@ -143,9 +145,9 @@ class World:
         """
     def contacts(self, character: typing.SupportsInt | typing.SupportsIndex) -> dict:
         ...
-    def controller(self, character: typing.SupportsInt | typing.SupportsIndex) -> WalkController:
+    def controller(self, character: typing.SupportsInt | typing.SupportsIndex) -> WalkController | None:
         """
-        The character's WalkController, or None.
+        The character's WalkController, or None. The handle follows this controller only: after set_controller it raises (take a new one).
         """
     def degrees_of_freedom(self, character: typing.SupportsInt | typing.SupportsIndex) -> int:
         """
@@ -190,7 +192,13 @@ class World:
     def record(self, character: typing.SupportsInt | typing.SupportsIndex, hz: typing.SupportsFloat | typing.SupportsIndex) -> int:
         ...
     def recording_arrays(self, recording: typing.SupportsInt | typing.SupportsIndex) -> dict:
-        ...
+        """
+        Every buffer of a recording, as arrays of the frames so far. While another thread steps the world these are the frames complete at the moment of the call (a consistent snapshot).
+        """
+    def recording_frames(self, recording: typing.SupportsInt | typing.SupportsIndex) -> int:
+        """
+        Frames recorded so far (also while another thread steps the world).
+        """
     def release_pose(self, character: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     def replay_torques(self, character: typing.SupportsInt | typing.SupportsIndex, torques: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
@@ -205,10 +213,6 @@ class World:
         ...
     def set_state(self, character: typing.SupportsInt | typing.SupportsIndex, states: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         ...
-    def set_terrain(self, ground_height: typing.SupportsFloat | typing.SupportsIndex, boxes: collections.abc.Sequence[collections.abc.Sequence[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]]], planes: collections.abc.Sequence[collections.abc.Sequence[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]]]) -> None:
-        """
-        Static terrain for every engine world of this World, before the first character: boxes as [centre (3), quaternion w, x, y, z, size (3) full lengths], half-spaces as [normal (3), point (3)], m.
-        """
     def state_hash(self) -> int:
         ...
     def step(self, n: typing.SupportsInt | typing.SupportsIndex = 1) -> None:
@@ -217,10 +221,6 @@ class World:
         """
     def stop_recording(self, recording: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
-    def terrain_height(self, x: typing.SupportsFloat | typing.SupportsIndex, z: typing.SupportsFloat | typing.SupportsIndex) -> float:
-        """
-        The top of the terrain (the ground included) at (x, z), m.
-        """
     @property
     def dt(self) -> float:
         ...
@@ -233,18 +233,18 @@ class World:
     @property
     def fall_height(self) -> float:
         """
-        A root CM below this height (m) above the terrain under it counts as a fall.
+        A root CM below this height (m) counts as a fall.
         """
     @fall_height.setter
-    def fall_height(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def fall_height(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def max_speed(self) -> float:
         """
-        A body faster than this (m/s) counts as a blow-up.
+        A body faster than this (m/s) counts as a blow-up: a finite speed in (0, 1e12].
         """
     @max_speed.setter
-    def max_speed(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def max_speed(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def n_characters(self) -> int:
@@ -306,11 +306,7 @@ def register_python_engine(name: str, factory: typing.Any, options: collections.
     """
 def step_worlds(worlds: collections.abc.Sequence[World], n: typing.SupportsInt | typing.SupportsIndex, threads: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
     """
-    Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL.
-    """
-def terrain_height(ground_height: typing.SupportsFloat | typing.SupportsIndex, boxes: collections.abc.Sequence[collections.abc.Sequence[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]]], planes: collections.abc.Sequence[collections.abc.Sequence[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]]], x: typing.SupportsFloat | typing.SupportsIndex, z: typing.SupportsFloat | typing.SupportsIndex) -> float:
-    """
-    The top of this terrain (World.set_terrain's arguments) at (x, z), m.
+    Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL; each World at most once, Ctrl-C honoured every 2000 steps.
     """
 def unregister_engine(name: str) -> bool:
     """

@@ -34,7 +34,8 @@ def _gain_factor(character_file: str, gain_scale: float | str | None) -> float |
 class Recording:
     """A character's motion sampled at a fixed rate while the world steps.
 
-    Every array is a fresh numpy copy of the frames recorded so far:
+    Every array is a fresh numpy copy of the frames recorded so far; while another thread steps the world,
+    of the frames complete at that moment (every array cut to the same count), so a live plot can follow a run:
     ``time`` (frames,) s; ``com_world`` and ``com_root`` (frames, bodies, 3) m, every link's centre of mass
     in the world and in the character root frame (pelvis position, heading rotation); ``orientations``
     (frames, bodies, 4) wxyz; ``root_position`` (frames, 3); ``root_orientation`` (frames, 4);
@@ -53,6 +54,9 @@ class Recording:
 
     def __init__(self, world: "World", core_id: int, character: int, hz: float):
         self._world = world
+        # the core world the recording was made in: after World.reset() it is not the world's current one, and
+        # the recording keeps reading (and stopping) its own
+        self._core = world._core
         self._id = core_id
         self._frozen: dict[str, np.ndarray] | None = None
         self.character = character
@@ -67,7 +71,7 @@ class Recording:
         self.model = _core.character_model(world._character_paths[character])
         self.start_time = world.time
         self._cache: dict[str, np.ndarray] | None = None
-        self._cache_key = None
+        self._cache_frames = -1
 
     @classmethod
     def _from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> "Recording":
@@ -79,18 +83,18 @@ class Recording:
                   "model", "start_time"):
             setattr(rec, k, meta[k])
         rec._pushes = [dict(p) for p in meta.get("pushes", [])]
-        rec._cache, rec._cache_key = None, None
+        rec._core, rec._id = None, -1
+        rec._cache, rec._cache_frames = None, -1
         return rec
 
     def _arrays(self) -> dict[str, np.ndarray]:
         if self._frozen is not None:
             return self._frozen
-        key = (self._world._core_id, self._world.steps_taken)
-        if self._cache is None or self._cache_key != key:
-            if self._world._core_id != self._core_world_id:
-                raise RuntimeError("this recording belongs to a world that has been reset")
-            self._cache = self._world._core.recording_arrays(self._id)
-            self._cache_key = key
+        # frames only ever grow; reading them is safe while another thread steps the world (a snapshot)
+        frames = self._core.recording_frames(self._id)
+        if self._cache is None or self._cache_frames != frames:
+            self._cache = self._core.recording_arrays(self._id)
+            self._cache_frames = len(self._cache["time"])
         return self._cache
 
     def __getattr__(self, name: str) -> np.ndarray:
@@ -147,9 +151,10 @@ class Recording:
         return f"Recording({self.character_name} on {self.engine}, {n} frames at {self.hz:g} Hz, {t:.2f} s)"
 
     def stop(self) -> None:
-        """Stops sampling; the frames so far stay readable."""
-        if self._world is not None:
-            self._world._core.stop_recording(self._id)
+        """Stops sampling; the frames so far stay readable. After ``World.reset()`` a recording made before it
+        stops itself only (it was already done sampling: its world is gone)."""
+        if self._frozen is None:
+            self._core.stop_recording(self._id)
 
     def __len__(self) -> int:
         return len(self._arrays()["time"])
@@ -223,14 +228,22 @@ class World:
         dt: the fixed time step in seconds (the original's is 0.0005).
         threads: threads that step the characters, each in an engine world of its own (default: every
             core); the trajectories are bit-identical whatever the count.
-        shared_world: put every character in one engine world (one solver call per step, no threads).
+        shared_world: put every character in one engine world (one solver call per step, no threads); the
+            characters collide with each other there (on every built-in engine; an engine registered at run
+            time decides for itself), never a character with itself.
         terrain: ground that is not flat: a piece of :mod:`locotest.terrain` (``slope``, ``staircase``,
             ``box``, ``plane``) or a list of them; default: the flat ground plane only.
         **options: the engine's own settings (``World(...).options`` lists them with their defaults).
 
     Raises:
-        ValueError: an unknown engine (the message lists the available ones), a bad dt, an unknown option,
-            terrain the engine cannot build.
+        ValueError: an unknown engine (the message lists the available ones), a bad dt, an unknown option or
+            one out of its range, threads outside 0..256, terrain the engine cannot build.
+
+    Threads: a World is used by one thread at a time. While ``step`` or ``run`` is under way (they release the
+    GIL), a call on the same World from another thread raises :class:`locotest.WorldBusyError`, a
+    ``RuntimeError`` ("World is busy stepping ..."), and changes nothing; reading a :class:`Recording` is safe
+    meanwhile (a snapshot of the frames so far). Give each thread a World of its own, or step many at once with
+    :func:`step_worlds`.
     """
 
     def __init__(self, engine: str = "ode", dt: float = 0.0005, threads: int | None = None,
@@ -389,7 +402,8 @@ class World:
     def reset(self) -> None:
         """Back to time 0: a fresh engine world with the same characters, controllers and start poses.
 
-        Recordings taken before the reset stay readable only through their own arrays copies. The world's
+        Recordings taken before the reset stay readable and keep the frames they had; they belong to the
+        world before the reset, so stopping one does not touch a recording of the new world. The world's
         settings (``max_speed``, ``fall_height``) are kept."""
         settings = {name: getattr(self._core, name) for name in _SETTINGS}
         self._new_core()
@@ -413,8 +427,11 @@ class World:
         each, on the thread pool); the result is bit-identical to stepping them together step by step.
 
         Raises:
-            ValueError: n < 0.
-            SimulationDivergedError: a state became non-finite or a body exceeded ``max_speed``.
+            ValueError: n < 0 or n > 1e12.
+            SimulationDivergedError: a state became non-finite or a body exceeded ``max_speed`` (an engine's
+                own internal failure, such as ODE's, included); the world is unusable afterwards.
+            WorldBusyError: another thread is using this World.
+            KeyboardInterrupt: Ctrl-C, checked every 2000 steps or about every 0.1 s where steps are slow.
         """
         self._core.step(_check_int(n, "n"))
 
@@ -451,7 +468,11 @@ class World:
     # -- perturbations and recording ------------------------------------------------------------------
     def push(self, character: int, body: str | int = "torso", force: Sequence[float] = (0, 0, 0),
              duration: float = 0.2, torque: Sequence[float] = (0, 0, 0)) -> None:
-        """A constant force (N, world frame) at a body's centre of mass, from now for ``duration`` seconds."""
+        """A constant force (N, world frame) at a body's centre of mass, from now for ``duration`` seconds.
+
+        Force and torque components are finite and at most 1e9 in magnitude, ``duration`` in (0, 1e12 dt]; a
+        character has at most 64 pushes under way. Raises ValueError otherwise, IndexError for a body index
+        outside the character's bodies (the message gives the range)."""
         index = self._body_index(character, body)
         self._core.push(character, index, [float(v) for v in force], [float(v) for v in torque], float(duration))
         # kept for the recordings (a video draws the push as an arrow)
@@ -460,11 +481,10 @@ class World:
                                  start=float(self.time), duration=float(duration)))
 
     def record(self, character: int, hz: float = 30.0) -> Recording:
-        """Starts recording a character at ``hz`` frames per second (the first frame is now)."""
+        """Starts recording a character at ``hz`` frames per second (the first frame is now); ``hz`` is in
+        (0, 1/dt]: at most one frame a step."""
         rid = self._core.record(_check_int(character, "character"), float(hz))
-        rec = Recording(self, rid, character, float(hz))
-        rec._core_world_id = self._core_id
-        return rec
+        return Recording(self, rid, character, float(hz))
 
     def to_mjcf(self, character: int, path=None, up: str = "z") -> str:
         """The character as MJCF (bodies, inertias, shapes, joints with limits, ground) that MuJoCo loads.
@@ -532,5 +552,7 @@ class World:
 def step_worlds(worlds: Sequence[World], n: int, threads: int | None = None) -> None:
     """Steps independent worlds n steps each, in C++ on up to ``threads`` threads (default every core).
 
-    Each world ends exactly as if it had been stepped alone."""
+    Each world ends exactly as if it had been stepped alone. Every world is held for the call: one given twice
+    is a ``ValueError``, one another thread is using a :class:`locotest.WorldBusyError` (before any steps).
+    Ctrl-C is honoured every 2000 steps, every world left at a completed step."""
     _core.step_worlds([w._core for w in worlds], _check_int(n, "n"), 0 if threads is None else _check_int(threads, "threads"))

@@ -123,9 +123,9 @@ sp::Quat spq(const Quat& q) { return sp::Quat(float(q.w()), float(q.x()), float(
 px::PxQuat pxq(const Quat& q) { return px::PxQuat(float(q.x()), float(q.y()), float(q.z()), float(q.w())); }
 
 // collision groups in SAPIEN's filter (two shapes collide iff (A.g0 & B.g1 or A.g1 & B.g0) and not (A.g2 & B.g2
-// with the same g3)): characters touch the ground; whether they touch each other is decided here alone
+// with the same g3)): characters touch the ground and, in a shared world, each other; never themselves
 constexpr uint32_t kGroundBit = 1, kCharacterBit = 2, kSelfBit = 1;
-constexpr bool kCharactersCollide = false;
+constexpr bool kCharactersCollide = true;
 std::array<uint32_t, 4> ground_groups() { return {kGroundBit, kCharacterBit, 0, 0}; }
 std::array<uint32_t, 4> character_groups(int character) {
   // a character never collides with itself (the original's bodies of one character do not touch)
@@ -148,6 +148,9 @@ class ContactSink final : public px::PxSimulationEventCallback {
   void onContact(const px::PxContactPairHeader& header, const px::PxContactPair* pairs, px::PxU32 n) override {
     const Owner* side[2] = {find(header.actors[0]), find(header.actors[1])};
     if (!side[0] && !side[1]) return;
+    // two characters of a shared world: PhysX resolves the contact; it is not reported (the contacts that the
+    // controllers and the fall test read are the ground's and the terrain's, as on the other engines)
+    if (side[0] && side[1]) return;
     for (px::PxU32 i = 0; i < n; ++i) {
       const px::PxContactPair& cp = pairs[i];
       if (cp.events & px::PxPairFlag::eNOTIFY_TOUCH_LOST) continue;
