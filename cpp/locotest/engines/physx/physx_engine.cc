@@ -260,10 +260,19 @@ class PhysxEngine final : public Engine {
   const EngineInfo& info() const override { return info_; }
   OptionMap options() const override { return physx_options(articulation_).values(s_); }
 
+  // kept until the first character, which builds it beside the ground (build_terrain)
+  void set_terrain(const Terrain& t) override {
+    if (!chars_.empty()) throw std::logic_error(std::string(info_.name) + ": set_terrain after the first character");
+    terrain_ = t;
+  }
+
   int add_character(const CharacterModel& m, const std::vector<BodyState>& pose) override {
     if (pose.size() != m.bodies.size()) throw std::invalid_argument("pose must hold one state per body");
     std::lock_guard<std::mutex> lock(build_mutex());
-    if (chars_.empty()) set_ground(m.ground);
+    if (chars_.empty()) {
+      set_ground(m.ground);
+      build_terrain();
+    }
     const int id = int(chars_.size());
     chars_.push_back(std::make_unique<PxCharacter>());
     PxCharacter& c = *chars_.back();
@@ -283,7 +292,7 @@ class PhysxEngine final : public Engine {
         SoftBallStops st = soft_ball_stops(m, int(j));
         if (st.active[0] || st.active[1] || st.active[2]) c.torque_stops.push_back(st);
       }
-    c.contacts.reserve(n_shapes * 8 + 16);
+    c.contacts.reserve((n_shapes * 8 + 16) * (1 + terrain_.boxes.size() + terrain_.planes.size()));
     sink_.lists.clear();
     for (auto& ch : chars_) sink_.lists.push_back(&ch->contacts);
     set_limits(c, tuned_dt_);
@@ -440,6 +449,39 @@ class PhysxEngine final : public Engine {
     ground_material_->setStaticFriction(mu);
     ground_material_->setDynamicFriction(mu);
     ground_material_->setRestitution(e);
+  }
+
+  // The terrain beside the ground: the ground plane's actor moved to terrain_.ground_height, and one static actor whose
+  // shapes are the boxes and the half-spaces, each with the ground's material, collision groups and offsets, so
+  // that the filter, the contact reports (ContactSink: an actor that is no character's is the ground) and the
+  // material's combine rule treat them as the ground. The empty terrain builds nothing: the flat ground keeps
+  // its bits.
+  void build_terrain() {
+    if (terrain_.empty()) return;
+    // the ground's actor moves (SAPIEN fixes a shape's local pose once it is attached)
+    ground_->setPose(sp::Pose(sp::Vec3(0.f, float(terrain_.ground_height), 0.f)));
+    if (terrain_.boxes.empty() && terrain_.planes.empty()) return;
+    auto statics = std::make_shared<spx::PhysxRigidStaticComponent>();
+    auto add = [&](std::shared_ptr<spx::PhysxCollisionShape> shape, const sp::Pose& pose) {
+      shape->setLocalPose(pose);
+      shape->setCollisionGroups(ground_groups());
+      shape->setContactOffset(float(s_.contact_offset));
+      shape->setRestOffset(float(s_.rest_offset));
+      statics->attachCollision(shape);
+    };
+    for (const TerrainBox& b : terrain_.boxes)
+      add(std::make_shared<spx::PhysxCollisionShapeBox>(spv(0.5 * b.size), ground_material_),
+          sp::Pose(spv(b.center), spq(b.orientation.normalized())));
+    for (const TerrainPlane& p : terrain_.planes) {
+      // PhysX's plane is x <= 0 in its frame: +x turned onto the normal, through the plane's point nearest the
+      // origin (single precision keeps more of the plane there than at a far point)
+      const Vec3 n = p.normal.normalized();
+      add(std::make_shared<spx::PhysxCollisionShapePlane>(ground_material_),
+          sp::Pose(spv(n * n.dot(p.point)), spq(Quat::FromTwoVectors(Vec3::UnitX(), n))));
+    }
+    terrain_entity_ = std::make_shared<sp::Entity>();
+    terrain_entity_->addComponent(statics);
+    scene_->addEntity(terrain_entity_);
   }
 
   std::shared_ptr<spx::PhysxMaterial> body_material(const Body& b) {
@@ -813,6 +855,8 @@ class PhysxEngine final : public Engine {
   px::PxScene* pxscene_ = nullptr;
   std::shared_ptr<spx::PhysxMaterial> ground_material_;
   std::shared_ptr<sp::Entity> ground_;
+  Terrain terrain_;
+  std::shared_ptr<sp::Entity> terrain_entity_;  // the terrain's boxes and half-spaces (build_terrain)
   std::vector<std::unique_ptr<PxCharacter>> chars_;
 };
 
