@@ -119,8 +119,10 @@ def test_a_box_stays_put_on_a_gentle_inclined_plane(t_engine, tmp_path):
     ct = w.contacts(c)
     assert len(ct["body"]) > 0
     mg = float(w.body_masses(c)[0]) * G
-    # the plane carries the weight: normal and friction together balance gravity
-    assert _mean_force(w, c) / mg == pytest.approx([0.0, 1.0, 0.0], abs=tol("weight_carried", t_engine))
+    # the plane carries the weight: normal and friction together balance gravity (an engine that reports no
+    # friction forces: the normal force alone, mg cos 10 along the normal)
+    expected = [0.0, 1.0, 0.0] if tol("reported_friction", t_engine) else math.cos(angle) * n
+    assert _mean_force(w, c) / mg == pytest.approx(expected, abs=tol("weight_carried", t_engine))
 
 
 def test_the_ground_of_a_slope_down_lies_below(t_engine, tmp_path):

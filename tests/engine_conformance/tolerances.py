@@ -94,6 +94,17 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
         "dart": (0.08, "the check samples every fifth step, and DART's hard contacts chatter (the support of one "
                        "step ranges from 0 to 7 mg during a stance): sampled, 0.933 mg; averaged over every step "
                        "of the walk, 1.0045 mg (measured)"),
+        "physx-articulation": (0.12, "the walk on a terrain plateau, sampled at 100 Hz, is carried by 1.0996 mg "
+                                     "(1.0828 mg on the flat ground sampled the same way): the articulation's "
+                                     "feet chatter between steps; averaged over every step of the walk, 1.011 "
+                                     "mg (measured, flat 1.0078)"),
+    },
+    "reported_friction": {
+        "default": (True, "a contact's force includes the friction it applied"),
+        "physx": (False, "PhysX 5.3.1's contact reports (PxContactPair::extractContacts) carry the normal impulse "
+                         "alone (impulse = normal x its magnitude): a contact's force is its normal force "
+                         "(measured: under 1.1e-3 N tangential on a walk, ode 700 N)"),
+        "physx-articulation": (False, "as physx"),
     },
     "friction_bound": {
         "default": (1e-3, "of the weight: the tangential force on a body, per friction direction, beyond mu "
