@@ -8,7 +8,11 @@ style outcomes and the deviation table, say) compute each walk once.
 - :func:`deviation`: the study's Table 5, distance of each engine's walk to a baseline engine;
 - :func:`timestep_stability`: Table 6, the three time-step bounds per engine;
 - :func:`push_recovery`: Table 7, distances after a push;
-- :func:`timing`: Table 8, wall time of one 0.5 ms step for 1, 10, 100 characters.
+- :func:`timing`: Table 8, wall time of one 0.5 ms step for 1, 10, 100 characters;
+- :func:`robustness_map`: the largest push survived per engine, direction and onset phase (robustness.py);
+- :func:`sensitivity`: one-at-a-time and Sobol sensitivity of the walk to each engine's knobs (knobs.py).
+
+Every :class:`Sweep` runs on local processes or a Dask cluster and keeps a tidy table of its runs.
 """
 from __future__ import annotations
 
@@ -20,6 +24,8 @@ import pandas as pd
 from .. import analysis, engines as available_engines
 from .jobs import distance, run_walk, walk_config, walk_measures
 from .runner import Sweep
+from .robustness import robustness_map, robustness_summary
+from .knobs import Knob, engine_knobs, sensitivity
 
 STUDY_STYLES = ["inplace", "normal", "happy", "sneak", "chicken", "drunken", "jump", "snake", "wire"]
 
@@ -213,4 +219,5 @@ def timing(engines: Sequence[str] | None = None, counts: Iterable[int] = (1, 10,
 
 
 __all__ = ["Sweep", "style_outcomes", "deviation", "timestep_stability", "push_recovery", "timing",
-           "run_walk", "walk_config", "search_bound", "STUDY_STYLES"]
+           "run_walk", "walk_config", "search_bound", "STUDY_STYLES", "robustness_map", "robustness_summary",
+           "sensitivity", "Knob", "engine_knobs"]

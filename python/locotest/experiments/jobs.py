@@ -25,7 +25,9 @@ def walk_config(engine: str = "ode", character: str = "instant", style: str = "n
                 dt: float = 0.0005, hz: float = 30.0, options: dict | None = None, params: dict | None = None,
                 push: dict | None = None, stop_on_fall: bool = True) -> dict[str, Any]:
     """A walk job. ``params`` sets controller parameters (speed, step_width, ...) after start-up;
-    ``push`` = {body, force, duration, onset_step} pushes at the first simulation step of that step."""
+    ``push`` = {body, force, duration, onset_step} pushes at the first simulation step of that step; with
+    ``onset_phase`` (0..1) at the first simulation step of that step whose phase reaches it, and with
+    ``window`` (s) the walk ends that long after the push began (or at ``seconds``, whichever is first)."""
     return dict(engine=engine, character=character, style=style, seconds=float(seconds), dt=float(dt),
                 hz=float(hz), options=dict(options or {}), params=dict(params or {}), push=push,
                 stop_on_fall=bool(stop_on_fall))
@@ -49,11 +51,21 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
         push = cfg.get("push")
+        end = cfg["seconds"]
         if push:
             while ctl.cycle < push["onset_step"] and w.time < cfg["seconds"] and not w.fallen(c):
                 w.step(1)
+            phase = push.get("onset_phase", 0.0)
+            if phase:
+                while (ctl.cycle == push["onset_step"] and ctl.phase < phase and w.time < cfg["seconds"]
+                       and not w.fallen(c)):
+                    w.step(1)
+            out["push_time"] = w.time
+            out["push_step"], out["push_phase"] = ctl.cycle, ctl.phase
             w.push(c, push["body"], force=push["force"], duration=push.get("duration", 0.2))
-        remaining = cfg["seconds"] - w.time
+            if push.get("window") is not None:
+                end = min(end, w.time + push["window"])
+        remaining = end - w.time
         if remaining > 0 and not (cfg["stop_on_fall"] and w.fallen(c)):
             w.run(remaining, stop_on_fall=cfg["stop_on_fall"])
     except SimulationDivergedError as e:
