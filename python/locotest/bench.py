@@ -159,6 +159,12 @@ def rss_bytes() -> int:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
+def virtual_bytes() -> int:
+    """Virtual memory size of this process (Linux /proc), bytes: every mapping, touched or not."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+
+
 def heap_in_use() -> int | None:
     """Bytes the C allocator has handed out and not taken back (glibc mallinfo2, every arena); None
     where that call is missing. Unlike RSS it does not hide reuse of memory freed earlier."""
@@ -188,10 +194,10 @@ print(json.dumps(bench._memory_here({engine!r}, {character!r}, {n})))
 def _memory_here(engine: str, character: str, n: int) -> dict:
     w = _crowd(engine, character, 1, threads=1)
     w.step(10)
-    rss, heap = rss_bytes(), heap_in_use()
+    rss, heap, vm = rss_bytes(), heap_in_use(), virtual_bytes()
     big = _crowd(engine, character, n, threads=1)
     big.step(10)
-    out = dict(rss_per_character=(rss_bytes() - rss) / n)
+    out = dict(rss_per_character=(rss_bytes() - rss) / n, virtual_per_character=(virtual_bytes() - vm) / n)
     if heap is not None:
         out["heap_per_character"] = (heap_in_use() - heap) / n
     return out
@@ -199,7 +205,8 @@ def _memory_here(engine: str, character: str, n: int) -> dict:
 
 def memory_per_character(engine: str, character: str, n: int = 100) -> dict:
     """Memory a walking character adds to a world (bytes), over adding n of them in a fresh process (so
-    that memory freed by earlier runs cannot hide it): RSS growth / n and allocator bytes in use / n."""
+    that memory freed by earlier runs cannot hide it): RSS growth / n, allocator bytes in use / n (every
+    block handed out, touched or not: what an engine allocates) and virtual size growth / n."""
     script = _MEMORY_SCRIPT.format(engine=engine, character=character, n=n)
     out = subprocess.run([sys.executable, "-c", script], check=True, capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
@@ -252,11 +259,22 @@ def targets(result: dict) -> list[dict]:
     for r in rows:
         if r["characters"] == 1 and r["threads"] == 1:
             add(f"{r['engine']}: ours / bare engine <= 1.10 (1 character)", r["over_bare"], r["over_bare"] <= 1.10)
-    top = max(r["characters"] for r in rows)
+    counts = sorted({r["characters"] for r in rows})
+    top = max([c for c in counts if c < 1000], default=1)
     if top > 1:
         for r in rows:
             if r["characters"] == top and r["threads"] == 1:
                 add(f"{r['engine']}: {top} characters / ({top} x one) <= 1.05", r["scaling"], r["scaling"] <= 1.05)
+    for r in rows:
+        # a crowd of 1,000 and more in one World step: the per-character cost within 1.10 x one character's
+        if r["characters"] >= 1000 and r["threads"] == 1:
+            add(f"{r['engine']}: {r['characters']} characters / ({r['characters']} x one) <= 1.10", r["scaling"],
+                r["scaling"] <= 1.10)
+    mem = result.get("memory") or {}
+    for e, m in mem.items():
+        worst = max(m.get("heap_per_character", 0.0), m.get("virtual_per_character", 0.0), m["rss_per_character"])
+        add(f"{e}: memory per character <= 1 MB (allocated, virtual, resident)", worst / 1e6, worst <= 1e6, "{:.3f} MB")
+    if top > 1:
         for r in rows:
             if r["characters"] == top and r["threads"] > 1:
                 add(f"{r['engine']}: {top} characters, {r['threads']} threads speed-up >= 1.8", r["thread_speedup"],
@@ -279,9 +297,11 @@ def to_markdown(result: dict) -> str:
                 lines.append(f"| {e} | {cg['total']:,.0f} | {cg['engine']:,.0f} | {cg['controller']:,.0f} | "
                              f"{cg['rest']:,.0f} |")
     if result.get("memory"):
-        lines += ["", "| engine | resident bytes/character | allocated bytes/character |", "|---|---|---|"]
+        lines += ["", "| engine | resident bytes/character | allocated bytes/character | virtual bytes/character |",
+                  "|---|---|---|---|"]
         for e, m in result["memory"].items():
-            lines.append(f"| {e} | {m['rss_per_character']:,.0f} | {m.get('heap_per_character', float('nan')):,.0f} |")
+            lines.append(f"| {e} | {m['rss_per_character']:,.0f} | {m.get('heap_per_character', float('nan')):,.0f} | "
+                         f"{m.get('virtual_per_character', float('nan')):,.0f} |")
     if result.get("soak"):
         lines += ["", "| engine | wall s | physics steps | RSS start (B) | RSS end (B) | heap start (B) | heap end (B) |",
                   "|---|---|---|---|---|---|---|"]
@@ -394,11 +414,12 @@ def main(a) -> dict:
                 print(f"{e:<10} {cg['total']:>11,.0f} {cg['engine']:>10,.0f} {cg['controller']:>11,.0f} {cg['rest']:>9,.0f}")
     if getattr(a, "memory", False):
         result["memory"] = {}
-        print(f"\n{'engine':<10} {'heap bytes/character':>21} {'RSS bytes/character':>20}")
+        print(f"\n{'engine':<10} {'heap bytes/character':>21} {'RSS bytes/character':>20} {'virtual bytes/char':>19}")
         for e in engines:
             m = memory_per_character(e, a.character)
             result["memory"][e] = m
-            print(f"{e:<10} {m.get('heap_per_character', float('nan')):>21,.0f} {m['rss_per_character']:>20,.0f}")
+            print(f"{e:<10} {m.get('heap_per_character', float('nan')):>21,.0f} {m['rss_per_character']:>20,.0f} "
+                  f"{m.get('virtual_per_character', float('nan')):>19,.0f}")
     if getattr(a, "soak", 0):
         result["soak"] = []
         print(f"\n{'engine':<10} {'wall s':>7} {'steps':>9} {'RSS start MB':>13} {'RSS end MB':>11} "

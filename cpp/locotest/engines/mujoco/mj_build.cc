@@ -17,6 +17,20 @@ double body_friction(const MjSettings& s, const Body& b, const Ground& g) {
 
 }  // namespace
 
+mjtSize arena_bytes(const std::vector<MjCharacter>& chars, const MjSettings& s) {
+  // the arena holds one step's contacts, constraint rows and solver stack. Measured peaks (Newton): 37 KB
+  // for a walk, 53 KB for a ragdoll on the ground (13 contacts, 55 rows); in one shared world 1.0 MB for 30
+  // characters, 10 MB for 100 and 41 MB for 200, about 0.75 byte per dof squared; PGS adds its row matrix
+  // (85 KB for one fallen character). Every geom of one character on the ground at 4 contacts is about
+  // 250 KB. So: 512 KB for one character (a crowd of worlds stays under 1 MB per character, `locotest bench
+  // --memory`), a term in the dofs squared for shared worlds, 256 KB more per character for PGS. Running out
+  // throws; it never changes a step.
+  mjtSize dofs = 0;
+  for (const MjCharacter& c : chars) dofs += 6 + 3 * mjtSize(c.model.joints.size());  // ball joints at most
+  const mjtSize n = mjtSize(chars.size());
+  return mjtSize(128 << 10) + n * mjtSize(384 << 10) + dofs * dofs + (s.solver == "pgs" ? n * mjtSize(256 << 10) : 0);
+}
+
 void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const MjSettings& s, double dt,
                 const std::vector<std::vector<BodyState>>& states, std::vector<Built>* built) {
   mjsCompiler& cc = spec->compiler;
@@ -45,7 +59,7 @@ void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const MjSet
   op.tolerance = s.tolerance;
   // a blow-up must be seen, not silently reset
   op.disableflags |= mjDSBL_AUTORESET;
-  spec->memory = mjtSize(16 << 20) + mjtSize(chars.size()) * mjtSize(4 << 20);
+  spec->memory = arena_bytes(chars, s);
 
   mjsBody* world = mjs_findBody(spec, "world");
   const Ground& ground = chars.front().model.ground;

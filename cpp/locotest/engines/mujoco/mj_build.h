@@ -21,6 +21,10 @@ struct Built {
   std::vector<std::pair<mjsGeom*, int>> geoms;
 };
 
+/// Bytes of the mjData arena (contacts, constraint rows, solver stack) for these characters in one model:
+/// 512 KB for one, more for a shared world; see mj_build.cc for the measured peaks it is sized on.
+mjtSize arena_bytes(const std::vector<MjCharacter>& chars, const MjSettings& s);
+
 /// Fills an empty spec with the ground and every character (a fixed one welded where states[c] puts its
 /// root), compiled for the step dt; built[c] receives the spec elements of character c.
 void build_spec(mjSpec* spec, const std::vector<MjCharacter>& chars, const MjSettings& s, double dt,
