@@ -1,4 +1,4 @@
-"""The ``locotest`` command line: walk, compare, stability, push, bench, report."""
+"""The ``locotest`` command line: walk, compare, stability, push, bench, report, robustness, sensitivity."""
 from __future__ import annotations
 
 import argparse
@@ -23,11 +23,42 @@ def _common(p, engines=True):
     p.add_argument("--processes", type=int, default=None, help="worker processes (default: every core)")
     p.add_argument("--no-cache", action="store_true", help="recompute instead of reading the result cache")
     p.add_argument("--csv", default=None, help="also write the table to this CSV file")
+    _cluster_args(p)
+
+
+def _cluster_args(p):
+    # the sweep's back end: the local process pool (default), a running Dask scheduler, or a LocalCluster here
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the sweep on this Dask scheduler (e.g. tcp://host:8786; workers from `dask worker`)")
+    g.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                   help="run the sweep on a Dask LocalCluster of N worker processes on this machine")
+    p.add_argument("--parquet", default=None, metavar="FILE",
+                   help="also write every run of the sweep as one tidy table (Parquet) to this file")
+
+
+def _positive_int(s):
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {s!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {s!r}")
+    return v
 
 
 def _sweep(a):
     from .experiments import Sweep
-    return Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes)
+    return Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes,
+                 scheduler=getattr(a, "scheduler", None), workers=getattr(a, "workers", None))
+
+
+def _save_runs(sweep, a, folder=None):
+    # the sweep's tidy table: --parquet FILE, else runs.parquet beside the figures
+    from .experiments.tidy import write_parquet
+    path = getattr(a, "parquet", None) or (Path(folder) / "runs.parquet" if folder else None)
+    if path and sweep.tables:
+        print(f"runs: {write_parquet(sweep.tidy(), path)} ({len(sweep.tidy())} runs)")
 
 
 def _show(df, a, index=False):
@@ -63,23 +94,127 @@ def cmd_walk(a):
 def cmd_compare(a):
     from . import experiments as ex
     styles = a.styles.split(",") if a.styles else ex.STUDY_STYLES
-    df = ex.deviation(a.character, _engines_arg(a.engines), styles, baseline=a.baseline, seconds=a.seconds,
-                      first_step=a.first_step, steps=a.steps, sweep=_sweep(a))
+    with _sweep(a) as sweep:
+        df = ex.deviation(a.character, _engines_arg(a.engines), styles, baseline=a.baseline, seconds=a.seconds,
+                          first_step=a.first_step, steps=a.steps, sweep=sweep)
+        _save_runs(sweep, a)
     _show(df, a, index=True)
 
 
 def cmd_stability(a):
     from . import experiments as ex
-    df = ex.timestep_stability(a.character, _engines_arg(a.engines), seconds=a.seconds, resolution=a.resolution * 1e-3,
-                               dt_max=a.dt_max * 1e-3, sweep=_sweep(a))
+    with _sweep(a) as sweep:
+        df = ex.timestep_stability(a.character, _engines_arg(a.engines), seconds=a.seconds,
+                                   resolution=a.resolution * 1e-3, dt_max=a.dt_max * 1e-3, sweep=sweep)
+        _save_runs(sweep, a)
     _show(df, a)
 
 
 def cmd_push(a):
     from . import experiments as ex
-    df = ex.push_recovery(a.character, _engines_arg(a.engines), force=(a.sideways, 0.0, -a.back), body=a.body,
-                          cycle=a.cycle, duration=a.duration, sweep=_sweep(a))
+    with _sweep(a) as sweep:
+        df = ex.push_recovery(a.character, _engines_arg(a.engines), force=(a.sideways, 0.0, -a.back), body=a.body,
+                              cycle=a.cycle, duration=a.duration, sweep=sweep)
+        _save_runs(sweep, a)
     _show(df, a)
+
+
+def _grid_arg(s: str):
+    # "100:1200:100" (first:last:step) or "100,200,400"
+    import numpy as np
+    try:
+        if ":" in s:
+            lo, hi, step = (float(x) for x in s.split(":"))
+            if step <= 0:
+                raise ValueError
+            return tuple(float(v) for v in np.arange(lo, hi + step / 2, step))
+        return tuple(float(x) for x in s.split(",") if x.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected FIRST:LAST:STEP or comma-separated magnitudes (N), got {s!r}") \
+            from None
+
+
+def _analysis_out(a):
+    out = Path(a.out) if a.out else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def cmd_robustness(a):
+    from .experiments import robustness as rb
+    from .plotting import save
+    out = _analysis_out(a)
+    with _sweep(a) as sweep:
+        df = rb.robustness_map(a.character, _engines_arg(a.engines), a.style, directions=a.directions,
+                               phases=a.phases, body=a.body, duration=a.duration, onset_step=a.onset_step,
+                               window=a.window, grid=a.grid, bisections=a.bisections, sweep=sweep)
+        _save_runs(sweep, a, out)
+    print("largest push survived (N), survived / first failing, per engine, onset phase and direction:")
+    _show(rb.robustness_table(df), a)
+    print()
+    print(_table(rb.robustness_summary(df)))
+    if out is not None:
+        save(rb.polar_figure(df), out / "robustness_polar.png")
+        df.to_csv(out / "robustness.csv", index=False)
+        print(f"figure: {out / 'robustness_polar.png'}")
+
+
+def cmd_sensitivity(a):
+    from .experiments import knobs as kn
+    from .plotting import save
+    out = _analysis_out(a)
+    engines = _engines_arg(a.engines)
+    with _sweep(a) as sweep:
+        res = kn.sensitivity(a.character, engines, a.style, seconds=a.seconds, n=a.n, seed=a.seed, sweep=sweep)
+        _save_runs(sweep, a, out)
+    for e in engines:
+        print(f"\n{e}: knobs ranked by the total Sobol index of the motion distance")
+        print(_table(kn.ranking_table(res["ranking"], e)))
+    if getattr(a, "csv", None):
+        res["ranking"].to_csv(a.csv, index=False)
+    if out is not None:
+        for e in engines:
+            save(kn.tornado_figure(res["oat"], e), out / f"tornado_{e}.png")
+        res["ranking"].to_csv(out / "sensitivity.csv", index=False)
+        print(f"figures: {out}/tornado_*.png")
+
+
+def _table(df):
+    from .report import markdown_table
+    return markdown_table(df)
+
+
+def _add_robustness(sub):
+    from .experiments.robustness import DEFAULT_GRID
+    p = sub.add_parser("robustness", help="robustness map: the largest push survived per engine, direction "
+                       "and onset phase")
+    _common(p)
+    p.add_argument("--style", default="normal")
+    p.add_argument("--directions", type=_positive_int, default=16, help="horizontal directions (default 16)")
+    p.add_argument("--phases", type=_positive_int, default=4, help="onset phases per step (default 4)")
+    p.add_argument("--body", default="torso", help="pushed body (default torso)")
+    p.add_argument("--duration", type=float, default=0.2, help="push duration (s)")
+    p.add_argument("--onset-step", dest="onset_step", type=int, default=6, help="gait step pushed, from 0 (default 6)")
+    p.add_argument("--window", type=float, default=4.0, help="seconds after the push within which a fall counts")
+    p.add_argument("--grid", type=_grid_arg, default=DEFAULT_GRID, metavar="FIRST:LAST:STEP",
+                   help="magnitudes (N) tried up to the first failure (default 100:1200:100)")
+    p.add_argument("--bisections", type=int, default=3, help="halvings after the first failure (default 3)")
+    p.add_argument("--out", default="out/robustness", help="folder for the figure, CSV and runs.parquet ('' for none)")
+    p.set_defaults(fn=cmd_robustness)
+
+
+def _add_sensitivity(sub):
+    p = sub.add_parser("sensitivity", help="engine-knob sensitivity: one at a time and Sobol (SALib), per engine")
+    _common(p)
+    p.add_argument("--style", default="normal")
+    p.add_argument("--seconds", type=float, default=8.0, help="length of each walk (s)")
+    p.add_argument("--n", type=_positive_int, default=16, help="Sobol base samples, a power of 2 (n (k + 2) walks "
+                   "for k knobs)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="out/sensitivity", help="folder for the tornado charts, CSV and runs.parquet "
+                   "('' for none)")
+    p.set_defaults(fn=cmd_sensitivity)
 
 
 def cmd_bench(a):
@@ -93,11 +228,14 @@ def cmd_report(a):
     if results is not None and not results.parent.is_dir():
         print(f"no folder {results.parent}: the results file is not written")
         results = None
-    path = build_report(a.out, quick=a.quick, character=a.character, engines=_engines_arg(a.engines),
-                        processes=a.processes, cache=None if a.no_cache else "default", results=results)
+    with _sweep(a) as sweep:
+        path = build_report(a.out, quick=a.quick, character=a.character, engines=_engines_arg(a.engines),
+                            processes=a.processes, cache=None if a.no_cache else "default", results=results,
+                            sweep=sweep)
+        _save_runs(sweep, a)
     print(f"report: {path}")
     if results is not None:
-        print(f"results: {results} (section 'report')")
+        print(f"results: {results} (sections 'report' and 'robustness-sensitivity')")
 
 
 def build_parser():
@@ -172,6 +310,8 @@ def build_parser():
                    help="also write the tables into the 'report' section of this results file, when its folder "
                    "exists (default docs/results.md; '' for none)")
     r.set_defaults(fn=cmd_report)
+    _add_robustness(sub)
+    _add_sensitivity(sub)
     return p
 
 

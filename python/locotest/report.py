@@ -64,18 +64,21 @@ def markdown_table(df: pd.DataFrame, index: bool = False, spec: str = ".3g") -> 
 
 def build_report(out: str | Path, quick: bool = False, character: str = "instant", engines=None,
                  processes: int | None = None, cache: str | None = "default",
-                 results: str | Path | None = None) -> Path:
+                 results: str | Path | None = None, sweep: ex.Sweep | None = None) -> Path:
     """Runs the four experiments and writes ``report.md`` and figures into ``out``, and the tables into the
     ``report`` section of ``results`` (e.g. ``docs/results.md``; None for none), stamped with the build and
     the machine.
 
     ``quick`` shortens every run (8 steps compared instead of 10, shorter walks, a coarser dt search, 1 and
-    10 characters in the timing) so the whole report fits in a few minutes on two cores.
+    10 characters in the timing) so the whole report fits in a few minutes on two cores. The robustness
+    map and the knob sensitivity (:mod:`locotest.beyond`) follow, at their quick or full size, in their
+    own section of ``results``. ``sweep`` runs everything (default: local processes, ``cache``); every
+    run lands in ``out/runs.parquet``.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     engines = list(engines) if engines else available_engines()
-    sweep = ex.Sweep(cache_dir=cache, processes=processes)
+    sweep = sweep if sweep is not None else ex.Sweep(cache_dir=cache, processes=processes)
     t_start = time.perf_counter()
     styles = ex.STUDY_STYLES
     if quick:
@@ -154,12 +157,16 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
     plotting.save(plotting.snapshots(walks, times=(4.0, 4.2, 4.4, 4.6, 4.8)), out / "snapshots.png")
     sections += ["## Figures (normal walk)", "", "![root paths](root_paths.png)", "", "![links](links.png)", "",
                  "![joint angles](joints.png)", "", "![gait](gait.png)", "", "![snapshots](snapshots.png)", ""]
+    from . import beyond
+    size = "quick" if quick else "full"
+    extra = beyond.build_section(out, size, character, engines, sweep)
     elapsed = time.perf_counter() - t_start
-    sections += [f"Report computed in {elapsed:.0f} s."]
     path = out / "report.md"
-    path.write_text("\n".join(sections) + "\n")
+    path.write_text("\n".join(sections + extra["lines"] + [f"Report computed in {elapsed:.0f} s."]) + "\n")
+    sweep.save_tables(out)
     if results is not None:
         write_results_section(sections, quick, results)
+        beyond.write_results(extra, size, results, "locotest report --quick" if quick else "locotest report")
     for name, df in (("deviation", dev), ("outcomes", outcomes), ("stability", stab), ("push", push), ("timing", tim)):
         df.to_csv(out / f"{name}.csv")
     return path
