@@ -63,7 +63,8 @@ def test_push_table_has_feet_and_all_links():
     assert t.loc[0, "d_later_all"] < t.loc[0, "d_after_all"]
 
 
-@pytest.mark.parametrize("command", ["walk", "compare", "stability", "push", "bench", "report"])
+@pytest.mark.parametrize("command", ["walk", "compare", "stability", "push", "bench", "report", "robustness",
+                                     "sensitivity"])
 def test_cli_help(command):
     out = subprocess.run([sys.executable, "-m", "locotest.cli", command, "--help"], capture_output=True, text=True)
     assert out.returncode == 0

@@ -150,3 +150,45 @@ def test_sensitivity_on_real_walks(tmp_path):
 def test_sensitivity_rejects_bad_parameters():
     with pytest.raises(ValueError, match="power of 2"):
         ex.sensitivity(engines=["ode"], n=3, sweep=ex.Sweep(**INLINE))
+
+
+def test_cli_robustness_writes_the_table_figure_and_runs(tmp_path):
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-m", "locotest.cli", "robustness", "--engines", "ode", "--directions", "1",
+                          "--phases", "1", "--grid", "150,3000", "--bisections", "0", "--window", "2",
+                          "--onset-step", "3", "--no-cache", "--processes", "1", "--out", str(tmp_path)],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "| ode | 0 | 150 / 3000 |" in out.stdout and "mean_survived_impulse" in out.stdout
+    import pandas as pd
+    runs = pd.read_parquet(tmp_path / "runs.parquet")
+    assert len(runs) == 2 and set(runs["sweep"]) == {"unpushed walks", "robustness map"}
+    assert (tmp_path / "robustness_polar.png").stat().st_size > 10000
+
+
+@pytest.mark.parametrize("args, message", [(["--workers", "0"], "expected an integer >= 1"),
+                                           (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "not allowed with"),
+                                           (["--grid", "a:b"], "FIRST:LAST:STEP")])
+def test_cli_rejects_bad_sweep_arguments(args, message):
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-m", "locotest.cli", "robustness", *args], capture_output=True, text=True)
+    assert out.returncode == 2 and message in out.stderr, out.stderr
+
+
+def test_the_full_size_estimate_scales_with_the_measured_pace():
+    from locotest import beyond
+    quick = beyond.SIZES["quick"]
+    df = ex.robustness_map(engines=["ode"], sweep=ex.Sweep(**INLINE), probe=smooth_stub, **quick["robustness"])
+    ks = [k for k in kn.engine_knobs("ode") if k.name in quick["knobs"]]
+    sens = ex.sensitivity(engines=["ode"], knobs={"ode": ks}, model=lambda job: dict(y=sum(job["values"].values())),
+                          n=quick["sensitivity"]["n"], sweep=ex.Sweep(**INLINE))
+    section = dict(size="quick", map=df, sensitivity=sens, robustness_seconds=10.0, sensitivity_seconds=10.0)
+    one = beyond.estimate_seconds(section)
+    walks_quick = 1 + 2 * len(ks) + 2 * (len(ks) + 2)
+    walks_full = 1 + 2 * len(kn.engine_knobs("ode")) + 16 * (len(kn.engine_knobs("ode")) + 2)
+    # the sensitivity part alone grows by the walks and their length; the map part by cells and probes
+    assert one > 10.0 * (walks_full * 8.0) / (walks_quick * 5.0)
+    assert beyond.estimate_seconds(dict(section, robustness_seconds=20.0, sensitivity_seconds=20.0)) == \
+        pytest.approx(2 * one)

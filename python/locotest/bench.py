@@ -273,7 +273,7 @@ def targets(result: dict) -> list[dict]:
     mem = result.get("memory") or {}
     for e, m in mem.items():
         worst = max(m.get("heap_per_character", 0.0), m.get("virtual_per_character", 0.0), m["rss_per_character"])
-        add(f"{e}: memory per character <= 1 MB (allocated, virtual, resident)", worst / 1e6, worst <= 1e6, "{:.3f} MB")
+        add(f"{e}: bytes per character <= 1 MB (heap, VM, RSS)", worst / 1e6, worst <= 1e6, "{:.3f} MB")
     if top > 1:
         for r in rows:
             if r["characters"] == top and r["threads"] > 1:

@@ -20,14 +20,16 @@ from .experiments.runner import Sweep
 from .experiments.tidy import write_parquet
 
 SIZES = {
-    # quick: a smoke-sized map and sample, to keep `locotest report --quick` short
-    "quick": dict(robustness=dict(directions=4, phases=1, grid=tuple(float(m) for m in range(150, 1201, 150)),
-                                  bisections=1, onset_step=6, window=3.0),
-                  sensitivity=dict(n=2, seconds=6.0, first_step=3, steps=4)),
-    # full: 8 directions x 4 onset phases to 25 N, and 16 Sobol base samples per engine
+    # quick: a smoke-sized map and sample (three knobs), to keep `locotest report --quick` short
+    "quick": dict(robustness=dict(directions=4, phases=1, grid=tuple(float(m) for m in range(200, 1201, 200)),
+                                  bisections=1, onset_step=4, window=2.5),
+                  sensitivity=dict(n=2, seconds=5.0, first_step=3, steps=3),
+                  knobs=("dt", "friction", "iterations")),
+    # full: 8 directions x 4 onset phases to 25 N, and 16 Sobol base samples per engine over all its knobs
     "full": dict(robustness=dict(directions=8, phases=4, grid=tuple(float(m) for m in range(100, 1201, 100)),
                                  bisections=2, onset_step=6, window=4.0),
-                 sensitivity=dict(n=16, seconds=8.0, first_step=4, steps=6)),
+                 sensitivity=dict(n=16, seconds=8.0, first_step=4, steps=6),
+                 knobs=None),
 }
 
 SECTION = "robustness-sensitivity"
@@ -57,10 +59,11 @@ def robustness_text(df: pd.DataFrame, summary: pd.DataFrame, cfg: dict, seconds:
     return lines
 
 
-def sensitivity_text(sens: dict[str, pd.DataFrame], cfg: dict, seconds: float, engines: Sequence[str]) -> list[str]:
-    oat = sens["oat"]
+def sensitivity_text(sens: dict[str, pd.DataFrame], cfg: dict, seconds: float, engines: Sequence[str],
+                     subset: Sequence[str] | None = None) -> list[str]:
+    which = "Each engine's knobs" if subset is None else f"The knobs {', '.join(subset)} (where the engine has them)"
     lines = ["### Engine-knob sensitivity", "",
-             f"Each engine's knobs over the ranges below (the others at the default), the normal walk of "
+             f"{which} over the ranges below (the others at the default), the normal walk of "
              f"{cfg['seconds']:g} s: `distance` is the study's motion distance to the engine's own default walk "
              f"over gait steps {cfg['first_step']}-{cfg['first_step'] + cfg['steps'] - 1}, `speed` the root's "
              "displacement along +z from 2 s to the end (or the fall) over the time, `fell` 1 for a fall. "
@@ -114,13 +117,18 @@ def build_section(out: str | Path | None, size: str = "quick", character: str = 
         raise ValueError(f"size must be one of {', '.join(SIZES)}, got {size!r}")
     engines = list(engines) if engines else available_engines()
     sweep = sweep if sweep is not None else Sweep()
+    from .results import machine
     cfg = SIZES[size]
+    mach = machine()
     t0 = time.perf_counter()
     before = set(sweep.tables)
     df = rb.robustness_map(character, engines, "normal", sweep=sweep, **cfg["robustness"])
     summary = rb.robustness_summary(df)
     t1 = time.perf_counter()
-    sens = kn.sensitivity(character, engines, "normal", sweep=sweep, **cfg["sensitivity"])
+    knobs = None
+    if cfg["knobs"] is not None:
+        knobs = {e: [k for k in kn.engine_knobs(e) if k.name in cfg["knobs"]] for e in engines}
+    sens = kn.sensitivity(character, engines, "normal", sweep=sweep, knobs=knobs, **cfg["sensitivity"])
     t2 = time.perf_counter()
     lines = ["## Beyond the study: robustness maps and engine-knob sensitivity" + (" (quick)" if size == "quick" else ""),
              ""]
@@ -132,7 +140,7 @@ def build_section(out: str | Path | None, size: str = "quick", character: str = 
         save(rb.polar_figure(df), out / "robustness_polar.png")
         figs.append("robustness_polar.png")
         lines += ["![robustness map](robustness_polar.png)", ""]
-    lines += sensitivity_text(sens, dict(cfg["sensitivity"]), t2 - t1, engines)
+    lines += sensitivity_text(sens, dict(cfg["sensitivity"]), t2 - t1, engines, cfg["knobs"])
     if out is not None:
         for e in engines:
             save(kn.tornado_figure(sens["oat"], e), out / f"tornado_{e}.png")
@@ -144,7 +152,8 @@ def build_section(out: str | Path | None, size: str = "quick", character: str = 
         df.drop(columns=[]).to_csv(out / "robustness.csv", index=False)
         sens["ranking"].to_csv(out / "sensitivity.csv", index=False)
     lines += [closing_note(summary, sens, engines), ""]
-    return dict(lines=lines, map=df, summary=summary, sensitivity=sens, seconds=t2 - t0, figures=figs,
+    return dict(lines=lines, map=df, summary=summary, sensitivity=sens, seconds=t2 - t0, figures=figs, size=size,
+                machine=mach,
                 robustness_seconds=t1 - t0, sensitivity_seconds=t2 - t1)
 
 
@@ -154,7 +163,40 @@ def describe(size: str) -> str:
     g = r["grid"]
     return (f"map: {r['directions']} directions x {r['phases']} onset phase(s), grid {g[0]:g}-{g[-1]:g} N step "
             f"{g[1] - g[0]:g}, {r['bisections']} bisection(s), fall window {r['window']:g} s; sensitivity: "
-            f"{k['n']} Sobol base samples, walks of {k['seconds']:g} s")
+            f"{k['n']} Sobol base samples, walks of {k['seconds']:g} s, "
+            + ("every knob" if SIZES[size]["knobs"] is None else "knobs " + ", ".join(SIZES[size]["knobs"])))
+
+
+def _walk_seconds(r: dict) -> float:
+    # simulated seconds of one probe walk: to the onset step (steps of about 0.6 s) and the window after it
+    return (r["onset_step"] + 1) * 0.6 + r["window"]
+
+
+def estimate_seconds(section: dict, size: str = "full") -> float:
+    """The run time of ``size`` at the pace of this section's run: its wall seconds per simulated second of
+    walk, times the walks ``size`` plans (for the map, the probes a cell needs to reach this run's survived
+    magnitudes on the other grid, plus the bisections)."""
+    done, want = SIZES[section["size"]], SIZES[size]
+    df = section["map"]
+    mapped = df[df["walks_unpushed"]]
+    probes_done = float(mapped["probes"].sum()) + df["engine"].nunique()
+    pace_map = section["robustness_seconds"] / max(1e-9, probes_done * _walk_seconds(done["robustness"]))
+    r = want["robustness"]
+    g = np.asarray(r["grid"])
+    per_cell = np.mean([np.searchsorted(g, v, side="right") + 1 + r["bisections"] for v in mapped["survived_n"]]) \
+        if len(mapped) else len(g)
+    cells = df["engine"].nunique() * r["directions"] * r["phases"]
+    t_map = pace_map * _walk_seconds(r) * (cells * per_cell + df["engine"].nunique())
+    oat = section["sensitivity"]["oat"]
+    k_done = oat.groupby("engine").size()
+    n_done = done["sensitivity"]["n"]
+    walks_done = float(sum(1 + 2 * k + n_done * (k + 2) for k in k_done))
+    pace_sens = section["sensitivity_seconds"] / max(1e-9, walks_done * done["sensitivity"]["seconds"])
+    engines = list(k_done.index)
+    k_want = [len(kn.engine_knobs(e)) if want["knobs"] is None else
+              len([k for k in kn.engine_knobs(e) if k.name in want["knobs"]]) for e in engines]
+    walks_want = sum(1 + 2 * k + want["sensitivity"]["n"] * (k + 2) for k in k_want)
+    return float(t_map + pace_sens * walks_want * want["sensitivity"]["seconds"])
 
 
 def write_results(section: dict, size: str, path: str | Path, command: str) -> Path:
@@ -164,7 +206,10 @@ def write_results(section: dict, size: str, path: str | Path, command: str) -> P
             f"Written by `{command}` ({size} size: {describe(size)}) in {section['seconds']:.0f} s "
             f"(robustness {section['robustness_seconds']:.0f} s, sensitivity {section['sensitivity_seconds']:.0f} s) "
             "on the machine below.",
-            "", stamp(build_info(), machine()), ""]
+            "", stamp(build_info(), section.get("machine") or machine()), ""]
+    if size != "full":
+        body[2] += (f" At this run's pace the full size (`python examples/beyond_study.py`: {describe('full')}) "
+                    f"would take about {estimate_seconds(section) / 60:.0f} min.")
     for line in section["lines"][1:]:
         if line.startswith("!["):
             continue

@@ -208,5 +208,5 @@ def polar_figure(df: pd.DataFrame, title: str | None = None):
         ax.set_ylim(0, top * 1.1 if np.isfinite(top) and top > 0 else 1.0)
         ax.set_title(f"onset phase {p:.2f}", fontsize=10)
     axes[0][-1].legend(loc="upper left", bbox_to_anchor=(1.05, 1.0), fontsize=8)
-    fig.suptitle(title or "largest push survived (N) by direction; 0 = forward, 90 = left")
+    fig.suptitle(title or "largest push survived (N) by direction; 0 = forward, 90 = left", y=1.04)
     return fig
