@@ -15,6 +15,7 @@ def test_a_character_allocates_at_most_one_megabyte(engine):
             assert m[field] <= 1_000_000, f"{engine}: {field} {m[field]:,.0f} bytes"
 
 
+@pytest.mark.slow
 @pytest.mark.skipif("mujoco" not in locotest.engines(), reason="mujoco not built")
 @pytest.mark.parametrize("solver", ["newton", "pgs"])
 def test_mujoco_arena_holds_fallen_characters_in_one_world(solver):

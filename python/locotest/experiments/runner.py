@@ -105,13 +105,13 @@ def environment() -> dict[str, Any]:
             "numpy": numpy.__version__, "pandas": pandas.__version__, "python": python_source_hash()}
 
 
-def job_key(fn_name: str, job: dict[str, Any], outside: str = "") -> str:
+def job_key(fn_name: str, job: dict[str, Any], outside: str = "", env: dict[str, Any] | None = None) -> str:
     """A stable digest of a job: the function, its full configuration, the build (C++ and data), the engine
     libraries it links (a new MuJoCo pin moves the walks without a C++ change), numpy and pandas, and the
     Python sources (the package's, and ``outside``: those of a run function defined elsewhere), so a change
     to run_walk or the analysis never reuses a stale result."""
-    blob = json.dumps({"fn": fn_name, "job": job, **environment(), "outside": outside}, sort_keys=True,
-                      default=str)
+    blob = json.dumps({"fn": fn_name, "job": job, **(env if env is not None else environment()), "outside": outside},
+                      sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 
@@ -179,6 +179,7 @@ class Sweep:
         self._client = self._cluster = None
         self.retries = int(retries)
         self.tables: dict[str, Any] = {}
+        self._env: dict[str, Any] | None = None
 
     # ---- back ends --------------------------------------------------------------------------------------
     @property
@@ -213,7 +214,8 @@ class Sweep:
 
     # ---- cache ------------------------------------------------------------------------------------------
     def _key(self, fn: Callable, job: dict, outside: str) -> str:
-        return job_key(function_name(fn), job, outside)
+        # the environment is read once per run() call (it stats every source file)
+        return job_key(function_name(fn), job, outside, self._env)
 
     def _path(self, fn: Callable, job: dict, outside: str = "") -> Path | None:
         if self.cache_dir is None:
@@ -225,6 +227,7 @@ class Sweep:
         """Results in the order of ``jobs``; cached ones are read, the rest computed and stored."""
         jobs = list(jobs)
         outside = _outside_sources(fn)
+        self._env = environment()
         results: list[Any] = [None] * len(jobs)
         todo = []
         for i, job in enumerate(jobs):
@@ -270,13 +273,17 @@ class Sweep:
                 bar.close()
         from .tidy import runs_table
         name = desc or _functions(fn)[0].__name__
-        self.tables[name] = runs_table(jobs, results, sweep=name)
+        table = runs_table(jobs, results, sweep=name)
+        if name in self.tables:
+            import pandas as pd
+            table = pd.concat([self.tables[name], table], ignore_index=True)
+        self.tables[name] = table
         return results
 
     def _run_dask(self, fn, jobs, todo, outside, store) -> None:
         from distributed import as_completed as dask_completed
         client = self.client
-        expected = environment()
+        expected = self._env
         # the task key is the cache key: a job listed twice is computed once
         by_key: dict[str, list[int]] = {}
         for i in todo:
