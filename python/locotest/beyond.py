@@ -54,7 +54,7 @@ def robustness_text(df: pd.DataFrame, summary: pd.DataFrame, cfg: dict, seconds:
              "this is a lower bound, the same on every run). The one number per engine is the mean survived "
              f"impulse (N s) over all cells. Computed in {seconds:.0f} s.", "",
              _fmt_table(summary), "",
-             "Survived magnitude (N) per engine, onset phase and direction:", "",
+             "Survived / first failing magnitude (N) per engine, onset phase and direction:", "",
              _fmt_table(rb.robustness_table(df), spec=".0f"), ""]
     return lines
 
