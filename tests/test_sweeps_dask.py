@@ -107,6 +107,12 @@ def test_a_worker_with_another_build_is_refused():
     with pytest.raises(runner.BuildMismatchError, match="python"):
         runner._run_checked(lambda job: job, {}, dict(env, python="0" * 64))
     assert runner._run_checked(lambda job: job, {"a": 1}, env) == {"a": 1}
+    libs = dict(env["libraries"])
+    first = sorted(libs)[0]
+    with pytest.raises(runner.BuildMismatchError, match="libraries"):
+        runner._run_checked(lambda job: job, {}, dict(env, libraries={**libs, first: "another 0.0"}))
+    # an engine registered at run time in the client only is no mismatch
+    assert runner._run_checked(lambda job: job, {"a": 1}, dict(env, libraries={**libs, "my-engine": "mine 1"})) == {"a": 1}
 
 
 def test_one_back_end_at_a_time():

@@ -122,8 +122,13 @@ class BuildMismatchError(RuntimeError):
 def _run_checked(fn: Callable, job: dict, expected: dict[str, Any]) -> Any:
     # on a worker: a run computed with another build would be cached under this build's key
     here = environment()
-    if here != expected:
-        diff = sorted(k for k in here if here[k] != expected.get(k))
+    diff = sorted(k for k in here if k != "libraries" and here[k] != expected.get(k))
+    # engines registered at run time in the client are not on the worker (a run on one fails by its name);
+    # the libraries both sides have must be the same
+    libs_here, libs_there = here["libraries"], expected.get("libraries") or {}
+    if any(libs_here[e] != libs_there[e] for e in set(libs_here) & set(libs_there)):
+        diff.append("libraries")
+    if diff:
         raise BuildMismatchError(f"this Dask worker's locotest differs from the client's in {', '.join(diff)}: "
                                  "install the same locotest build on every worker")
     return fn(job)
