@@ -64,7 +64,7 @@ def test_push_table_has_feet_and_all_links():
 
 
 @pytest.mark.parametrize("command", ["walk", "compare", "stability", "push", "bench", "report", "make-character",
-                                     "proportions"])
+                                     "proportions", "robustness", "sensitivity", "terrain", "video", "view", "export"])
 def test_cli_help(command):
     out = subprocess.run([sys.executable, "-m", "locotest.cli", command, "--help"], capture_output=True, text=True)
     assert out.returncode == 0

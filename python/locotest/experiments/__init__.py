@@ -10,6 +10,10 @@ style outcomes and the deviation table, say) compute each walk once.
 - :func:`push_recovery`: Table 7, distances after a push;
 - :func:`timing`: Table 8, wall time of one 0.5 ms step for 1, 10, 100 characters;
 - :mod:`~locotest.experiments.proportions`: the styles on generated characters of other heights and legs.
+- :func:`robustness_map`: the largest push survived per engine, direction and onset phase (robustness.py);
+- :func:`sensitivity`: one-at-a-time and Sobol sensitivity of the walk to each engine's knobs (knobs.py).
+
+Every :class:`Sweep` runs on local processes or a Dask cluster and keeps a tidy table of its runs.
 """
 from __future__ import annotations
 
@@ -21,6 +25,8 @@ import pandas as pd
 from .. import analysis, engines as available_engines
 from .jobs import distance, run_walk, walk_config, walk_measures
 from .runner import Sweep
+from .robustness import robustness_map, robustness_summary
+from .knobs import Knob, engine_knobs, sensitivity
 
 STUDY_STYLES = ["inplace", "normal", "happy", "sneak", "chicken", "drunken", "jump", "snake", "wire"]
 
@@ -214,4 +220,5 @@ def timing(engines: Sequence[str] | None = None, counts: Iterable[int] = (1, 10,
 
 
 __all__ = ["Sweep", "style_outcomes", "deviation", "timestep_stability", "push_recovery", "timing",
-           "run_walk", "walk_config", "search_bound", "STUDY_STYLES"]
+           "run_walk", "walk_config", "search_bound", "STUDY_STYLES", "robustness_map", "robustness_summary",
+           "sensitivity", "Knob", "engine_knobs"]
