@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'WorldBusyError', 'build_info', 'character_model', 'character_summary', 'engine_info', 'engine_options', 'engines', 'engines_not_built', 'load_engine_plugin', 'register_python_engine', 'step_worlds', 'unregister_engine']
+__all__: list[str] = ['SimulationDivergedError', 'WalkController', 'World', 'WorldBusyError', 'build_info', 'character_model', 'character_summary', 'engine_info', 'engine_options', 'engines', 'engines_not_built', 'load_engine_plugin', 'register_python_engine', 'step_worlds', 'terrain_height', 'unregister_engine']
 class SimulationDivergedError(RuntimeError):
     pass
 class WorldBusyError(RuntimeError):
@@ -213,6 +213,10 @@ class World:
         ...
     def set_state(self, character: typing.SupportsInt | typing.SupportsIndex, states: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         ...
+    def set_terrain(self, ground_height: typing.SupportsFloat | typing.SupportsIndex, boxes: collections.abc.Sequence[collections.abc.Sequence[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]]], planes: collections.abc.Sequence[collections.abc.Sequence[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]]]) -> None:
+        """
+        Static terrain for every engine world of this World, before the first character: boxes as [centre (3), quaternion w, x, y, z, size (3) full lengths], half-spaces as [normal (3), point (3)], m.
+        """
     def state_hash(self) -> int:
         ...
     def step(self, n: typing.SupportsInt | typing.SupportsIndex = 1) -> None:
@@ -221,6 +225,10 @@ class World:
         """
     def stop_recording(self, recording: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
+    def terrain_height(self, x: typing.SupportsFloat | typing.SupportsIndex, z: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        """
+        The top of the terrain (the ground included) at (x, z), m.
+        """
     @property
     def dt(self) -> float:
         ...
@@ -233,7 +241,7 @@ class World:
     @property
     def fall_height(self) -> float:
         """
-        A root CM below this height (m) counts as a fall.
+        A root CM below this height (m) above the terrain under it counts as a fall.
         """
     @fall_height.setter
     def fall_height(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
@@ -307,6 +315,10 @@ def register_python_engine(name: str, factory: typing.Any, options: collections.
 def step_worlds(worlds: collections.abc.Sequence[World], n: typing.SupportsInt | typing.SupportsIndex, threads: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
     """
     Steps independent worlds n steps each on up to `threads` threads (0 = every core), without the GIL; each World at most once, Ctrl-C honoured every 2000 steps.
+    """
+def terrain_height(ground_height: typing.SupportsFloat | typing.SupportsIndex, boxes: collections.abc.Sequence[collections.abc.Sequence[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]]], planes: collections.abc.Sequence[collections.abc.Sequence[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]]], x: typing.SupportsFloat | typing.SupportsIndex, z: typing.SupportsFloat | typing.SupportsIndex) -> float:
+    """
+    The top of this terrain (World.set_terrain's arguments) at (x, z), m.
     """
 def unregister_engine(name: str) -> bool:
     """
