@@ -59,7 +59,8 @@ pybind11_add_module(_core ${LOCOTEST_BINDING_SOURCES})
 target_link_libraries(_core PRIVATE locotest_world locotest_builtin_engines)
 # a digest of every C++, Python and data file of the package: experiment caches are keyed by it
 file(GLOB_RECURSE _locotest_hashed CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/cpp/*.h
-     ${CMAKE_CURRENT_SOURCE_DIR}/bindings/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/python/locotest/*.py
+     ${CMAKE_CURRENT_SOURCE_DIR}/bindings/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/bindings/*.h
+     ${CMAKE_CURRENT_SOURCE_DIR}/python/locotest/*.py
      ${CMAKE_CURRENT_SOURCE_DIR}/python/locotest/*/*.py ${CMAKE_CURRENT_SOURCE_DIR}/python/locotest/data/*.json
      ${CMAKE_CURRENT_SOURCE_DIR}/python/locotest/data/*/*.json)
 list(SORT _locotest_hashed)

@@ -20,7 +20,7 @@ def study_note() -> str:
     st = original()["study"]
     d = st["distance_to_ode"]
     return ("The LocoTest study ran this controller on ODE, PhysX, Bullet and Vortex and found distances to ODE "
-            f"of {d['bullet'][0]:.1e} to {d['bullet'][1]:.1e} for Bullet, up to {d['physx'][1]:.1e} for PhysX, and "
+            f"of {d['bullet'][0]:.1e} to {d['bullet'][1]:.1e} for Bullet, {d['physx'][0]:.1e} to {d['physx'][1]:.1e} for PhysX, and "
             f"{d['ode-quick'][0]:.1e} to {d['ode-quick'][1]:.1e} for ODE-quick; "
             f"{st['us_per_step_one_character']['ode'] / 1000:.3f} ms per 0.5 ms step for one character on ODE and "
             f"{'a' if st['threads_gain'] else 'no'} gain from threads.")
