@@ -11,6 +11,8 @@
 namespace locotest {
 namespace {
 
+using L = ControllerLimits;
+
 std::string fmt(double v) {
   std::ostringstream s;
   s.precision(12);
@@ -21,13 +23,14 @@ std::string fmt(double v) {
 // a knot list [[t, value], ...]; phase curves keep t inside [0, 1]
 std::vector<Knot> read_knots(const SpecNode& n, bool phase_curve) {
   std::vector<Knot> out;
-  const size_t count = n.array_size();
+  const size_t count = n.array_size(L::kMaxKnots, "knots");
   out.reserve(count);
   for (size_t i = 0; i < count; ++i) {
     const SpecNode k = n[i];
     if (!k.json().is_array() || k.json().size() != 2)
-      k.fail("expected a knot [t, value], got " + k.json().dump().substr(0, 60));
-    Knot knot{k[0].number(), k[1].number()};
+      k.fail("expected a knot [t, value], got " + utf8_prefix(k.json().dump(), 60));
+    Knot knot{k[0].number_in(-L::kMaxKnotValue, L::kMaxKnotValue, "a knot t"),
+              k[1].number_in(-L::kMaxKnotValue, L::kMaxKnotValue, "a knot value")};
     if (phase_curve && (knot.t < 0.0 || knot.t > 1.0))
       k[0].fail("expected a phase in [0, 1], got " + fmt(knot.t));
     if (!out.empty() && knot.t < out.back().t)
@@ -46,22 +49,33 @@ PdGains read_gains(const SpecNode& n) {
   n.only_keys({"kp", "kd", "torque_limit", "scale"});
   PdGains g;
   g.kp = n["kp"].positive();
+  n["kp"].check_in(g.kp, 0, L::kMaxGain, "a gain");
   g.kd = n["kd"].positive();
+  n["kd"].check_in(g.kd, 0, L::kMaxGain, "a gain");
   g.torque_limit = n["torque_limit"].positive();
+  n["torque_limit"].check_in(g.torque_limit, 0, L::kMaxTorque, "a torque limit (N m)");
   g.scale = n["scale"].vec3();
-  for (int i = 0; i < 3; ++i)
+  for (int i = 0; i < 3; ++i) {
     if (g.scale[i] < 0) n["scale"][size_t(i)].fail("expected a scale >= 0, got " + fmt(g.scale[i]));
+    n["scale"][size_t(i)].check_in(g.scale[i], 0, L::kMaxScale, "a scale");
+  }
   return g;
 }
 
 LinearFeedback read_feedback(const SpecNode& n) {
   n.only_keys({"projection_axis", "cd", "cv", "d_limits", "v_limits"});
   LinearFeedback f;
-  f.projection_axis = n["projection_axis"].vec3();
-  f.cd = n["cd"].number();
-  f.cv = n["cv"].number();
-  if (n.has("d_limits")) std::tie(f.d_min, f.d_max) = n["d_limits"].range();
-  if (n.has("v_limits")) std::tie(f.v_min, f.v_max) = n["v_limits"].range();
+  f.projection_axis = n["projection_axis"].vec3_within(L::kMaxKnotValue, "an axis coordinate");
+  f.cd = n["cd"].number_in(-L::kMaxKnotValue, L::kMaxKnotValue, "a feedback gain");
+  f.cv = n["cv"].number_in(-L::kMaxKnotValue, L::kMaxKnotValue, "a feedback gain");
+  auto limits = [&](const char* key, double* lo, double* hi) {
+    if (!n.has(key)) return;
+    std::tie(*lo, *hi) = n[key].range();
+    n[key][0].check_in(*lo, -L::kMaxKnotValue, L::kMaxKnotValue, "a feedback limit");
+    n[key][1].check_in(*hi, -L::kMaxKnotValue, L::kMaxKnotValue, "a feedback limit");
+  };
+  limits("d_limits", &f.d_min, &f.d_max);
+  limits("v_limits", &f.v_min, &f.v_max);
   return f;
 }
 
@@ -101,7 +115,8 @@ JointTrajectory read_trajectory(const SpecNode& n) {
     if (t.strength[i].value < 0)
       n["strength"][i][1].fail("expected a strength >= 0, got " + fmt(t.strength[i].value));
   const SpecNode comps = n["components"];
-  for (size_t i = 0; i < comps.array_size(); ++i) t.components.push_back(read_component(comps[i]));
+  const size_t nc = comps.array_size(L::kMaxComponents, "components");
+  for (size_t i = 0; i < nc; ++i) t.components.push_back(read_component(comps[i]));
   return t;
 }
 
@@ -134,22 +149,29 @@ ControllerSpec parse_controller(const std::string& json_text, const std::string&
 
   const SpecNode d = top["defaults"];
   d.only_keys({"speed", "sideways_speed", "cycle_duration", "step_width", "heading", "step_height"});
-  spec.defaults.speed = d["speed"].number();
-  spec.defaults.sideways_speed = d["sideways_speed"].number();
+  spec.defaults.speed = d["speed"].number_in(-L::kMaxSpeed, L::kMaxSpeed, "a speed (m/s)");
+  spec.defaults.sideways_speed = d["sideways_speed"].number_in(-L::kMaxSpeed, L::kMaxSpeed, "a speed (m/s)");
   spec.defaults.cycle_duration = d["cycle_duration"].positive();
+  d["cycle_duration"].check_in(spec.defaults.cycle_duration, L::kMinDuration, L::kMaxDuration, "a duration (s)");
   spec.defaults.step_width = d["step_width"].non_negative();
-  spec.defaults.heading = d["heading"].number();
-  spec.defaults.step_height = d["step_height"].number();
+  d["step_width"].check_in(spec.defaults.step_width, 0, L::kMaxStepWidth, "a step width (m)");
+  spec.defaults.heading = d["heading"].number_in(-L::kMaxHeading, L::kMaxHeading, "a heading (rad)");
+  spec.defaults.step_height = d["step_height"].number_in(-L::kMaxStepHeight, L::kMaxStepHeight, "a step height (m)");
 
   spec.state_duration = top["state_duration"].positive();
+  top["state_duration"].check_in(spec.state_duration, L::kMinDuration, L::kMaxDuration, "a duration (s)");
   const SpecNode sh = top["stance_hip"];
   sh.only_keys({"damping", "max_velocity"});
   spec.stance_hip_damping = sh["damping"].non_negative();
+  sh["damping"].check_in(spec.stance_hip_damping, 0, L::kMaxDamping, "a damping");
   spec.stance_hip_max_velocity = sh["max_velocity"].positive();
+  sh["max_velocity"].check_in(spec.stance_hip_max_velocity, 0, L::kMaxAngularSpeed, "an angular velocity (rad/s)");
 
   const SpecNode gains = top["gains"];
   if (!gains.json().is_object())
     gains.fail(std::string("expected an object keyed by joint name, got ") + gains.json().type_name());
+  if (gains.json().size() > L::kMaxGains)
+    gains.fail("expected at most " + std::to_string(L::kMaxGains) + " entries, got " + std::to_string(gains.json().size()));
   spec.root_gains = read_gains(gains["root"]);
   for (auto it = gains.json().begin(); it != gains.json().end(); ++it) {
     if (it.key() == "root") continue;
@@ -160,7 +182,8 @@ ControllerSpec parse_controller(const std::string& json_text, const std::string&
 
   const SpecNode trajs = top["trajectories"];
   std::set<std::string> seen[2];
-  for (size_t i = 0; i < trajs.array_size(); ++i) {
+  const size_t nt = trajs.array_size(L::kMaxTrajectories, "trajectories");
+  for (size_t i = 0; i < nt; ++i) {
     JointTrajectory t = read_trajectory(trajs[i]);
     for (int stance = 0; stance < 2; ++stance) {
       const std::string joint = resolve_joint_name(t.joint, stance);

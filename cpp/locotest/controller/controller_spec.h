@@ -85,6 +85,25 @@ struct ControllerSpec {
   std::vector<Knot> swing_delta_height;
 };
 
+/// What a controller file may hold (docs/controller_format.md#limits), checked on load.
+struct ControllerLimits {
+  static constexpr size_t kMaxGains = 257;          ///< the root and one per joint of the largest character
+  static constexpr size_t kMaxTrajectories = 257;
+  static constexpr size_t kMaxComponents = 8;       ///< rotations of one trajectory
+  static constexpr size_t kMaxKnots = 1024;         ///< of any one curve
+  static constexpr double kMaxGain = 1e6;           ///< kp (N m/rad), kd (N m s/rad)
+  static constexpr double kMaxTorque = 1e5;         ///< N m, a torque limit
+  static constexpr double kMaxScale = 100;          ///< a per-axis torque scale
+  static constexpr double kMaxKnotValue = 1000;     ///< t and value of any knot; also feedback gains and limits
+  static constexpr double kMaxSpeed = 100;          ///< m/s, the default speeds
+  static constexpr double kMinDuration = 0.01, kMaxDuration = 100;  ///< s, step durations
+  static constexpr double kMaxStepWidth = 10;       ///< m
+  static constexpr double kMaxStepHeight = 10;      ///< m
+  static constexpr double kMaxHeading = 1000;       ///< rad
+  static constexpr double kMaxDamping = 1e4;        ///< stance-hip damping
+  static constexpr double kMaxAngularSpeed = 1000;  ///< rad/s, the stance hip's max_velocity
+};
+
 /// The joint a trajectory name stands for in one stance (0 left, 1 right): STANCE_<X> -> l<X> / r<X>,
 /// SWING_<X> -> r<X> / l<X>; any other name (and "root") is returned unchanged.
 std::string resolve_joint_name(const std::string& name, int stance);

@@ -10,7 +10,15 @@ namespace locotest {
 
 std::string read_text_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument(path + ": cannot open file");
+  if (!in) throw std::invalid_argument(utf8_safe(path) + ": cannot open file");
+  // a huge file is refused before it is read
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  if (size > std::streamoff(kMaxFileBytes))
+    throw std::invalid_argument(utf8_safe(path) + ": " + std::to_string(size) + " bytes, longer than the " +
+                                std::to_string(kMaxFileBytes) + " a data file may hold");
+  in.clear();
+  in.seekg(0, std::ios::beg);
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
@@ -141,9 +149,32 @@ double lowest_shape_point(const Body& body, const BodyState& st) {
 
 namespace {
 
+using L = CharacterLimits;
+
 Range read_range(const SpecNode& n) {
   auto r = n.range();
+  n[0].check_in(r.first, -L::kMaxLimit, L::kMaxLimit, "a joint limit (rad)");
+  n[1].check_in(r.second, -L::kMaxLimit, L::kMaxLimit, "a joint limit (rad)");
   return {r.first, r.second};
+}
+
+Vec3 point(const SpecNode& n) { return n.vec3_within(L::kMaxCoordinate, "a coordinate (m)"); }
+
+double size(const SpecNode& n, double v) {
+  n.check_in(v, L::kMinSize, L::kMaxSize, "a size (m)");
+  return v;
+}
+
+// friction, restitution and contact softness, as every engine can take them
+void read_surface(const SpecNode& n, double* friction, double* restitution, double* cfm, double* erp) {
+  *friction = n["friction"].non_negative();
+  n["friction"].check_in(*friction, 0, L::kMaxFriction, "a friction coefficient");
+  *restitution = n["restitution"].non_negative();
+  n["restitution"].check_in(*restitution, 0, 1, "a restitution");
+  *cfm = n["contact_cfm"].positive();
+  n["contact_cfm"].check_in(*cfm, 0, 1, "a constraint force mixing");
+  *erp = n["contact_erp"].positive();
+  n["contact_erp"].check_in(*erp, 0, 1, "an error reduction parameter");
 }
 
 Shape read_shape(const SpecNode& n) {
@@ -152,22 +183,23 @@ Shape read_shape(const SpecNode& n) {
   if (type == "capsule") {
     n.only_keys({"type", "p1", "p2", "radius"});
     s.type = ShapeType::kCapsule;
-    s.p1 = n["p1"].vec3();
-    s.p2 = n["p2"].vec3();
-    s.radius = n["radius"].positive();
+    s.p1 = point(n["p1"]);
+    s.p2 = point(n["p2"]);
+    s.radius = size(n["radius"], n["radius"].positive());
     s.center = 0.5 * (s.p1 + s.p2);
     if ((s.p2 - s.p1).norm() < 1e-9) n["p2"].fail("expected a capsule segment of non-zero length");
   } else if (type == "box") {
     n.only_keys({"type", "center", "size"});
     s.type = ShapeType::kBox;
-    s.center = n["center"].vec3();
+    s.center = point(n["center"]);
     s.size = n["size"].vec3();
     if (!(s.size.minCoeff() > 0)) n["size"].fail("expected three positive box lengths");
+    for (int k = 0; k < 3; ++k) size(n["size"][size_t(k)], s.size[k]);
   } else if (type == "sphere") {
     n.only_keys({"type", "center", "radius"});
     s.type = ShapeType::kSphere;
-    s.center = n["center"].vec3();
-    s.radius = n["radius"].positive();
+    s.center = point(n["center"]);
+    s.radius = size(n["radius"], n["radius"].positive());
   } else {
     n["type"].fail("unknown shape type '" + type + "'; expected capsule, box or sphere");
   }
@@ -189,6 +221,7 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
   m.source = source;
   m.name = top["name"].str();
   m.height = top["height"].positive();
+  top["height"].check_in(m.height, L::kMinHeight, L::kMaxHeight, "a height (m)");
 
   if (top.has("quirks")) {
     SpecNode q = top["quirks"];
@@ -200,14 +233,11 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
   {
     SpecNode g = top["ground"];
     g.only_keys({"friction", "restitution", "contact_cfm", "contact_erp"});
-    m.ground.friction = g["friction"].non_negative();
-    m.ground.restitution = g["restitution"].non_negative();
-    m.ground.soft_cfm = g["contact_cfm"].positive();
-    m.ground.soft_erp = g["contact_erp"].positive();
+    read_surface(g, &m.ground.friction, &m.ground.restitution, &m.ground.soft_cfm, &m.ground.soft_erp);
   }
 
   SpecNode bodies = top["bodies"];
-  const size_t nb = bodies.array_size();
+  const size_t nb = bodies.array_size(L::kMaxBodies, "bodies");
   if (nb == 0) bodies.fail("expected at least one body");
   std::map<std::string, int> body_of;
   for (size_t i = 0; i < nb; ++i) {
@@ -219,20 +249,21 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
     if (body.name.empty()) b["name"].fail("expected a non-empty name");
     if (body_of.count(body.name)) b["name"].fail("duplicate body name '" + body.name + "'");
     body.mass = b["mass"].positive();
+    b["mass"].check_in(body.mass, L::kMinMass, L::kMaxMass, "a mass (kg)");
     body.inertia = b["inertia"].vec3();
     const Vec3& I = body.inertia;
     if (!(I.minCoeff() > 0)) b["inertia"].fail("expected three positive principal moments");
+    for (int k = 0; k < 3; ++k)
+      b["inertia"][size_t(k)].check_in(I[k], L::kMinInertia, L::kMaxInertia, "a principal moment (kg m^2)");
     // principal moments of a real body obey the triangle inequality
     if (I.x() + I.y() < I.z() * (1 - 1e-9) || I.y() + I.z() < I.x() * (1 - 1e-9) ||
         I.z() + I.x() < I.y() * (1 - 1e-9))
       b["inertia"].fail("principal moments violate the triangle inequality (no rigid body has them)");
-    body.position = b["position"].vec3();
-    body.friction = b["friction"].non_negative();
-    body.restitution = b["restitution"].non_negative();
-    body.soft_cfm = b["contact_cfm"].positive();
-    body.soft_erp = b["contact_erp"].positive();
+    body.position = point(b["position"]);
+    read_surface(b, &body.friction, &body.restitution, &body.soft_cfm, &body.soft_erp);
     SpecNode shapes = b["shapes"];
-    for (size_t k = 0; k < shapes.array_size(); ++k) body.shapes.push_back(read_shape(shapes[k]));
+    const size_t ns = shapes.array_size(L::kMaxShapesPerBody, "shapes");
+    for (size_t k = 0; k < ns; ++k) body.shapes.push_back(read_shape(shapes[k]));
     body_of[body.name] = int(i);
     m.bodies.push_back(std::move(body));
   }
@@ -245,7 +276,9 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
 
   SpecNode joints = top["joints"];
   std::map<std::string, int> joint_of;
-  for (size_t i = 0; i < joints.array_size(); ++i) {
+  // a tree of nb bodies has nb - 1 joints
+  const size_t nj = joints.array_size(nb - 1, "joints (one fewer than the bodies)");
+  for (size_t i = 0; i < nj; ++i) {
     SpecNode jn = joints[i];
     Joint j;
     j.name = jn["name"].str();
@@ -263,8 +296,8 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
     if (m.bodies[j.child].parent_joint >= 0)
       jn["child"].fail("body '" + m.bodies[j.child].name + "' is already the child of joint '" +
                        m.joints[m.bodies[j.child].parent_joint].name + "'");
-    j.anchor_parent = jn["anchor_parent"].vec3();
-    j.anchor_child = jn["anchor_child"].vec3();
+    j.anchor_parent = point(jn["anchor_parent"]);
+    j.anchor_child = point(jn["anchor_child"]);
     const std::string type = jn["type"].str();
     const std::set<std::string> common{"name", "type", "parent", "child", "anchor_parent", "anchor_child"};
     auto keys = [&](std::set<std::string> extra) {
@@ -296,7 +329,9 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
       j.limit_swing2 = read_range(jn["swing2_limits"]);
       j.limit_twist = read_range(jn["twist_limits"]);
       j.limit_cfm = jn["limit_cfm"].positive();
+      jn["limit_cfm"].check_in(j.limit_cfm, 0, 1, "a constraint force mixing");
       j.limit_erp = jn["limit_erp"].positive();
+      jn["limit_erp"].check_in(j.limit_erp, 0, 1, "an error reduction parameter");
     } else {
       jn["type"].fail("unknown joint type '" + type + "'; expected ball, hinge or universal");
     }
@@ -319,7 +354,7 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
       joints[i].fail("anchors disagree with the bodies' identity-pose positions by " + std::to_string((a - b).norm()) +
                      " m");
   }
-  const Vec3 root_position = top.has("root_position") ? top["root_position"].vec3() : m.bodies[m.root].position;
+  const Vec3 root_position = top.has("root_position") ? point(top["root_position"]) : m.bodies[m.root].position;
   const Vec3 shift = root_position - m.bodies[m.root].position;
   for (auto& b : m.bodies) b.position += shift;
 
@@ -327,13 +362,13 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
     SpecNode s = top["start_state"];
     s.only_keys({"description", "heading", "root", "joints"});
     ReducedState st;
-    st.heading = s.has("heading") ? s["heading"].number() : 0.0;
+    st.heading = s.has("heading") ? s["heading"].number_in(-L::kMaxHeading, L::kMaxHeading, "a heading (rad)") : 0.0;
     SpecNode r = s["root"];
     r.only_keys({"position", "orientation", "velocity", "angular_velocity"});
-    st.root_position = r["position"].vec3();
+    st.root_position = point(r["position"]);
     st.root_orientation = r["orientation"].quat_wxyz();
-    st.root_velocity = r["velocity"].vec3();
-    st.root_angular_velocity = r["angular_velocity"].vec3();
+    st.root_velocity = r["velocity"].vec3_within(L::kMaxSpeed, "a velocity (m/s)");
+    st.root_angular_velocity = r["angular_velocity"].vec3_within(L::kMaxAngularSpeed, "an angular velocity (rad/s)");
     st.joint_rotation.assign(m.joints.size(), Quat::Identity());
     st.joint_angular_velocity.assign(m.joints.size(), Vec3::Zero());
     SpecNode js = s["joints"];
@@ -344,7 +379,7 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
       if (f == joint_of.end()) jn.fail("names no joint of this character");
       jn.only_keys({"rotation", "angular_velocity"});
       st.joint_rotation[f->second] = jn["rotation"].quat_wxyz();
-      st.joint_angular_velocity[f->second] = jn["angular_velocity"].vec3();
+      st.joint_angular_velocity[f->second] = jn["angular_velocity"].vec3_within(L::kMaxAngularSpeed, "an angular velocity (rad/s)");
     }
     m.start_state = st;
   }

@@ -131,6 +131,23 @@ struct CharacterModel {
   std::vector<BodyState> pose_from_state(const ReducedState& s) const;
 };
 
+/// What a character file may hold (docs/character_format.md#limits): every figure is checked against these
+/// on load, so that what one engine accepts every engine accepts, and none gets a number it cannot take.
+struct CharacterLimits {
+  static constexpr size_t kMaxBodies = 256;        ///< a 2,000-body chain takes minutes per step
+  static constexpr size_t kMaxShapesPerBody = 16;
+  static constexpr double kMaxCoordinate = 1000;  ///< m, any position, anchor or shape point
+  static constexpr double kMinMass = 1e-3, kMaxMass = 1e5;        ///< kg
+  static constexpr double kMinInertia = 1e-8, kMaxInertia = 1e5;  ///< kg m^2, each principal moment
+  static constexpr double kMinSize = 1e-3, kMaxSize = 100;        ///< m, radii and box lengths
+  static constexpr double kMinHeight = 0.01, kMaxHeight = 100;    ///< m
+  static constexpr double kMaxFriction = 100;
+  static constexpr double kMaxLimit = 1000;           ///< rad, either end of a joint range
+  static constexpr double kMaxSpeed = 100;            ///< m/s, start-state velocities (World's max_speed)
+  static constexpr double kMaxAngularSpeed = 1000;    ///< rad/s, start-state angular velocities
+  static constexpr double kMaxHeading = 1000;         ///< rad
+};
+
 /// The bodies that are the feet, left then right.
 inline constexpr const char* kFootBodies[2] = {"lFoot", "rFoot"};
 
