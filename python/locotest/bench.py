@@ -362,10 +362,16 @@ def main(a) -> dict:
         path = write_results(result, a.markdown or "docs/results.md", source=a.from_json)
         print(f"tables of {a.from_json}: {path} (section 'bench')")
         return result
-    engines = available_engines() if a.engines in ("all", "", None) else a.engines.split(",")
-    counts = [int(x) for x in a.characters.split(",")]
+    # the command line hands lists (cli_args.engine_list, int_list); a script may hand the strings
+    def split(v):
+        return v.split(",") if isinstance(v, str) else list(v)
+    engines = available_engines() if a.engines in ("all", "", None) else split(a.engines)
+    counts = [int(x) for x in split(a.characters)]
     cores = os.cpu_count() or 1
-    thread_counts = sorted({cores if t == "all" else int(t) for t in a.threads.split(",")})
+    thread_counts = sorted({cores if t == "all" else int(t) for t in split(a.threads)})
+    if not counts or min(counts) < 1 or not thread_counts or min(thread_counts) < 1 or a.repeats < 1 or a.steps < 1:
+        raise ValueError(f"bench: character counts, thread counts, steps and repeats must each be >= 1; got "
+                         f"characters={counts}, threads={thread_counts}, steps={a.steps}, repeats={a.repeats}")
     print(f"build: {build_info()}")
     print(f"machine: {cores} cores; every row below comes from this one run")
     rows = []

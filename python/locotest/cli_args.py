@@ -1,0 +1,170 @@
+"""Argument types for the ``locotest`` command line, in one place for every subcommand.
+
+Each is an argparse ``type=``: it turns the text into a value or raises ``argparse.ArgumentTypeError``, which
+argparse prints as a usage error (exit status 2) naming the option, the value and what is allowed::
+
+    p.add_argument("--seconds", type=positive_float, default=20.0)
+    p.add_argument("--dt", type=float_in(0.0, 0.1, low_open=True), default=0.0005)
+    p.add_argument("--engine", type=engine_name, default="ode")
+    p.add_argument("--characters", type=int_list(1, 10_000), default="1,10,100")
+"""
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Callable
+
+ArgumentTypeError = argparse.ArgumentTypeError
+
+
+def _float(s: str) -> float:
+    try:
+        v = float(s)
+    except ValueError:
+        raise ArgumentTypeError(f"expected a number, got {s!r}") from None
+    if not math.isfinite(v):
+        raise ArgumentTypeError(f"expected a finite number, got {s!r}")
+    return v
+
+
+def _int(s: str) -> int:
+    try:
+        return int(s)
+    except ValueError:
+        raise ArgumentTypeError(f"expected a whole number, got {s!r}") from None
+
+
+def _named(fn: Callable, name: str) -> Callable:
+    fn.__name__ = name  # argparse names the type in some messages
+    return fn
+
+
+def finite_float(s: str) -> float:
+    """Any finite number."""
+    return _float(s)
+
+
+def positive_float(s: str) -> float:
+    """A finite number > 0."""
+    v = _float(s)
+    if not v > 0:
+        raise ArgumentTypeError(f"expected a number > 0, got {s}")
+    return v
+
+
+def non_negative_float(s: str) -> float:
+    """A finite number >= 0."""
+    v = _float(s)
+    if not v >= 0:
+        raise ArgumentTypeError(f"expected a number >= 0, got {s}")
+    return v
+
+
+def positive_int(s: str) -> int:
+    """A whole number >= 1."""
+    v = _int(s)
+    if v < 1:
+        raise ArgumentTypeError(f"expected a whole number >= 1, got {s}")
+    return v
+
+
+def non_negative_int(s: str) -> int:
+    """A whole number >= 0."""
+    v = _int(s)
+    if v < 0:
+        raise ArgumentTypeError(f"expected a whole number >= 0, got {s}")
+    return v
+
+
+def float_in(low: float, high: float, low_open: bool = False, high_open: bool = False) -> Callable[[str], float]:
+    """A finite number in [low, high]; an open end leaves that bound out: float_in(0, 0.1, low_open=True) is (0, 0.1]."""
+    interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+
+    def parse(s: str) -> float:
+        v = _float(s)
+        if v < low or v > high or (low_open and v == low) or (high_open and v == high):
+            raise ArgumentTypeError(f"expected a number in {interval}, got {s}")
+        return v
+    return _named(parse, f"number in {interval}")
+
+
+def int_in(low: int, high: int) -> Callable[[str], int]:
+    """A whole number in [low, high]."""
+    def parse(s: str) -> int:
+        v = _int(s)
+        if not low <= v <= high:
+            raise ArgumentTypeError(f"expected a whole number in [{low}, {high}], got {s}")
+        return v
+    return _named(parse, f"whole number in [{low}, {high}]")
+
+
+def int_list(low: int, high: int, allow_all: bool = False) -> Callable[[str], list]:
+    """Comma-separated whole numbers, each in [low, high]; with allow_all, 'all' may stand for one of them (it is
+    kept as the string 'all' for the command to resolve)."""
+    one = int_in(low, high)
+
+    def parse(s: str) -> list:
+        parts = [p.strip() for p in s.split(",")]
+        if not parts or any(not p for p in parts):
+            raise ArgumentTypeError(f"expected comma-separated whole numbers in [{low}, {high}], got {s!r}")
+        return [p if (allow_all and p == "all") else one(p) for p in parts]
+    return _named(parse, "list of whole numbers")
+
+
+def engine_name(s: str) -> str:
+    """One engine this build has (locotest.engines())."""
+    import locotest
+    if s not in locotest.engines():
+        raise ArgumentTypeError(f"unknown engine {s!r}; available: {', '.join(locotest.engines())}")
+    return s
+
+
+def engine_list(s: str) -> list[str]:
+    """Comma-separated engine names, or 'all' (or nothing) for every engine this build has."""
+    import locotest
+    if not s or s == "all":
+        return locotest.engines()
+    names = [e.strip() for e in s.split(",") if e.strip()]
+    unknown = [e for e in names if e not in locotest.engines()]
+    if unknown or not names:
+        raise ArgumentTypeError(f"unknown engine(s) {', '.join(unknown) or repr(s)}; available: "
+                                f"{', '.join(locotest.engines())} or all")
+    return names
+
+
+def _file_or(names: list[str], kind: str, s: str, extra: tuple[str, ...] = ()) -> str:
+    if s in names or s in extra:
+        return s
+    if s.endswith(".json") or "/" in s:
+        if not Path(s).is_file():
+            raise ArgumentTypeError(f"no {kind} file {s!r}")
+        return s
+    allowed = ", ".join(list(names) + list(extra))
+    raise ArgumentTypeError(f"unknown {kind} {s!r}; expected one of {allowed}, or a {kind} file (.json)")
+
+
+def style_name(s: str) -> str:
+    """A shipped walking style (locotest.styles()) or a controller file."""
+    import locotest
+    return _file_or(locotest.styles(), "style", s)
+
+
+def style_or_none(s: str) -> str:
+    """A style_name, or 'none' for a ragdoll without a controller."""
+    import locotest
+    return _file_or(locotest.styles(), "style", s, extra=("none",))
+
+
+def style_list(s: str) -> list[str]:
+    """Comma-separated style names (or controller files)."""
+    parts = [p.strip() for p in s.split(",")]
+    if not parts or any(not p for p in parts):
+        raise ArgumentTypeError(f"expected comma-separated styles, got {s!r}")
+    return [style_name(p) for p in parts]
+
+
+def character_name(s: str) -> str:
+    """A shipped character (locotest.characters()) or a character file."""
+    import locotest
+    return _file_or(locotest.characters(), "character", s)
