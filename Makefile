@@ -6,7 +6,7 @@ SOURCES := $(shell find cpp bindings python examples/engine_plugin CMakeLists.tx
 STAMP := .venv/.locotest-installed
 OUT ?= out
 
-.PHONY: walk test test-fast install clean
+.PHONY: walk test test-fast install clean fuzz sanitize sanitize-thread
 
 walk: $(STAMP)
 	.venv/bin/python examples/walk.py --out $(OUT)
@@ -19,6 +19,20 @@ test-fast: $(STAMP)
 	.venv/bin/python -m pytest -q -m "not slow"
 
 install: $(STAMP)
+
+# 10,000 fuzz cases (mutated character and controller files, hostile API numbers) on every engine; a crash, a
+# hang, an engine's internal error or an engine disagreeing with another fails it (tools/fuzz.py)
+FUZZ_CASES ?= 10000
+fuzz: $(STAMP)
+	.venv/bin/python tools/fuzz.py --cases $(FUZZ_CASES) --out $(OUT)/fuzz
+
+# the extension built with AddressSanitizer + UndefinedBehaviorSanitizer (ThreadSanitizer) in build/sanitize-*,
+# the tests run under it; the normal install is left alone (tools/sanitize.sh)
+sanitize: $(STAMP)
+	bash tools/sanitize.sh address
+
+sanitize-thread: $(STAMP)
+	bash tools/sanitize.sh thread
 
 $(STAMP): $(SOURCES) tools/bootstrap.sh
 	bash tools/bootstrap.sh

@@ -1,0 +1,62 @@
+"""The fuzzer (tools/fuzz.py) in the suite: mutated character and controller files and hostile numbers at the
+API, every case in a worker process on every engine. A crash, a hang, a file answered with anything but
+locotest's own ValueError or a clean run, or two engines disagreeing on a file, fails the test with the inputs
+to replay (`python tools/fuzz.py --replay KIND:SEED:ENGINE`). `make fuzz` runs 10,000 cases."""
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+import locotest
+
+_spec = importlib.util.spec_from_file_location("locotest_fuzz", Path(__file__).parents[1] / "tools" / "fuzz.py")
+fuzz = importlib.util.module_from_spec(_spec)
+sys.modules["locotest_fuzz"] = fuzz
+_spec.loader.exec_module(fuzz)
+
+
+def _report(s):
+    return "\n".join(f"{f['what']}: {fuzz.describe(f['input'])}: {f['detail']}\n{f.get('stderr', '')[-400:]}"
+                     for f in s["failures"])
+
+
+def test_the_driver_reports_a_crash_and_a_hang_and_goes_on():
+    cases = [["selftest-crash", 0, "ode"], ["character", 1, "ode"], ["selftest-hang", 0, "ode"],
+             ["character", 2, "ode"]]
+    s = fuzz.fuzz(cases, workers=1, timeout=5, progress=False)
+    what = sorted((f["what"], f["input"][0]) for f in s["failures"])
+    assert what == [("crash", "selftest-crash"), ("hang", "selftest-hang")], _report(s)
+    assert "SIGSEGV" in next(f["detail"] for f in s["failures"] if f["what"] == "crash")
+    # the cases after each failure still ran
+    assert s["answers"].get("crash") == 1 and s["answers"].get("hang") == 1
+    assert sum(v for k, v in s["answers"].items() if k not in ("crash", "hang")) == 2
+
+
+def test_the_mutator_is_seeded():
+    assert fuzz.file_case("character", 7) == fuzz.file_case("character", 7)
+    assert fuzz.file_case("character", 7)[0] != fuzz.file_case("character", 8)[0]
+    assert fuzz.api_program(3, "ode") == fuzz.api_program(3, "ode")
+
+
+@pytest.mark.parametrize("kind", ["character", "controller"])
+def test_fuzz_smoke_files(kind):
+    # a few seeds of each file kind on every engine (the fast tier; the sanitizer runs use it)
+    s = fuzz.fuzz(fuzz.make_cases(12 * len(locotest.engines()), [kind], locotest.engines(), seed0=10_000),
+                  workers=2, timeout=120, progress=False)
+    assert not s["failures"], _report(s)
+
+
+def test_fuzz_smoke_api():
+    s = fuzz.fuzz(fuzz.make_cases(8 * len(locotest.engines()), ["api"], locotest.engines(), seed0=10_000),
+                  workers=2, timeout=120, progress=False)
+    assert not s["failures"], _report(s)
+
+
+@pytest.mark.slow
+def test_fuzz_1000_cases():
+    # about 1,000 cases: a third of each kind, every seed on every engine
+    s = fuzz.fuzz(fuzz.make_cases(1000, list(fuzz.KINDS), locotest.engines()), workers=2, timeout=120,
+                  progress=False)
+    assert s["cases"] >= 900
+    assert not s["failures"], _report(s)
