@@ -40,6 +40,8 @@ BAD = [
     ("push --duration -0.2", "--duration"),
     ("push --back nan", "--back"),
     ("push --character robot", "--character"),
+    ("push --body tail", "--body"),
+    ("push --csv /no/such/folder/t7.csv", "--csv"),
     ("bench --characters 0", "--characters"),
     ("bench --characters 1,,10", "--characters"),
     ("bench --characters ten", "--characters"),
@@ -49,6 +51,8 @@ BAD = [
     ("bench --steps 0", "--steps"),
     ("bench --engines ode,physx", "--engines"),
     ("bench --soak -1", "--soak"),
+    ("bench --from /no/such/run.json", "--from"),
+    ("bench --markdown /no/such/folder/results.md", "--markdown"),
     ("walk --engine physx", "--engine"),
     ("walk --style moonwalk", "--style"),
     ("walk --style missing.json", "--style"),
@@ -98,15 +102,15 @@ def test_good_arguments_parse_with_their_defaults():
 
 
 def test_a_library_error_is_a_message_not_a_traceback(capsys, monkeypatch):
-    # what only the library can see (here: a body name) ends the command with its message and status 2
-    def unknown_body(*a, **k):
-        raise ValueError("unknown body 'tail'; this character has: pelvis, torso")
-    monkeypatch.setattr(ex, "push_recovery", unknown_body)
+    # what only the library can see (here: a file's content) ends the command with its message and status 2
+    def bad_file(*a, **k):
+        raise ValueError("mine.json: bodies[2].mass: expected a mass (kg) in [0.001, 100000], got 1e-16")
+    monkeypatch.setattr(ex, "push_recovery", bad_file)
     with pytest.raises(SystemExit) as e:
-        cli.main(["push", "--body", "tail", "--engines", "ode"])
+        cli.main(["push", "--engines", "ode"])
     assert e.value.code == 2
     err = capsys.readouterr().err
-    assert "locotest push: error: unknown body 'tail'" in err and "Traceback" not in err
+    assert "locotest push: error: mine.json: bodies[2].mass" in err and "Traceback" not in err
 
 
 @pytest.mark.parametrize("fn,good,bad", [
@@ -122,6 +126,8 @@ def test_a_library_error_is_a_message_not_a_traceback(capsys, monkeypatch):
     (cli_args.style_name, [("normal", "normal")], ["moonwalk", "none"]),
     (cli_args.style_or_none, [("none", "none")], ["moonwalk"]),
     (cli_args.character_name, [("bipv3", "bipv3")], ["robot", "nothing/here.json"]),
+    (cli_args.output_file, [("t.csv", "t.csv")], ["", "/no/such/folder/t.csv", "/tmp"]),
+    (cli_args.input_file, [(__file__, __file__)], ["/no/such/file.json", "/tmp"]),
 ])
 def test_argument_types(fn, good, bad):
     for text, value in good:

@@ -129,7 +129,8 @@ def test_loader_rejects_with_a_precise_message(case):
 
 
 def test_loader_rejects_invalid_json_and_missing_files(tmp_path):
-    with pytest.raises(ValueError, match=r"^x\.json: not valid JSON"):
+    # the message names the field the text broke off in
+    with pytest.raises(ValueError, match=r"^x\.json: format: not valid JSON"):
         _testing._parse_controller('{"format": ', "x.json")
     missing = tmp_path / "nope.json"
     with pytest.raises(ValueError, match="nope.json: cannot open"):

@@ -86,7 +86,7 @@ def test_deeply_nested_vector_is_refused_without_overflowing_the_stack(tmp_path,
 
 @pytest.mark.parametrize("what,edit,expect", [
     ("bodies", lambda d: d["bodies"].extend(copy.deepcopy(d["bodies"][1]) for _ in range(250)),
-     "bodies: expected at most 256 bodies, got 266"),
+     "bodies: expected at most 64 bodies, got 266"),
     ("shapes", lambda d: d["bodies"][0]["shapes"].extend(copy.deepcopy(d["bodies"][0]["shapes"][0]) for _ in range(20)),
      "bodies[0].shapes: expected at most 16 shapes"),
     ("joints", lambda d: d["joints"].append(copy.deepcopy(d["joints"][0])),
@@ -105,7 +105,7 @@ def test_character_size_limits(tmp_path, what, edit, expect):
         copy.deepcopy(d["trajectories"][0]["components"][0]) for _ in range(8)),
      "trajectories[0].components: expected at most 8 components"),
     ("trajectories", lambda d: d["trajectories"].extend(copy.deepcopy(d["trajectories"][0]) for _ in range(300)),
-     "trajectories: expected at most 257 trajectories"),
+     "trajectories: expected at most 64 trajectories"),
 ])
 def test_controller_size_limits(tmp_path, what, edit, expect):
     d = _ctrl()
@@ -156,6 +156,16 @@ def test_message_cut_inside_a_multibyte_character_stays_text(tmp_path):
     d["bodies"][0]["position"] = ["a" + "\u00e9" * 60]
     msg = _own_error(_load_character, _write(tmp_path, d), "bodies[0].position: expected an array of 3 numbers")
     assert msg.endswith("...")
+
+
+@pytest.mark.parametrize("name,expect", [("lUpper\u0000Arm", "without control characters"),
+                                         ("l/UpperArm", "without control characters or '/'"),
+                                         ("x" * 129, "at most 128 bytes, got 129")])
+def test_body_names_every_engine_can_use(tmp_path, engine, name, expect):
+    # MuJoCo takes names as C strings: "a\0b" and "a\0c" would both be "a" there
+    d = _char()
+    d["bodies"][6]["name"] = name
+    _own_error(lambda p: _load_character(p, engine), _write(tmp_path, d), "bodies[6].name: expected a name", expect)
 
 
 def test_field_given_twice(tmp_path):
@@ -266,3 +276,28 @@ def test_what_one_engine_rejects_every_engine_rejects_alike(tmp_path, edit):
             _load_character(path, engine)
         messages.add(str(e.value))
     assert len(messages) == 1, messages
+
+
+def _chain(n):
+    g = _char()["ground"]
+    bodies = [dict(name=f"b{i}", mass=1.0, inertia=[0.01, 0.01, 0.01], position=[0, 1.0 + 0.1 * i, 0], friction=0.8,
+                   restitution=0.35, contact_cfm=1e-5, contact_erp=0.2,
+                   shapes=[dict(type="sphere", center=[0, 0, 0], radius=0.04)]) for i in range(n)]
+    joints = [dict(name=f"j{i}", type="hinge", parent=f"b{i - 1}", child=f"b{i}", anchor_parent=[0, 0.05, 0],
+                   anchor_child=[0, -0.05, 0], axis=[1, 0, 0], limits=[-1, 1]) for i in range(1, n)]
+    return dict(format="locotest-character", version=1, name="chain", root="b0", height=1.0, ground=g,
+                bodies=bodies, joints=joints)
+
+
+def test_the_largest_character_loads_and_steps_on_every_engine(tmp_path):
+    # 64 bodies, the limit: every engine takes it and steps it (ODE in about 30 ms a step)
+    path = _write(tmp_path, _chain(64))
+    for engine in locotest.engines():
+        w = locotest.World(engine)
+        c = w.add_character(path)
+        w.step(2)
+        assert w.body_positions(c).shape == (64, 3)
+
+
+def test_one_body_more_is_refused(tmp_path):
+    _own_error(_load_character, _write(tmp_path, _chain(65)), "bodies: expected at most 64 bodies, got 65")

@@ -5,8 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from .cli_args import (character_name, engine_list, engine_name, finite_float, float_in, int_in, int_list,
-                       non_negative_float, non_negative_int, positive_float, positive_int, style_list, style_or_none)
+from .cli_args import (character_name, engine_list, engine_name, float_in, input_file, int_in, int_list,
+                       output_file, style_list, style_or_none)
 
 # the longest walk a command runs (s): a day of simulated time
 MAX_SECONDS = 86400.0
@@ -25,7 +25,7 @@ def _common(p, engines=True):
                        help="comma-separated engine names (default: every engine built)")
     p.add_argument("--processes", type=int_in(1, 1024), default=None, help="worker processes (default: every core)")
     p.add_argument("--no-cache", action="store_true", help="recompute instead of reading the result cache")
-    p.add_argument("--csv", default=None, help="also write the table to this CSV file")
+    p.add_argument("--csv", type=output_file, default=None, help="also write the table to this CSV file")
 
 
 # the first probe of the time-step search (ms): experiments.timestep_stability's dt0
@@ -173,14 +173,15 @@ def build_parser():
                    help="timed rounds; every row gets one slice a round")
     b.add_argument("--character", type=character_name, default="bipv3")
     b.add_argument("--json", default="benchmarks/results/latest.json")
-    b.add_argument("--markdown", nargs="?", const="docs/results.md", default=None, metavar="FILE",
+    b.add_argument("--markdown", nargs="?", type=output_file, const="docs/results.md", default=None, metavar="FILE",
                    help="also write the tables into the 'bench' section of this results file (default "
                    "docs/results.md)")
-    b.add_argument("--from", dest="from_json", default=None, metavar="FILE",
+    b.add_argument("--from", dest="from_json", type=input_file, default=None, metavar="FILE",
                    help="measure nothing: render the tables of a stored run (its JSON) into --markdown")
     b.add_argument("--callgrind", action="store_true", help="also count instructions per step with valgrind")
     b.add_argument("--memory", action="store_true", help="also measure resident memory per character")
-    b.add_argument("--soak", type=float_in(0, MAX_SECONDS), default=0.0, help="also step one character this many wall seconds and "
+    b.add_argument("--soak", type=float_in(0, MAX_SECONDS), default=0.0,
+                   help="also step one character this many wall seconds and "
                    "report RSS at start and end (e.g. 600)")
     b.set_defaults(fn=cmd_bench)
 
@@ -205,8 +206,22 @@ def _subparser(p, name):
 def _check(p, args):
     # what one argument's type cannot see: how two arguments relate
     if args.command == "stability" and args.resolution >= args.dt_max - STABILITY_DT0_MS:
-        _subparser(p, "stability").error(f"argument --resolution: expected less than --dt-max minus {STABILITY_DT0_MS} ms "
-                f"({args.dt_max - STABILITY_DT0_MS:g} ms), got {args.resolution:g}")
+        _subparser(p, "stability").error(
+            f"argument --resolution: expected less than --dt-max minus {STABILITY_DT0_MS} ms "
+            f"({args.dt_max - STABILITY_DT0_MS:g} ms), got {args.resolution:g}")
+    if args.command == "push":
+        try:
+            names = _body_names(args.character)
+        except ValueError as e:
+            _subparser(p, "push").error(f"argument --character: {e}")
+        if args.body not in names:
+            _subparser(p, "push").error(f"argument --body: unknown body {args.body!r}; {args.character} has: "
+                                        f"{', '.join(names)}")
+
+
+def _body_names(character: str) -> list[str]:
+    import locotest
+    return [b["name"] for b in locotest._core.character_model(locotest.character_path(character))["bodies"]]
 
 
 def main(argv=None):

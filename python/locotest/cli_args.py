@@ -78,7 +78,7 @@ def non_negative_int(s: str) -> int:
 
 
 def float_in(low: float, high: float, low_open: bool = False, high_open: bool = False) -> Callable[[str], float]:
-    """A finite number in [low, high]; an open end leaves that bound out: float_in(0, 0.1, low_open=True) is (0, 0.1]."""
+    """A finite number in [low, high]; an open end leaves that bound out (float_in(0, 0.1, low_open=True): (0, 0.1])."""
     interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
 
     def parse(s: str) -> float:
@@ -168,3 +168,20 @@ def character_name(s: str) -> str:
     """A shipped character (locotest.characters()) or a character file."""
     import locotest
     return _file_or(locotest.characters(), "character", s)
+
+
+def output_file(s: str) -> str:
+    """A file to write: its folder must exist (checked before a long run, not after it)."""
+    parent = Path(s).expanduser().parent
+    if s == "" or Path(s).is_dir():
+        raise ArgumentTypeError(f"expected a file name, got {s!r}")
+    if not parent.is_dir():
+        raise ArgumentTypeError(f"no folder {str(parent)!r} to write {s!r} into")
+    return s
+
+
+def input_file(s: str) -> str:
+    """A file that exists."""
+    if not Path(s).expanduser().is_file():
+        raise ArgumentTypeError(f"no file {s!r}")
+    return s

@@ -87,8 +87,8 @@ struct ControllerSpec {
 
 /// What a controller file may hold (docs/controller_format.md#limits), checked on load.
 struct ControllerLimits {
-  static constexpr size_t kMaxGains = 257;          ///< the root and one per joint of the largest character
-  static constexpr size_t kMaxTrajectories = 257;
+  static constexpr size_t kMaxGains = 64;           ///< the root and one per joint of the largest character
+  static constexpr size_t kMaxTrajectories = 64;
   static constexpr size_t kMaxComponents = 8;       ///< rotations of one trajectory
   static constexpr size_t kMaxKnots = 1024;         ///< of any one curve
   static constexpr double kMaxGain = 1e6;           ///< kp (N m/rad), kd (N m s/rad)

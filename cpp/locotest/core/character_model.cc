@@ -165,6 +165,19 @@ double size(const SpecNode& n, double v) {
   return v;
 }
 
+// a body or joint name: engines name their own objects after it (MuJoCo as "c<i>/<name>", C strings), so no
+// control character, no '/', and a bounded length
+std::string read_name(const SpecNode& n) {
+  const std::string name = n.str();
+  if (name.empty()) n.fail("expected a non-empty name");
+  if (name.size() > L::kMaxNameBytes)
+    n.fail("expected a name of at most " + std::to_string(L::kMaxNameBytes) + " bytes, got " + std::to_string(name.size()));
+  for (unsigned char ch : name)
+    if (ch < 0x20 || ch == 0x7f || ch == '/')
+      n.fail("expected a name without control characters or '/', got \"" + utf8_prefix(name, 60) + "\"");
+  return name;
+}
+
 // friction, restitution and contact softness, as every engine can take them
 void read_surface(const SpecNode& n, double* friction, double* restitution, double* cfm, double* erp) {
   *friction = n["friction"].non_negative();
@@ -245,8 +258,7 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
     b.only_keys({"name", "mass", "inertia", "position", "friction", "restitution", "contact_cfm", "contact_erp",
                  "shapes"});
     Body body;
-    body.name = b["name"].str();
-    if (body.name.empty()) b["name"].fail("expected a non-empty name");
+    body.name = read_name(b["name"]);
     if (body_of.count(body.name)) b["name"].fail("duplicate body name '" + body.name + "'");
     body.mass = b["mass"].positive();
     b["mass"].check_in(body.mass, L::kMinMass, L::kMaxMass, "a mass (kg)");
@@ -281,7 +293,7 @@ CharacterModel parse_character(const std::string& text, const std::string& sourc
   for (size_t i = 0; i < nj; ++i) {
     SpecNode jn = joints[i];
     Joint j;
-    j.name = jn["name"].str();
+    j.name = read_name(jn["name"]);
     if (joint_of.count(j.name)) jn["name"].fail("duplicate joint name '" + j.name + "'");
     auto body_ref = [&](const char* key) {
       const std::string n = jn[key].str();

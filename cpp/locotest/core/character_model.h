@@ -134,8 +134,11 @@ struct CharacterModel {
 /// What a character file may hold (docs/character_format.md#limits): every figure is checked against these
 /// on load, so that what one engine accepts every engine accepts, and none gets a number it cannot take.
 struct CharacterLimits {
-  static constexpr size_t kMaxBodies = 256;        ///< a 2,000-body chain takes minutes per step
+  /// ODE's Dantzig step grows with the cube of a character's constraint rows: a 64-body chain takes about 30 ms
+  /// a step on a 2-core machine, 128 bodies 230 ms, 256 bodies 2.7 s (the study's characters have 16)
+  static constexpr size_t kMaxBodies = 64;
   static constexpr size_t kMaxShapesPerBody = 16;
+  static constexpr size_t kMaxNameBytes = 128;     ///< body and joint names
   static constexpr double kMaxCoordinate = 1000;  ///< m, any position, anchor or shape point
   static constexpr double kMinMass = 1e-3, kMaxMass = 1e5;        ///< kg
   static constexpr double kMinInertia = 1e-8, kMaxInertia = 1e5;  ///< kg m^2, each principal moment
