@@ -41,6 +41,10 @@ echo "locotest: building the extension with -fsanitize=${flags#-fsanitize=} into
   -C cmake.define.CMAKE_C_FLAGS="$flags" -C cmake.define.CMAKE_CXX_FLAGS="$flags" \
   -C cmake.define.CMAKE_SHARED_LINKER_FLAGS="$flags" -C cmake.define.CMAKE_MODULE_LINKER_FLAGS="$flags" .
 
+# the extension finds libmujoco at $ORIGIN/../mujoco, where the mujoco wheel sits beside it in .venv
+mujoco_dir=$(.venv/bin/python -c "import mujoco, os; print(os.path.dirname(mujoco.__file__))")
+ln -sfn "$mujoco_dir" "$site/mujoco"
+
 preload=""
 for lib in $runtimes; do
   path=$(${CXX:-g++} -print-file-name="$lib")
