@@ -27,7 +27,7 @@ def test_the_driver_reports_a_crash_and_a_hang_and_goes_on():
     s = fuzz.fuzz(cases, workers=1, timeout=5, progress=False)
     what = sorted((f["what"], f["input"][0]) for f in s["failures"])
     assert what == [("crash", "selftest-crash"), ("hang", "selftest-hang")], _report(s)
-    assert "SIGSEGV" in next(f["detail"] for f in s["failures"] if f["what"] == "crash")
+    assert "SIGABRT" in next(f["detail"] for f in s["failures"] if f["what"] == "crash")
     # the cases after each failure still ran
     assert s["answers"].get("crash") == 1 and s["answers"].get("hang") == 1
     assert sum(v for k, v in s["answers"].items() if k not in ("crash", "hang")) == 2

@@ -324,9 +324,10 @@ def run_file(kind: str, seed: int, engine: str, tmp: Path) -> str:
 
 def run_one(case, tmp: Path) -> str:
     kind, seed, engine = case
-    # the driver's own check: a case that crashes, and one that hangs, must be reported as such
+    # the driver's own check: a case that crashes, and one that hangs, must be reported as such (an abort, as ODE's
+    # assertions end the process; a sanitizer run would count a SIGSEGV as a report of its own)
     if kind == "selftest-crash":
-        os.kill(os.getpid(), signal.SIGSEGV)
+        os.abort()
     if kind == "selftest-hang":
         time.sleep(3600)
     if kind == "api":
