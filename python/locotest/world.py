@@ -68,7 +68,7 @@ class Recording:
         self.height = world.character_height(character)
         self.character_name = world.character_name(character)
         # what a renderer or an exporter needs: the shapes, joints and masses as the world loaded them
-        self.model = _core.character_model(world._character_paths[character])
+        self.model = world._character_models[character]
         self.start_time = world.time
         self._cache: dict[str, np.ndarray] | None = None
         self._cache_frames = -1
@@ -261,7 +261,9 @@ class World:
         self._shared = bool(shared_world)
         self._spawns: list[dict[str, Any]] = []
         self._terrain = _terrain.Terrain()
-        self._character_paths: dict[int, str] = {}
+        # the character as loaded, kept from add_character on: its file may be gone by the time a recording
+        # or an export asks (a generated character in a temporary folder)
+        self._character_models: dict[int, dict[str, Any]] = {}
         self._pushes: list[dict[str, Any]] = []
         self._core_id = 0
         self._new_core()
@@ -384,7 +386,7 @@ class World:
         path = character_path(s["name"])
         ctl_path = controller_path(s["controller"]) if s["controller"] is not None else None
         h = self._core.add_character(path, s["position"], s["heading"], s["start"] == "default", s["offset"])
-        self._character_paths[h] = str(path)
+        self._character_models[h] = _core.character_model(str(path))
         if ctl_path is not None:
             factor = _gain_factor(path, s["gain_scale"])
             # the proportional rule at 1 is the style itself (the editor's rule resets kd even then)
@@ -499,7 +501,7 @@ class World:
         """
         from .export import model_to_mjcf
         c = _check_int(character, "character")
-        return model_to_mjcf(_core.character_model(self._character_paths[c]), path, up=up,
+        return model_to_mjcf(self._character_models[c], path, up=up,
                              limits=self.joint_limits(c))
 
     def fallen(self, character: int) -> bool:

@@ -284,19 +284,21 @@ def section(df: pd.DataFrame, command: str, seconds: float, first_step: int, las
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from ..cli_args import add_cluster_arguments, float_in, int_in, output_file
     """The command line's options (``python -m locotest.experiments.proportions``, ``locotest proportions``)."""
     p.add_argument("--engines", default="all", help="comma-separated engine names (default: every engine)")
     p.add_argument("--styles", default="normal", help="comma-separated styles (default: normal)")
     p.add_argument("--heights", default=",".join(f"{v:g}" for v in HEIGHTS), help="height factors")
     p.add_argument("--legs", default=",".join(f"{v:g}" for v in LEGS), help="leg ratios")
-    p.add_argument("--seconds", type=float, default=20.0)
+    p.add_argument("--seconds", type=float_in(0, 86400, low_open=True), default=20.0)
     p.add_argument("--gain-scale", dest="gain_scale", default="auto",
                    help="auto (the mass ratio, default), none, or a factor")
     p.add_argument("--gain-rule", dest="gain_rule", default="proportional", choices=("proportional", "editor"))
-    p.add_argument("--processes", type=int, default=None)
+    p.add_argument("--processes", type=int_in(1, 1024), default=None)
+    add_cluster_arguments(p)
     p.add_argument("--no-cache", action="store_true")
-    p.add_argument("--figure", default=None, help="also save the figure of the first style here (PNG)")
-    p.add_argument("--markdown", default=None, metavar="FILE",
+    p.add_argument("--figure", type=output_file, default=None, help="also save the figure of the first style here (PNG)")
+    p.add_argument("--markdown", type=output_file, default=None, metavar="FILE",
                    help="write the 'proportions' section of this results file (e.g. docs/results.md)")
 
 
@@ -321,7 +323,8 @@ def run_args(a: argparse.Namespace, command: str) -> pd.DataFrame:
             gain_scale = float(a.gain_scale)
         except ValueError:
             raise SystemExit(f"--gain-scale must be auto, none or a number, got {a.gain_scale!r}")
-    sweep = Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes)
+    sweep = Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes,
+                  scheduler=getattr(a, "scheduler", None), workers=getattr(a, "workers", None))
     t0 = time.perf_counter()
     try:
         df = proportions(engines, [s.strip() for s in a.styles.split(",")], grid, a.seconds,

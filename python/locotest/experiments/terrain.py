@@ -280,18 +280,20 @@ def agreement(df: pd.DataFrame) -> str:
 
 
 def main(argv=None) -> None:
+    from ..cli_args import add_cluster_arguments, float_in, int_in, output_file
     p = argparse.ArgumentParser(prog="python -m locotest.experiments.terrain",
                                 description="The normal walk on slopes and stairs on every engine.")
     p.add_argument("--engines", default="all", help="comma-separated engine names (default: every registered one)")
     p.add_argument("--with-registered", action="store_true",
                    help="also load the example plugin (ode-plugin) and register mujoco-python")
     p.add_argument("--quick", action="store_true", help="the quick report's size (four slopes and the flat ground, 10 s)")
-    p.add_argument("--seconds", type=float, default=None)
-    p.add_argument("--processes", type=int, default=None)
+    p.add_argument("--seconds", type=float_in(0, 86400, low_open=True), default=None)
+    p.add_argument("--processes", type=int_in(1, 1024), default=None)
+    add_cluster_arguments(p)
     p.add_argument("--no-cache", action="store_true")
     p.add_argument("--markdown", nargs="?", const="docs/results.md", default=None, metavar="FILE",
                    help="write the 'terrain' section of this results file (default docs/results.md)")
-    p.add_argument("--figure", default=None, metavar="PNG", help="save the figure here")
+    p.add_argument("--figure", type=output_file, default=None, metavar="PNG", help="save the figure here")
     a = p.parse_args(argv)
     import locotest
     if a.with_registered:
@@ -300,7 +302,8 @@ def main(argv=None) -> None:
     size = dict(QUICK if a.quick else FULL)
     if a.seconds is not None:
         size["seconds"] = a.seconds
-    sweep = Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes)
+    sweep = Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes,
+                  scheduler=a.scheduler, workers=a.workers)
     df = terrain_outcomes(engines, sweep=sweep, **size)
     print(markdown(df))
     print()
