@@ -133,6 +133,64 @@ std::array<uint32_t, 4> character_groups(int character) {
           uint32_t(character + 1) & 0xffffu};
 }
 
+// Pairs of touching shapes live in pools of slabs (PxSceneDesc::contactPairSlabSize, PhysX's default 256 pairs a
+// slab); a world of one character holds a few dozen pairs, and PhysX preallocates a whole slab of its pair
+// records (about 0.4 MB) with the first pair. Slabs of this many pairs keep a small world small; a crowd in one
+// world adds slabs as its pairs grow, as it did before. The slab size is memory only: it leaves every bit alone.
+constexpr px::PxU32 kContactPairSlab = 32;
+
+// SAPIEN's CPU system, whose scene is made again with SAPIEN's own settings, read back from the scene it made
+// (SAPIEN's scene description sets no slab size), and the slab size above.
+class SlimPhysxSystem final : public spx::PhysxSystemCpu {
+ public:
+  SlimPhysxSystem() {
+    px::PxScene* old = mPxScene;
+    px::PxSceneDesc d(old->getPhysics().getTolerancesScale());
+    d.gravity = old->getGravity();
+    d.simulationEventCallback = old->getSimulationEventCallback();
+    d.contactModifyCallback = old->getContactModifyCallback();
+    d.ccdContactModifyCallback = old->getCCDContactModifyCallback();
+    d.filterShaderData = old->getFilterShaderData();
+    d.filterShaderDataSize = old->getFilterShaderDataSize();
+    d.filterShader = old->getFilterShader();
+    d.filterCallback = old->getFilterCallback();
+    d.kineKineFilteringMode = old->getKinematicKinematicFilteringMode();
+    d.staticKineFilteringMode = old->getStaticKinematicFilteringMode();
+    d.broadPhaseType = old->getBroadPhaseType();
+    d.limits = old->getLimits();
+    d.frictionType = old->getFrictionType();
+    d.solverType = old->getSolverType();
+    d.bounceThresholdVelocity = old->getBounceThresholdVelocity();
+    d.frictionOffsetThreshold = old->getFrictionOffsetThreshold();
+    d.frictionCorrelationDistance = old->getFrictionCorrelationDistance();
+    d.flags = old->getFlags();
+    d.cpuDispatcher = old->getCpuDispatcher();
+    d.cudaContextManager = old->getCudaContextManager();
+    d.userData = old->userData;
+    d.solverBatchSize = old->getSolverBatchSize();
+    d.solverArticulationBatchSize = old->getSolverArticulationBatchSize();
+    d.maxBiasCoefficient = old->getMaxBiasCoefficient();
+    d.contactReportStreamBufferSize = old->getContactReportStreamBufferSize();
+    d.ccdMaxPasses = old->getCCDMaxPasses();
+    d.ccdThreshold = old->getCCDThreshold();
+    d.ccdMaxSeparation = old->getCCDMaxSeparation();
+    d.wakeCounterResetValue = old->getWakeCounterResetValue();
+    d.gpuDynamicsConfig = old->getGpuDynamicsConfig();
+    d.staticStructure = old->getStaticStructure();
+    d.dynamicStructure = old->getDynamicStructure();
+    d.dynamicTreeRebuildRateHint = old->getDynamicTreeRebuildRateHint();
+    d.sceneQueryUpdateMode = old->getSceneQueryUpdateMode();
+    d.contactPairSlabSize = kContactPairSlab;
+    if (old->getNbActors(px::PxActorTypeFlag::eRIGID_STATIC | px::PxActorTypeFlag::eRIGID_DYNAMIC) != 0 ||
+        old->getNbArticulations() != 0 || old->getNbConstraints() != 0)
+      throw std::logic_error("physx: SAPIEN's new scene is not empty");
+    px::PxScene* made = old->getPhysics().createScene(d);
+    if (!made) throw std::runtime_error("physx: PhysX could not create a scene");
+    old->release();
+    mPxScene = made;
+  }
+};
+
 // the contacts of a step, gathered from PhysX's contact reports into lists reserved beforehand
 class ContactSink final : public px::PxSimulationEventCallback {
  public:
@@ -228,13 +286,11 @@ class PhysxEngine final : public Engine {
     cfg.enableFrictionEveryIteration = s_.friction_every_iteration;
     cfg.cpuWorkers = uint32_t(s_.cpu_workers);
     spx::PhysxDefault::setSceneConfig(cfg);
-    system_ = std::make_shared<spx::PhysxSystemCpu>();
+    system_ = std::make_shared<SlimPhysxSystem>();
     scene_ = std::make_shared<sp::Scene>(std::vector<std::shared_ptr<sp::System>>{system_});
     pxscene_ = system_->getPxScene();
     // our own contact reports instead of SAPIEN's, which allocate a list per pair and step
     pxscene_->setSimulationEventCallback(&sink_);
-    // PhysX's solver takes its temporary memory from here before it asks the heap
-    scratch_.assign(kScratchBytes / sizeof(Scratch), Scratch{});
 
     // the ground: a static plane (PhysX's plane is x <= 0 in its frame: turn +x onto +y)
     ground_material_ = std::make_shared<spx::PhysxMaterial>(2.5f, 2.5f, 0.35f);
@@ -412,7 +468,8 @@ class PhysxEngine final : public Engine {
     for (auto& c : chars_) apply_torque_stops(*c, dt);
     for (auto& c : chars_) c->contacts.clear();
     sink_.inv_dt = 1.0 / dt;
-    pxscene_->simulate(float(dt), nullptr, scratch_.data(), px::PxU32(scratch_.size() * sizeof(Scratch)));
+    std::vector<Scratch>& scratch = thread_scratch();
+    pxscene_->simulate(float(dt), nullptr, scratch.data(), px::PxU32(scratch.size() * sizeof(Scratch)));
     pxscene_->fetchResults(true);
     for (auto& c : chars_)
       for (const PxBody& b : c->bodies) {
@@ -432,6 +489,13 @@ class PhysxEngine final : public Engine {
     unsigned char bytes[16];
   };
   static constexpr size_t kScratchBytes = 16 * 16384;
+  // PhysX's solver takes its temporary memory from here before it asks the heap. simulate() and fetchResults()
+  // both run inside step(), on the thread that steps the world, so the worlds a thread steps share one block:
+  // its first step makes it, and it is held per thread, not per world
+  static std::vector<Scratch>& thread_scratch() {
+    thread_local std::vector<Scratch> block(kScratchBytes / sizeof(Scratch), Scratch{});
+    return block;
+  }
 
   PxCharacter& at(int c) { return *character_record(chars_, c); }
   const PxCharacter& at(int c) const { return *character_record(chars_, c); }
@@ -852,7 +916,6 @@ class PhysxEngine final : public Engine {
   double tuned_dt_ = 5e-4;
   std::string unusable_;
   ContactSink sink_;
-  std::vector<Scratch> scratch_;
   std::shared_ptr<spx::PhysxSystemCpu> system_;
   std::shared_ptr<sp::Scene> scene_;
   px::PxScene* pxscene_ = nullptr;
