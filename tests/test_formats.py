@@ -76,8 +76,11 @@ def test_mjcf_kinematics_reproduce_a_recorded_pose(engine, tmp_path):
         for i, b in enumerate(model["bodies"]):
             got = d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b["name"])]
             worst = max(worst, float(np.linalg.norm(got - to_z_up(rec.com_world[f, i]))))
-    # what is left is the engine's own joint separation along the chain
-    assert worst < 2e-3, f"{engine}: MJCF body CMs {worst * 1e3:.3f} mm from the recording"
+    # what is left is the engine's own joint separation along the chain; physx-articulation's ankle is a
+    # two-axis spherical joint (PhysX articulations have no universal joint), whose angles read as a universal
+    # joint's agree to first order only (measured: 4.5 mm at the toes)
+    bound = 8e-3 if engine == "physx-articulation" else 2e-3
+    assert worst < bound, f"{engine}: MJCF body CMs {worst * 1e3:.3f} mm from the recording"
 
 
 def test_urdf_loads_in_mujoco_with_the_description_masses(character, tmp_path):

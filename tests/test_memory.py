@@ -6,7 +6,16 @@ import locotest
 from locotest import bench
 
 
-@pytest.mark.parametrize("engine", locotest.engines())
+# PhysX 5.3.1 as the sapien wheel builds it: every scene (one per character here) reserves blocks whose sizes
+# are compiled in (4,096 contact-pair records, 360 KB; two island graphs in blocks of 4,096 entries, 539 KB;
+# 306 KB of scene core), so a character in a world of its own costs 1.5 MB at least (measured: 1,499,389
+# bytes on physx, 1,606,299 on physx-articulation); docs/engines.md#physx has the breakdown
+_OVER = {"physx": "PhysX's per-scene blocks are compiled into the wheel: 1.50 MB per character (measured)",
+         "physx-articulation": "as physx: 1.61 MB per character (measured)"}
+
+
+@pytest.mark.parametrize("engine", [pytest.param(e, marks=pytest.mark.xfail(reason=_OVER[e], strict=True))
+                                    if e in _OVER else e for e in locotest.engines()])
 def test_a_character_allocates_at_most_one_megabyte(engine):
     # twenty walking bipv3 in worlds of their own, in a fresh process; allocated counts every block handed out
     m = bench.memory_per_character(engine, "bipv3", n=20)

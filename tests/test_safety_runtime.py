@@ -327,8 +327,11 @@ def test_a_tiny_body_inertia_does_not_end_the_process(engine, tmp_path):
     """)
     lines = out.strip().splitlines()
     assert lines[-1] == "fresh 400"
-    if engine.startswith("ode"):
-        assert lines[0].startswith("diverged"), lines[0]
+    # the file check refuses it up front now (a principal moment under 1e-8 kg m^2); where a file got past
+    # it, ODE's own failure would be a divergence
+    assert lines[0].startswith(("rejected", "diverged")), lines[0]
+    if lines[0].startswith("rejected"):
+        assert "inertia" in lines[0] and "1e-20" in lines[0], lines[0]
 
 
 @pytest.mark.parametrize("engine", ENGINES)

@@ -223,8 +223,6 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, object], str]] = {
     },
     "ragdoll_rest": {
         ("physx", None): "after the kick above the lying ragdoll still moves at 5.35 s (0.52 J)",
-        ("physx-articulation", None): "after the kick the lying instant ragdoll is not at rest by the check's time "
-                                      "(the ground carries 1.053 of its weight, measured)",
     },
     "hard_stop": {
         ("physx", "rElbow"): (
