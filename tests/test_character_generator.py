@@ -205,4 +205,5 @@ def test_the_cli_writes_the_same_character(tmp_path):
 def test_the_cli_names_a_bad_parameter(tmp_path):
     r = subprocess.run([sys.executable, "-m", "locotest.cli", "make-character", str(tmp_path / "x.json"),
                         "--shin", "0"], capture_output=True, text=True)
-    assert r.returncode != 0 and "shin = 0.0 is out of range; allowed: 0.5 to 2" in r.stderr
+    # argparse refuses it (exit 2) and names the option and its range
+    assert r.returncode == 2 and "--shin" in r.stderr and "[0.5, 2]" in r.stderr, r.stderr

@@ -62,7 +62,9 @@ def test_a_blow_up_is_reported_and_poisons_the_engine(tmp_path, monkeypatch, cap
     monkeypatch.chdir(tmp_path)
     w = locotest.World(engine="mujoco")
     c = w.add_character("instant")
-    w.set_joint_torques(c, np.full((w.joint_angles(c).shape[0], 3), 1e12))
+    # the largest torque the API passes (1e9 N m), and the speed check out of the way so MuJoCo's own sees it
+    w.max_speed = 1e12
+    w.set_joint_torques(c, np.full((w.joint_angles(c).shape[0], 3), 1e9))
     # the adapter's log handler keeps MuJoCo's warning for the message, off the console and out of MuJoCo's
     # default log file
     with pytest.raises(locotest.SimulationDivergedError, match=r"numerical blow-up: .*QACC"):

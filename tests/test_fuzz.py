@@ -15,6 +15,10 @@ fuzz = importlib.util.module_from_spec(_spec)
 sys.modules["locotest_fuzz"] = fuzz
 _spec.loader.exec_module(fuzz)
 
+# the engines a fresh worker process has: the built-in ones (a plugin or a Python engine that another test
+# registered in this process is not registered in the fuzzer's workers)
+BUILT_IN = [e for e in locotest.engines() if locotest.engine_info(e)["origin"] == "built in"]
+
 
 def _report(s):
     return "\n".join(f"{f['what']}: {fuzz.describe(f['input'])}: {f['detail']}\n{f.get('stderr', '')[-400:]}"
@@ -42,13 +46,13 @@ def test_the_mutator_is_seeded():
 @pytest.mark.parametrize("kind", ["character", "controller"])
 def test_fuzz_smoke_files(kind):
     # a few seeds of each file kind on every engine (the fast tier; the sanitizer runs use it)
-    s = fuzz.fuzz(fuzz.make_cases(12 * len(locotest.engines()), [kind], locotest.engines(), seed0=10_000),
+    s = fuzz.fuzz(fuzz.make_cases(12 * len(BUILT_IN), [kind], BUILT_IN, seed0=10_000),
                   workers=2, timeout=120, progress=False)
     assert not s["failures"], _report(s)
 
 
 def test_fuzz_smoke_api():
-    s = fuzz.fuzz(fuzz.make_cases(8 * len(locotest.engines()), ["api"], locotest.engines(), seed0=10_000),
+    s = fuzz.fuzz(fuzz.make_cases(8 * len(BUILT_IN), ["api"], BUILT_IN, seed0=10_000),
                   workers=2, timeout=120, progress=False)
     assert not s["failures"], _report(s)
 
@@ -56,7 +60,7 @@ def test_fuzz_smoke_api():
 @pytest.mark.slow
 def test_fuzz_1000_cases():
     # about 1,000 cases: a third of each kind, every seed on every engine
-    s = fuzz.fuzz(fuzz.make_cases(1000, list(fuzz.KINDS), locotest.engines()), workers=2, timeout=120,
+    s = fuzz.fuzz(fuzz.make_cases(1000, list(fuzz.KINDS), BUILT_IN), workers=2, timeout=120,
                   progress=False)
     assert s["cases"] >= 900
     assert not s["failures"], _report(s)

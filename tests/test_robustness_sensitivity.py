@@ -169,7 +169,7 @@ def test_cli_robustness_writes_the_table_figure_and_runs(tmp_path):
     assert (tmp_path / "robustness_polar.png").stat().st_size > 10000
 
 
-@pytest.mark.parametrize("args, message", [(["--workers", "0"], "expected an integer >= 1"),
+@pytest.mark.parametrize("args, message", [(["--workers", "0"], "expected a whole number >= 1"),
                                            (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "not allowed with"),
                                            (["--grid", "a:b"], "FIRST:LAST:STEP")])
 def test_cli_rejects_bad_sweep_arguments(args, message):

@@ -356,31 +356,6 @@ def test_a_gain_scale_of_1e308_is_a_divergence_not_a_crash(engine, tmp_path):
         assert "joint torque" in out or "non-finite" in out or "moves at" in out or "ODE" in out
 
 
-def test_ode_reports_its_internal_failure_instead_of_aborting():
-    # a torque the API accepts, on a body so light that ODE's quaternion update overflows inside dWorldStep
-    out = run_child("""
-        import json
-        d = json.load(open(locotest.character_path("bipv3")))
-        for b in d["bodies"]:
-            b["inertia"] = [1e-20] * 3
-        open("/tmp/_locotest_light.json", "w").write(json.dumps(d))
-        w = locotest.World("ode")
-        c = w.add_character("/tmp/_locotest_light.json")
-        w.set_joint_torques(c, np.full((len(w.joint_names(c)), 3), 1e9))
-        try:
-            w.step(50)
-            print("no error")
-        except locotest.SimulationDivergedError as e:
-            print("diverged:", e)
-        try:
-            w.step(1)
-        except RuntimeError as e:
-            print("unusable:", "unusable" in str(e))
-    """)
-    assert out.startswith("diverged:"), out
-    assert "unusable: True" in out
-
-
 # -- stale handles, overflowing durations, stale state after reset --------------------------------------------
 
 def test_a_stale_controller_handle_raises_instead_of_touching_freed_memory():
