@@ -9,40 +9,27 @@
 #include <utility>
 
 #include "locotest/controller/walk_controller.h"
+#include "locotest/engine/options.h"
 
 namespace locotest {
 namespace {
 
-std::string num(double x) {
-  // the shortest text that reads back as x, in full (2000, not 2e+03) where that is short
-  std::string first;
-  for (int p = 1; p <= 17; ++p) {
-    char b[40];
-    std::snprintf(b, sizeof b, "%.*g", p, x);
-    if (std::strtod(b, nullptr) != x) continue;
-    const std::string t = b;
-    if (first.empty()) first = t;
-    const double a = std::fabs(x);
-    if (t.find('e') == std::string::npos || a >= 1e6 || a < 1e-4) return t;
-  }
-  return first.empty() ? std::to_string(x) : first;
-}
 
 /// x / dt as a step count, checked: the caller's name for x in the error. @throws std::invalid_argument
 long steps_of(double seconds, double dt, const char* what, bool at_least_one) {
   const double limit = kMaxSteps * dt;
   if (!std::isfinite(seconds) || seconds < 0 || (at_least_one && seconds == 0) || seconds > limit)
     throw std::invalid_argument(std::string(what) + " must be a finite number of seconds in " +
-                                (at_least_one ? "(0, " : "[0, ") + num(limit) + "] (at most " + num(kMaxSteps) +
-                                " steps of dt = " + num(dt) + " s), got " + num(seconds));
+                                (at_least_one ? "(0, " : "[0, ") + number_text(limit) + "] (at most " + number_text(kMaxSteps) +
+                                " steps of dt = " + number_text(dt) + " s), got " + number_text(seconds));
   return std::lround(seconds / dt);
 }
 
 void check_load(const Vec3& v, const std::string& what) {
   for (int k = 0; k < 3; ++k)
     if (!std::isfinite(v[k]) || std::fabs(v[k]) > kMaxLoad)
-      throw std::invalid_argument(what + " must have finite components in [-" + num(kMaxLoad) + ", " + num(kMaxLoad) +
-                                  "], got (" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + ")");
+      throw std::invalid_argument(what + " must have finite components in [-" + number_text(kMaxLoad) + ", " + number_text(kMaxLoad) +
+                                  "], got (" + number_text(v[0]) + ", " + number_text(v[1]) + ", " + number_text(v[2]) + ")");
 }
 
 }  // namespace
@@ -206,9 +193,9 @@ void World::hold_pose(int c, double frequency, double damping_ratio, const std::
   CharacterSlot& s = chars_[c];
   // w^2 I must stay far from overflow, and a PD stiffer than 1/dt is explicit-unstable anyway
   if (!(frequency > 0) || !(frequency <= 1e5))
-    throw std::invalid_argument("hold_pose: frequency must be a finite number in (0, 100000] rad/s, got " + num(frequency));
+    throw std::invalid_argument("hold_pose: frequency must be a finite number in (0, 100000] rad/s, got " + number_text(frequency));
   if (!(damping_ratio >= 0) || !(damping_ratio <= 1e3))
-    throw std::invalid_argument("hold_pose: damping_ratio must be a finite number in [0, 1000], got " + num(damping_ratio));
+    throw std::invalid_argument("hold_pose: damping_ratio must be a finite number in [0, 1000], got " + number_text(damping_ratio));
   const CharacterModel& m = s.data.model;
   if (!targets.empty() && targets.size() != m.joints.size())
     throw std::invalid_argument("hold_pose expects one target rotation per joint (" + std::to_string(m.joints.size()) +
@@ -252,7 +239,7 @@ void World::set_state(int c, const std::vector<BodyState>& bodies) {
     const double qn = b.orientation.norm();
     if (!(std::fabs(qn - 1.0) < 1e-6))
       throw std::invalid_argument("set_state: the quaternion (w, x, y, z) of body " + std::to_string(i) + " ('" +
-                                  s.model.bodies[i].name + "') has length " + num(qn) +
+                                  s.model.bodies[i].name + "') has length " + number_text(qn) +
                                   "; expected a unit quaternion (Python's World.set_state normalises any other "
                                   "non-zero one)");
     if (b.position.cwiseAbs().maxCoeff() > 1e6 || b.velocity.cwiseAbs().maxCoeff() > 1e6 ||
@@ -320,7 +307,7 @@ void World::control(CharacterSlot& slot) {
   for (size_t j = 0; j < s.torques.size(); ++j)
     if (!s.torques[j].allFinite() || s.torques[j].cwiseAbs().maxCoeff() > kMaxTorqueApplied)
       throw SimulationDiverged("the joint torque of '" + s.model.joints[j].name + "' is " +
-                               (s.torques[j].allFinite() ? "beyond " + num(kMaxTorqueApplied) + " N m" : "not finite") +
+                               (s.torques[j].allFinite() ? "beyond " + number_text(kMaxTorqueApplied) + " N m" : "not finite") +
                                " (its controller, hold or user torque overflowed)");
   e.add_joint_torques(s.engine_id, s.torques.data());
   a.pushes.apply(e, s.engine_id);
@@ -506,21 +493,21 @@ long World::advance_in_blocks(long n, bool pooled, bool stop_on_fall, const std:
 void World::step(long n, const std::function<void()>& interrupt, long every) {
   check_usable();
   if (n < 0 || double(n) > kMaxSteps)
-    throw std::invalid_argument("step count must be >= 0 and <= " + num(kMaxSteps) + ", got " + std::to_string(n));
+    throw std::invalid_argument("step count must be >= 0 and <= " + number_text(kMaxSteps) + ", got " + std::to_string(n));
   advance_in_blocks(n, /*pooled=*/true, /*stop_on_fall=*/false, interrupt, every);
 }
 
 void World::step_on_this_thread(long n) {
   check_usable();
   if (n < 0 || double(n) > kMaxSteps)
-    throw std::invalid_argument("step count must be >= 0 and <= " + num(kMaxSteps) + ", got " + std::to_string(n));
+    throw std::invalid_argument("step count must be >= 0 and <= " + number_text(kMaxSteps) + ", got " + std::to_string(n));
   advance_in_blocks(n, /*pooled=*/false, /*stop_on_fall=*/false, {}, 0);
 }
 
 void step_worlds(const std::vector<World*>& worlds, long n, int threads, const std::function<void()>& interrupt,
                  long every) {
   if (n < 0 || double(n) > kMaxSteps)
-    throw std::invalid_argument("step_worlds: step count must be >= 0 and <= " + num(kMaxSteps) + ", got " +
+    throw std::invalid_argument("step_worlds: step count must be >= 0 and <= " + number_text(kMaxSteps) + ", got " +
                                 std::to_string(n));
   if (threads < 0 || threads > kMaxThreads)
     throw std::invalid_argument("step_worlds: threads must be in [0, " + std::to_string(kMaxThreads) +
@@ -643,21 +630,21 @@ std::string World::recording_range(int r) const {
 
 void World::set_max_speed(double v) {
   if (!(v > 0) || !(v <= 1e12))
-    throw std::invalid_argument("max_speed must be a finite speed in (0, 1e12] m/s, got " + num(v));
+    throw std::invalid_argument("max_speed must be a finite speed in (0, 1e12] m/s, got " + number_text(v));
   max_speed = v;
 }
 
 void World::set_fall_height(double h) {
   if (!std::isfinite(h) || std::fabs(h) > 1e6)
-    throw std::invalid_argument("fall_height must be a finite height in [-1e6, 1e6] m, got " + num(h));
+    throw std::invalid_argument("fall_height must be a finite height in [-1e6, 1e6] m, got " + number_text(h));
   fall_height = h;
 }
 
 int World::record(int c, double hz) {
   const CharacterData& s = character(c);
   if (!(hz > 0) || !(hz <= 1.0 / dt_))
-    throw std::invalid_argument("record: hz must be a finite rate in (0, 1/dt = " + num(1.0 / dt_) +
-                                "] frames per second (one frame a step at most), got " + num(hz));
+    throw std::invalid_argument("record: hz must be a finite rate in (0, 1/dt = " + number_text(1.0 / dt_) +
+                                "] frames per second (one frame a step at most), got " + number_text(hz));
   auto r = std::make_unique<Recording>();
   r->character = c;
   r->hz = hz;

@@ -7,6 +7,14 @@
 namespace locotest {
 namespace {
 
+std::string list_text(const std::vector<std::string>& v) {
+  std::string out;
+  for (const auto& s : v) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
+}  // namespace
+
 std::string number_text(double x) {
   // the shortest text that reads back as x, written out in full (1000, not 1e+03) where that is short
   std::string first;
@@ -21,14 +29,6 @@ std::string number_text(double x) {
   }
   return first.empty() ? std::to_string(x) : first;
 }
-
-std::string list_text(const std::vector<std::string>& v) {
-  std::string out;
-  for (const auto& s : v) out += (out.empty() ? "" : ", ") + s;
-  return out;
-}
-
-}  // namespace
 
 std::string Bounds::describe(bool integer) const {
   const std::string what = integer ? "an integer" : "a finite number";

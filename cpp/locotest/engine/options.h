@@ -13,6 +13,10 @@
 
 namespace locotest {
 
+/// The shortest text that reads back as x, written out in full (1000, not 1e+03) where that is short: how
+/// every error message of the core writes a number.
+std::string number_text(double x);
+
 /// An engine option value: a number, an integer, a flag or a word.
 using OptionValue = std::variant<double, long, bool, std::string>;
 using OptionMap = std::map<std::string, OptionValue>;
