@@ -495,3 +495,23 @@ def test_the_python_mujoco_engine_drops_one_character_onto_another():
         assert lows[True] > 0.5 and lows[False] < 0.2, lows
     finally:
         locotest.unregister_engine("mujoco-python-safety")
+
+
+# -- placing a character -------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("kwargs, named", [(dict(offset=(-1e308, 0.0, 0.0)), "offset"),
+                                           (dict(position=(0.0, 1.0, 1e7)), "position"),
+                                           (dict(heading=1e300), "heading")])
+def test_a_character_placed_beyond_the_world_is_refused(engine, kwargs, named):
+    # found by tools/fuzz.py (api:120:dart): an offset of -1e308 ended the process inside DART's step
+    out = run_child(f"""
+        w = locotest.World({engine!r})
+        try:
+            w.add_character("bipv3", **{kwargs!r})
+            w.step(100)
+            print("accepted")
+        except ValueError as e:
+            print("rejected", e)
+    """)
+    assert out.startswith("rejected " + named) and "must have finite components in" in out or "must be finite, in" in out, out

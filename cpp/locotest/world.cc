@@ -110,8 +110,21 @@ void World::set_terrain(const Terrain& terrain) {
 int World::add_character(const CharacterModel& model, const std::optional<Vec3>& position, double heading,
                          bool use_start_state, const Vec3& offset) {
   check_usable();
-  if (!std::isfinite(heading)) throw std::invalid_argument("heading must be finite");
-  if (position && !position->allFinite()) throw std::invalid_argument("position must be finite");
+  // a world of a few km: far beyond that, single-precision engines lose the character's own size, and an
+  // engine's broad phase can fail on coordinates near the largest double
+  constexpr double kMaxPlace = 1e6, kMaxHeading = 1e3;
+  if (!std::isfinite(heading) || std::fabs(heading) > kMaxHeading)
+    throw std::invalid_argument("heading (rad) must be finite, in [-" + number_text(kMaxHeading) + ", " +
+                                number_text(kMaxHeading) + "], got " + number_text(heading));
+  const auto check_place = [&](const Vec3& v, const char* what) {
+    for (int k = 0; k < 3; ++k)
+      if (!std::isfinite(v[k]) || std::fabs(v[k]) > kMaxPlace)
+        throw std::invalid_argument(std::string(what) + " (m) must have finite components in [-" +
+                                    number_text(kMaxPlace) + ", " + number_text(kMaxPlace) + "], got " +
+                                    number_text(v[k]) + " at component " + std::to_string(k));
+  };
+  if (position) check_place(*position, "position");
+  check_place(offset, "offset");
   CharacterSlot slot;
   CharacterData& d = slot.data;
   d.model = model;
@@ -127,7 +140,6 @@ int World::add_character(const CharacterModel& model, const std::optional<Vec3>&
   } else {
     pose = model.identity_pose(position ? *position : model.bodies[model.root].position, heading);
   }
-  if (!offset.allFinite()) throw std::invalid_argument("offset must be finite");
   for (auto& b : pose) b.position += offset;
   if (!terrain_.empty()) {
     const std::string overlap = terrain_.overlap(model, pose, terrain_tolerance);
