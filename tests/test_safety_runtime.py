@@ -20,7 +20,10 @@ ENGINES = locotest.engines()
 
 def run_child(code, timeout=240, env=None):
     """Runs `code` in a fresh interpreter; fails the test on a crash (a signal) or a non-zero exit."""
-    src = "import locotest, numpy as np\n" + textwrap.dedent(code)
+    # Ctrl-C as a user's interpreter has it: a child inherits an ignored SIGINT from a parent that ignores it
+    # (a test before this one may leave pytest so), and Python then installs no KeyboardInterrupt handler
+    src = ("import signal\nsignal.signal(signal.SIGINT, signal.default_int_handler)\n"
+           "import locotest, numpy as np\n" + textwrap.dedent(code))
     p = subprocess.run([sys.executable, "-c", src], capture_output=True, text=True, timeout=timeout,
                        env=dict(os.environ, **(env or {})))
     out = p.stdout + p.stderr
