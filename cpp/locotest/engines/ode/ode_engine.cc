@@ -546,20 +546,27 @@ class OdeEngine final : public Engine {
     if (a->character >= 0 && b->character >= 0) static_cast<OdeEngine*>(data)->collide(o1, o2);
   }
 
+  /// A contact between two geoms' surfaces: the friction (the option, else the smaller), the smaller
+  /// restitution, the bounce threshold and the softness given.
+  dContact contact_of(const GeomInfo* a, const GeomInfo* b, double soft_cfm, double soft_erp) const {
+    dContact c;
+    std::memset(&c, 0, sizeof(c));
+    c.surface.mode = dContactSoftERP | dContactSoftCFM | dContactApprox1 | dContactBounce;
+    c.surface.mu = s_.friction >= 0 ? s_.friction : std::min(a->friction, b->friction);
+    c.surface.bounce = std::min(a->restitution, b->restitution);
+    c.surface.bounce_vel = s_.bounce_velocity;
+    c.surface.soft_cfm = soft_cfm;
+    c.surface.soft_erp = soft_erp;
+    return c;
+  }
+
   /// Two bodies of different characters in a shared world: contact joints between them, not reported as
   /// contacts (those are the ground's, what the controllers and the fall test read).
   void collide_characters(dGeomID o1, dGeomID o2, const GeomInfo* a, const GeomInfo* b) {
     dContactGeom cg[64];
     const int n = dCollide(o1, o2, int(s_.max_contacts_per_pair), cg, sizeof(dContactGeom));
     for (int k = 0; k < n; ++k) {
-      dContact c;
-      std::memset(&c, 0, sizeof(c));
-      c.surface.mode = dContactSoftERP | dContactSoftCFM | dContactApprox1 | dContactBounce;
-      c.surface.mu = s_.friction >= 0 ? s_.friction : std::min(a->friction, b->friction);
-      c.surface.bounce = std::min(a->restitution, b->restitution);
-      c.surface.bounce_vel = s_.bounce_velocity;
-      c.surface.soft_cfm = std::max(a->soft_cfm, b->soft_cfm);
-      c.surface.soft_erp = std::min(a->soft_erp, b->soft_erp);
+      dContact c = contact_of(a, b, std::max(a->soft_cfm, b->soft_cfm), std::min(a->soft_erp, b->soft_erp));
       c.geom = cg[k];
       dJointID j = dJointCreateContact(world_, contact_group_, &c);
       dJointAttach(j, dGeomGetBody(o1), dGeomGetBody(o2));
@@ -584,15 +591,8 @@ class OdeEngine final : public Engine {
     dBodyID body = dGeomGetBody(o1);
     for (int k = 0; k < n; ++k) {
       if (n_slots_ >= feedback_.size()) return;  // cannot happen: sized to geoms x max contacts x static pieces
-      dContact c;
-      std::memset(&c, 0, sizeof(c));
-      c.surface.mode = dContactSoftERP | dContactSoftCFM | dContactApprox1 | dContactBounce;
-      c.surface.mu = s_.friction >= 0 ? s_.friction : std::min(a->friction, b->friction);
-      c.surface.bounce = std::min(a->restitution, b->restitution);
-      c.surface.bounce_vel = s_.bounce_velocity;
       // the softness of the first body of the pair, which in the original is the character body
-      c.surface.soft_cfm = a->soft_cfm;
-      c.surface.soft_erp = a->soft_erp;
+      dContact c = contact_of(a, b, a->soft_cfm, a->soft_erp);
       c.geom = cg[k];
       dJointID j = dJointCreateContact(world_, contact_group_, &c);
       dJointAttach(j, body, nullptr);
