@@ -24,11 +24,18 @@ def test_a_small_bench_run_writes_rows_and_targets(tmp_path, capsys):
         assert len(r["repeats_us"]) == 2
     # the ratios come from rounds that timed the rows they compare
     assert rows[2, 1]["scaling"] > 0 and rows[2, 2]["thread_speedup"] > 0
+    # a crowd is compared with its own one-character world over the same steps; a lone character is the unit
+    assert rows[1, 1]["scaling"] == 1.0 and rows[2, 1]["one_us_per_step"] > 0
+    assert rows[2, 1]["scaling"] != rows[2, 1]["us_per_step"] / (2 * rows[1, 1]["us_per_step"])
+    # a thread row carries what the host gave two plain processes, before and after the engine's rounds
+    assert len(rows[2, 2]["host_speedups"]) == 2 and 0 < rows[2, 2]["host_speedup"] < 4
+    assert rows[1, 1]["host_speedups"] == [] and rows[1, 1]["host_speedup"] != rows[1, 1]["host_speedup"]
     names = [t["target"] for t in result["targets"]]
     assert any("ours / bare" in n for n in names) and any("speed-up" in n for n in names)
     assert "target" in capsys.readouterr().out
     table = (tmp_path / "bench.md").read_text()
     assert table.count("| ode | ") == 4 and "| target | measured | met |" in table
+    assert "host, plain processes" in table and "(host: " in table
 
 
 @pytest.mark.slow

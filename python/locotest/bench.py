@@ -54,7 +54,12 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
 
     All the worlds are built first and then timed in turns, one slice each per round, for `repeats`
     rounds (ours and bare in alternating order): drift on a shared machine then hits every row alike, and
-    each ratio (ours / bare, n / (n x 1), the threaded speed-up) is the median of ratios within a round."""
+    each ratio (ours / bare, n / (n x 1), the threaded speed-up) is the median of ratios within a round.
+
+    A step's cost changes along the walk (contacts come and go: PhysX's step costs 79 to 98 us at different
+    moments of the same bipv3 walk), and a crowd's slices are shorter than one character's, so n / (n x 1)
+    compares each crowd with a one-character world of its own that is stepped over the same steps of the
+    walk, in the same round, just after it."""
     worlds = {}
     for n in counts:
         per = steps_per_slice(n, steps)
@@ -70,18 +75,23 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
             bare = _crowd(engine, character, n, t, controller=None, dt=dt)
             for c in range(n):
                 bare.replay_torques(c, torques[c])
-            ours.step(warmup)
-            bare.step(warmup)
-            worlds[n, t] = (ours, bare, per)
-    times = {key: ([], []) for key in worlds}
+            # the crowd's one-character match: the same walk, stepped over the same steps
+            ref = _crowd(engine, character, 1, 1, controller=style, dt=dt) if n > 1 else None
+            for w in (ours, bare, ref):
+                if w is not None:
+                    w.step(warmup)
+            worlds[n, t] = (ours, bare, ref, per)
+    times = {key: ([], [], []) for key in worlds}
     for r in range(repeats):
-        for key, (ours, bare, per) in worlds.items():
+        for key, (ours, bare, ref, per) in worlds.items():
             # which of the pair goes first alternates, so that neither is always timed just after the other
             pair = ((ours, times[key][0]), (bare, times[key][1]))
             for w, out in (pair if r % 2 == 0 else pair[::-1]):
                 out.append(_time(w, per))
+                if w is ours and ref is not None:
+                    times[key][2].append(_time(ref, per))
     rows = []
-    for (n, t), (ours, bare, per) in worlds.items():
+    for (n, t), (ours, bare, ref, per) in worlds.items():
         to, tb = np.array(times[n, t][0]), np.array(times[n, t][1])
         row = dict(engine=engine, characters=n, threads=ours.threads, steps_per_slice=per,
                    us_per_step=float(np.median(to)) * 1e6, bare_us_per_step=float(np.median(tb)) * 1e6,
@@ -90,11 +100,62 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
         row["control_us_per_step"] = row["us_per_step"] - row["bare_us_per_step"]
         row["steps_per_second"] = 1e6 / row["us_per_step"]
         row["us_per_character"] = row["us_per_step"] / n
-        # per round: this row against one character on as many threads, and against one thread
-        row["scaling"] = float(np.median(to / (n * np.array(times[1, t][0])))) if (1, t) in times else float("nan")
+        # per round: this row against its one character over the same steps, and against one thread
+        if ref is not None:
+            tr = np.array(times[n, t][2])
+            row["one_us_per_step"] = float(np.median(tr)) * 1e6
+            row["scaling"] = float(np.median(to / (n * tr)))
+        else:
+            row["one_us_per_step"] = row["us_per_step"]
+            row["scaling"] = 1.0
         row["thread_speedup"] = float(np.median(np.array(times[n, 1][0]) / to)) if (n, 1) in times else float("nan")
         rows.append(row)
     return rows
+
+
+_HOST_SCRIPT = """
+import sys, time
+from locotest import bench
+w = bench._crowd({engine!r}, {character!r}, 1, 1)
+w.step(200)
+print("ready", flush=True)
+sys.stdin.readline()
+t0 = time.perf_counter()
+w.step({steps})
+print(time.perf_counter() - t0, flush=True)
+"""
+
+
+def _processes_time(engine: str, character: str, steps: int, k: int) -> list[float]:
+    """k processes, each stepping one character `steps` steps, started together: each one's stepping time."""
+    script = _HOST_SCRIPT.format(engine=engine, character=character, steps=steps)
+    procs = [subprocess.Popen([sys.executable, "-c", script], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                              text=True) for _ in range(k)]
+    try:
+        for p in procs:
+            if p.stdout.readline().strip() != "ready":
+                raise RuntimeError(f"bench: a host-baseline process for {engine!r} did not start")
+        for p in procs:
+            p.stdin.write("go\n")
+            p.stdin.flush()
+        times = [float(p.stdout.readline()) for p in procs]
+        for p in procs:
+            p.wait(timeout=60)
+        return times
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+
+
+def host_speedup(engine: str, character: str = "bipv3", steps: int = 4000, k: int = 2) -> float:
+    """What the host gives k plain processes at this moment: k processes each stepping the same one-character
+    walk as one process alone, started together; k x (time alone) / (mean time of the k). A thread speed-up
+    is read against this figure (on a shared machine it is often well under k)."""
+    alone = _processes_time(engine, character, steps, 1)[0]
+    together = _processes_time(engine, character, steps, k)
+    return float(k * alone / np.mean(together))
 
 
 # the engine calls a step makes, counted with everything below them (collision, solver, integration), as
@@ -277,19 +338,26 @@ def targets(result: dict) -> list[dict]:
     if top > 1:
         for r in rows:
             if r["characters"] == top and r["threads"] > 1:
+                host = "" if _host_text(r) == "–" else f" (host: {_host_text(r)})"
                 add(f"{r['engine']}: {top} characters, {r['threads']} threads speed-up >= 1.8", r["thread_speedup"],
-                    r["thread_speedup"] >= 1.8, "{:.2f}")
+                    r["thread_speedup"] >= 1.8, "{:.2f}" + host)
     return out
+
+
+def _host_text(row: dict) -> str:
+    h = row.get("host_speedup", float("nan"))
+    return "–" if h != h else f"{h:.2f}"
 
 
 def to_markdown(result: dict) -> str:
     """The run as Markdown tables (cost per step, instructions, memory, soak, targets)."""
     lines = ["| engine | characters | threads | µs/step | bare µs/step | ours / bare | µs/character | n / (n × one) "
-             "| thread speed-up | steps/s |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "| thread speed-up | host, plain processes | steps/s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in result["rows"]:
         lines.append(f"| {r['engine']} | {r['characters']} | {r['threads']} | {r['us_per_step']:.1f} | "
                      f"{r['bare_us_per_step']:.1f} | {r['over_bare']:.3f} | {r['us_per_character']:.1f} | "
-                     f"{r['scaling']:.3f} | {r['thread_speedup']:.2f} | {r['steps_per_second']:.0f} |")
+                     f"{r['scaling']:.3f} | {r['thread_speedup']:.2f} | {_host_text(r)} | "
+                     f"{r['steps_per_second']:.0f} |")
     if result.get("callgrind"):
         lines += ["", "| engine | instructions/step | engine | controller | rest |", "|---|---|---|---|---|"]
         for e, cg in result["callgrind"].items():
@@ -352,8 +420,11 @@ def results_section(result: dict, source: str | None = None) -> str:
              f"`{command_line(result)}`: {result.get('character', 'bipv3')} normal walk, every character in an "
              "engine world of its own. \"bare\" is the same engine stepping the same walk with the controllers' "
              "torques replayed from a buffer (same final state hash), so `ours / bare` is the cost of the "
-             "controller; `n / (n × one)` is the per-character cost against one character; the speed-up is one "
-             "thread against several. The targets are those of the performance issue.", "",
+             "controller; `n / (n × one)` is the per-character cost against one character stepped over the same steps "
+             "of the walk in the same round; the speed-up is one thread against several, beside what the host gave "
+             "as many plain processes, each stepping one character, just before and after the engine's rounds (on "
+             "a shared machine a thread speed-up means something only beside it). The targets are those of the "
+             "performance issues.", "",
              stamp(result.get("build", {}), mach), "", to_markdown(result).rstrip(), "", original_cost_note()]
     return "\n".join(lines)
 
@@ -396,14 +467,25 @@ def main(a) -> dict:
     print(f"machine: {cores} cores; every row below comes from this one run")
     rows = []
     for e in engines:
-        rows += measure_engine(e, a.character, counts, thread_counts, a.steps, a.repeats)
+        k = max(thread_counts)
+        # what the host gives k plain processes, just before and just after this engine's rounds
+        host = [host_speedup(e, a.character, k=k)] if k > 1 else []
+        measured = measure_engine(e, a.character, counts, thread_counts, a.steps, a.repeats)
+        host += [host_speedup(e, a.character, k=k)] if k > 1 else []
+        for r in measured:
+            r["host_speedup"] = float(np.mean(host)) if host and r["threads"] > 1 else float("nan")
+            r["host_speedups"] = host if r["threads"] > 1 else []
+        rows += measured
     print(f"{'engine':<10} {'chars':>5} {'thr':>3} {'us/step':>9} {'bare us':>9} {'ours/bare':>9} "
-          f"{'us/char':>8} {'n/(n x 1)':>9} {'speed-up':>8} {'steps/s':>8} same")
+          f"{'us/char':>8} {'n/(n x 1)':>9} {'speed-up':>8} {'host':>5} {'steps/s':>8} same")
     for r in rows:
         print(f"{r['engine']:<10} {r['characters']:>5} {r['threads']:>3} {r['us_per_step']:>9.1f} "
               f"{r['bare_us_per_step']:>9.1f} {r['over_bare']:>9.3f} {r['us_per_character']:>8.1f} "
-              f"{r['scaling']:>9.3f} {r['thread_speedup']:>8.2f} {r['steps_per_second']:>8.0f} "
+              f"{r['scaling']:>9.3f} {r['thread_speedup']:>8.2f} {_host_text(r):>5} {r['steps_per_second']:>8.0f} "
               f"{'yes' if r['same_motion'] else 'NO'}")
+    if any(r["threads"] > 1 for r in rows):
+        print(f"host: what the machine gave {max(thread_counts)} plain processes stepping one character each, "
+              "just before and after the engine's rounds (a thread speed-up is read against it)")
     from .results import machine
     result = dict(build=build_info(), cores=cores, machine=machine(), character=a.character, steps=a.steps,
                   repeats=a.repeats, rows=rows)
