@@ -106,9 +106,11 @@ def test_the_counter_sees_allocations(counts):
 LIBRARY_ALLOCATES = {
     "dart": (1000, "DART 6.12's World::step builds its collision result, constraint objects and LCP matrices "
                    "afresh every step (measured: 872 calls per step per walking bipv3, 396 in the air)"),
-    "physx": (4, "PhysX 5.3's ABP broad phase, which SAPIEN's scene is created with, allocates its sort buffers in "
-                 "BoxManager::prepareData every step (measured: 2 calls per step per walking bipv3)"),
-    "physx-articulation": (4, "the same ABP broad phase as physx"),
+    "physx": (0.05, "PhysX 5.3's broad phase grows its lists of created and deleted pairs on the heap in a step in "
+                    "which the bounds of two limbs of one character begin or cease to overlap (measured: 40 calls in "
+                    "2000 steps of a walking bipv3 with the default sweep and prune, from AABBManager::"
+                    "processBPCreatedPair and processBPDeletedPair; with box pruning, SAPIEN's choice, 1 more every step)"),
+    "physx-articulation": (0.05, "the same broad phase as physx (measured: 31 calls in 2000 steps)"),
 }
 
 
@@ -127,16 +129,20 @@ TERRAIN_ALLOCATES = {
     "bullet": (200, "Bullet's library allocates as the character meets the terrain boxes, pairs of bodies it had not "
                     "touched before (measured: 37 calls in 4000 steps onto the staircase, every one of them from "
                     "inside Bullet by the attributing counter below, none from our code; 0 on the flat ground)"),
+    "physx": (500, "PhysX's broad phase grows its lists of created and deleted pairs in a step in which a limb's bounds "
+                   "begin or cease to overlap a terrain piece's, as they do step after step on stairs (measured: 209 "
+                   "calls in 4000 steps onto the staircase)"),
+    "physx-articulation": (500, "as physx"),
 }
 
 
 def test_stepping_on_terrain_allocates_nothing(counts):
     for key in (k for k in counts if k.startswith("terrain ")):
         engine = key.split()[1]
-        if engine in LIBRARY_ALLOCATES:
-            assert counts[key] <= LIBRARY_ALLOCATES[engine][0] * 4000, f"{key}: {counts[key]}"
-        elif engine in TERRAIN_ALLOCATES:
+        if engine in TERRAIN_ALLOCATES:
             assert counts[key] <= TERRAIN_ALLOCATES[engine][0], f"{key}: {counts[key]}"
+        elif engine in LIBRARY_ALLOCATES:
+            assert counts[key] <= LIBRARY_ALLOCATES[engine][0] * 4000, f"{key}: {counts[key]}"
         else:
             assert counts[key] == 0, f"{key}: {counts[key]} allocations in 4000 steps"
 

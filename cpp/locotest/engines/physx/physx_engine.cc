@@ -35,7 +35,7 @@ struct PhysxSettings {
   bool enhanced_determinism, friction_every_iteration, pcm, gyroscopic;
   double contact_offset, rest_offset, bounce_threshold, friction, restitution;
   double max_depenetration_velocity, max_angular_velocity;
-  std::string swing_limit, ball_stops;
+  std::string swing_limit, ball_stops, broad_phase;
   long cpu_workers;
 };
 
@@ -82,6 +82,10 @@ OptionTable<PhysxSettings> physx_option_table(bool articulation) {
         .word("ball_stops", &S::ball_stops, "torques", {"torques", "d6"},
               "ball-joint stops: the original's Euler-motor stops as torques (core/soft_stops; what the conformance "
               "suite checks) or PhysX's D6 twist and swing limits, soft with the character's spring");
+  t.word("broad_phase", &S::broad_phase, "sap", {"sap", "abp", "pabp"},
+         "broad phase: sweep and prune, which keeps its buffers from one step to the next, or automatic box "
+         "pruning (SAPIEN's) or its parallel form, which allocate their sort buffers every step (the motion is "
+         "the same bits with each)");
   t.integer("cpu_workers", &S::cpu_workers, 0L, Bounds::closed(0, 64),
             "PhysX worker threads per world: 0 steps on the calling thread, so locotest's own pool is the only one");
   return t;
@@ -143,7 +147,7 @@ constexpr px::PxU32 kContactPairSlab = 32;
 // (SAPIEN's scene description sets no slab size), and the slab size above.
 class SlimPhysxSystem final : public spx::PhysxSystemCpu {
  public:
-  SlimPhysxSystem() {
+  explicit SlimPhysxSystem(px::PxBroadPhaseType::Enum broad_phase) {
     px::PxScene* old = mPxScene;
     px::PxSceneDesc d(old->getPhysics().getTolerancesScale());
     d.gravity = old->getGravity();
@@ -156,7 +160,7 @@ class SlimPhysxSystem final : public spx::PhysxSystemCpu {
     d.filterCallback = old->getFilterCallback();
     d.kineKineFilteringMode = old->getKinematicKinematicFilteringMode();
     d.staticKineFilteringMode = old->getStaticKinematicFilteringMode();
-    d.broadPhaseType = old->getBroadPhaseType();
+    d.broadPhaseType = broad_phase;
     d.limits = old->getLimits();
     d.frictionType = old->getFrictionType();
     d.solverType = old->getSolverType();
@@ -179,7 +183,9 @@ class SlimPhysxSystem final : public spx::PhysxSystemCpu {
     d.staticStructure = old->getStaticStructure();
     d.dynamicStructure = old->getDynamicStructure();
     d.dynamicTreeRebuildRateHint = old->getDynamicTreeRebuildRateHint();
-    d.sceneQueryUpdateMode = old->getSceneQueryUpdateMode();
+    // the adapter asks no scene queries (raycasts, overlaps): their trees are not rebuilt after every step,
+    // which grew a build stack on the heap each time (measured with gdb on PxArray::growAndPushBack)
+    d.sceneQueryUpdateMode = px::PxSceneQueryUpdateMode::eBUILD_DISABLED_COMMIT_DISABLED;
     d.contactPairSlabSize = kContactPairSlab;
     if (old->getNbActors(px::PxActorTypeFlag::eRIGID_STATIC | px::PxActorTypeFlag::eRIGID_DYNAMIC) != 0 ||
         old->getNbArticulations() != 0 || old->getNbConstraints() != 0)
@@ -286,7 +292,9 @@ class PhysxEngine final : public Engine {
     cfg.enableFrictionEveryIteration = s_.friction_every_iteration;
     cfg.cpuWorkers = uint32_t(s_.cpu_workers);
     spx::PhysxDefault::setSceneConfig(cfg);
-    system_ = std::make_shared<SlimPhysxSystem>();
+    system_ = std::make_shared<SlimPhysxSystem>(s_.broad_phase == "sap"    ? px::PxBroadPhaseType::eSAP
+                                                : s_.broad_phase == "abp" ? px::PxBroadPhaseType::eABP
+                                                                          : px::PxBroadPhaseType::ePABP);
     scene_ = std::make_shared<sp::Scene>(std::vector<std::shared_ptr<sp::System>>{system_});
     pxscene_ = system_->getPxScene();
     // our own contact reports instead of SAPIEN's, which allocate a list per pair and step

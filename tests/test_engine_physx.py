@@ -1,0 +1,32 @@
+"""What only the PhysX adapters promise: the broad phase, which the scene is made with to keep the heap out of
+the step, changes no bit of the motion. Every engine-generic check (model, torque signs, stops, contacts,
+set_state, options by their effect, allocations) is in tests/engine_conformance/ and tests/test_allocations.py."""
+
+import pytest
+
+import locotest
+
+PHYSX = [e for e in ("physx", "physx-articulation") if e in locotest.engines()]
+pytestmark = pytest.mark.skipif(not PHYSX, reason="this build has no PhysX adapter")
+
+
+def walk_hash(engine, steps=1500, **options):
+    w = locotest.World(engine, **options)
+    w.add_character("bipv3", controller="normal")
+    w.step(steps)
+    return w.state_hash()
+
+
+@pytest.mark.parametrize("engine", PHYSX)
+def test_every_broad_phase_gives_the_same_walk(engine):
+    # the broad phase only finds the pairs of bounds that overlap; PhysX orders them alike, so the contacts and
+    # the solver see the same work in the same order
+    assert locotest.World(engine).options["broad_phase"] == "sap"
+    hashes = {bp: walk_hash(engine, broad_phase=bp) for bp in ("sap", "abp", "pabp")}
+    assert len(set(hashes.values())) == 1, hashes
+
+
+@pytest.mark.parametrize("engine", PHYSX)
+def test_an_unknown_broad_phase_is_named(engine):
+    with pytest.raises(ValueError, match=r"broad_phase.*'mbp'|'mbp'.*broad_phase"):
+        locotest.World(engine, broad_phase="mbp")
