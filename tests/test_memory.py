@@ -24,6 +24,17 @@ def test_a_character_allocates_at_most_one_megabyte(engine):
             assert m[field] <= 1_000_000, f"{engine}: {field} {m[field]:,.0f} bytes"
 
 
+@pytest.mark.parametrize("engine", locotest.engines())
+def test_a_character_in_a_crowd_of_one_world_allocates_at_most_one_megabyte(engine):
+    # twenty walking bipv3 in one engine world (shared_world=True): the blocks each adds there, PhysX's included
+    # (measured after the worlds of their own are freed, so resident size reuses their pages: the allocator's
+    # count is the one that holds)
+    m = bench.memory_per_character(engine, "bipv3", n=20)
+    if "shared_heap_per_character" not in m:
+        pytest.skip("this C library does not report the bytes in use")
+    assert 0 < m["shared_heap_per_character"] <= 1_000_000, f"{engine}: {m['shared_heap_per_character']:,.0f} bytes"
+
+
 @pytest.mark.slow
 @pytest.mark.skipif("mujoco" not in locotest.engines(), reason="mujoco not built")
 @pytest.mark.parametrize("solver", ["newton", "pgs"])

@@ -57,6 +57,10 @@ def test_the_map_table_and_figure(tmp_path):
     t = rb.robustness_table(df)
     assert list(t.columns) == ["engine", "phase", "0°", "90°", "180°", "270°"] and len(t) == 4
     assert " / " in t.loc[0, "0°"]
+    # the onset phases (fractions of a step) stay readable whatever number format renders the table
+    assert list(t["phase"]) == ["0", "0.5", "0", "0.5"]
+    from locotest.beyond import _fmt_table
+    assert "| a | 0.5 |" in _fmt_table(t, spec=".0f")
     from locotest.plotting import save
     save(rb.polar_figure(df), tmp_path / "polar.png")
     assert (tmp_path / "polar.png").stat().st_size > 10000

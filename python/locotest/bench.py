@@ -261,6 +261,17 @@ def _memory_here(engine: str, character: str, n: int) -> dict:
     out = dict(rss_per_character=(rss_bytes() - rss) / n, virtual_per_character=(virtual_bytes() - vm) / n)
     if heap is not None:
         out["heap_per_character"] = (heap_in_use() - heap) / n
+    del big
+    # a crowd in one engine world (shared_world=True): what each further character adds there
+    rss, heap = rss_bytes(), heap_in_use()
+    crowd = World(engine=engine, dt=0.0005, shared_world=True)
+    side = int(np.ceil(np.sqrt(n)))
+    for i in range(n):
+        crowd.add_character(character, controller="normal", offset=((i % side) * 3.0, 0.0, (i // side) * 3.0))
+    crowd.step(10)
+    out["shared_rss_per_character"] = (rss_bytes() - rss) / n
+    if heap is not None:
+        out["shared_heap_per_character"] = (heap_in_use() - heap) / n
     return out
 
 
@@ -335,6 +346,11 @@ def targets(result: dict) -> list[dict]:
     for e, m in mem.items():
         worst = max(m.get("heap_per_character", 0.0), m.get("virtual_per_character", 0.0), m["rss_per_character"])
         add(f"{e}: bytes per character <= 1 MB (heap, VM, RSS)", worst / 1e6, worst <= 1e6, "{:.3f} MB")
+        if "shared_heap_per_character" in m:
+            # allocated bytes only: measured after the worlds of their own are freed, resident size reuses pages
+            shared = m["shared_heap_per_character"]
+            add(f"{e}: bytes per character in a shared world <= 1 MB (allocated)", shared / 1e6, shared <= 1e6,
+                "{:.3f} MB")
     if top > 1:
         for r in rows:
             if r["characters"] == top and r["threads"] > 1:
@@ -365,11 +381,12 @@ def to_markdown(result: dict) -> str:
                 lines.append(f"| {e} | {cg['total']:,.0f} | {cg['engine']:,.0f} | {cg['controller']:,.0f} | "
                              f"{cg['rest']:,.0f} |")
     if result.get("memory"):
-        lines += ["", "| engine | resident bytes/character | allocated bytes/character | virtual bytes/character |",
-                  "|---|---|---|---|"]
+        lines += ["", "| engine | resident bytes/character | allocated bytes/character | virtual bytes/character "
+                  "| shared world: allocated bytes/character |", "|---|---|---|---|---|"]
         for e, m in result["memory"].items():
             lines.append(f"| {e} | {m['rss_per_character']:,.0f} | {m.get('heap_per_character', float('nan')):,.0f} | "
-                         f"{m.get('virtual_per_character', float('nan')):,.0f} |")
+                         f"{m.get('virtual_per_character', float('nan')):,.0f} | "
+                         f"{m.get('shared_heap_per_character', float('nan')):,.0f} |")
     if result.get("soak"):
         lines += ["", "| engine | wall s | physics steps | RSS start (B) | RSS end (B) | heap start (B) | heap end (B) |",
                   "|---|---|---|---|---|---|---|"]
@@ -410,13 +427,18 @@ def command_line(result: dict) -> str:
     return " ".join(parts)
 
 
-def results_section(result: dict, source: str | None = None) -> str:
-    """The run as the ``bench`` section of docs/results.md: what ran, on which build and machine, the tables."""
+SECTION_TITLES = {"bench": "Cost per step (Table 8, `locotest bench`)",
+                  "bench-crowd": "Cost per step in large crowds (`locotest bench`)"}
+
+
+def results_section(result: dict, source: str | None = None, section: str = "bench") -> str:
+    """The run as a ``bench`` section of docs/results.md: what ran, on which build and machine, the tables."""
     from .results import stamp
     mach = dict(result.get("machine") or {})
     mach.setdefault("cores", result.get("cores"))
-    lines = ["## Cost per step (Table 8, `locotest bench`)", "",
-             f"Written by `locotest bench --markdown{f' --from {source}' if source else ''}`, from one run of "
+    flags = (f" --section {section}" if section != "bench" else "") + (f" --from {source}" if source else "")
+    lines = [f"## {SECTION_TITLES[section]}", "",
+             f"Written by `locotest bench --markdown{flags}`, from one run of "
              f"`{command_line(result)}`: {result.get('character', 'bipv3')} normal walk, every character in an "
              "engine world of its own. \"bare\" is the same engine stepping the same walk with the controllers' "
              "torques replayed from a buffer (same final state hash), so `ours / bare` is the cost of the "
@@ -442,16 +464,17 @@ def original_cost_note() -> str:
             f"{'a' if o['study']['threads_gain'] else 'no'} gain from threads.")
 
 
-def write_results(result: dict, path, source: str | None = None):
+def write_results(result: dict, path, source: str | None = None, section: str = "bench"):
     from .results import write_section
-    return write_section("bench", results_section(result, source), path)
+    return write_section(section, results_section(result, source, section), path)
 
 
 def main(a) -> dict:
     if getattr(a, "from_json", None):
         result = json.loads(Path(a.from_json).read_text())
-        path = write_results(result, a.markdown or "docs/results.md", source=a.from_json)
-        print(f"tables of {a.from_json}: {path} (section 'bench')")
+        section = getattr(a, "section", "bench")
+        path = write_results(result, a.markdown or "docs/results.md", source=a.from_json, section=section)
+        print(f"tables of {a.from_json}: {path} (section '{section}')")
         return result
     # the command line hands lists (cli_args.engine_list, int_list); a script may hand the strings
     def split(v):
@@ -502,12 +525,14 @@ def main(a) -> dict:
                 print(f"{e:<10} {cg['total']:>11,.0f} {cg['engine']:>10,.0f} {cg['controller']:>11,.0f} {cg['rest']:>9,.0f}")
     if getattr(a, "memory", False):
         result["memory"] = {}
-        print(f"\n{'engine':<10} {'heap bytes/character':>21} {'RSS bytes/character':>20} {'virtual bytes/char':>19}")
+        print(f"\n{'engine':<10} {'heap bytes/character':>21} {'RSS bytes/character':>20} {'virtual bytes/char':>19} "
+              f"{'shared world heap/char':>23}")
         for e in engines:
             m = memory_per_character(e, a.character)
             result["memory"][e] = m
             print(f"{e:<10} {m.get('heap_per_character', float('nan')):>21,.0f} {m['rss_per_character']:>20,.0f} "
-                  f"{m.get('virtual_per_character', float('nan')):>19,.0f}")
+                  f"{m.get('virtual_per_character', float('nan')):>19,.0f} "
+                  f"{m.get('shared_heap_per_character', float('nan')):>23,.0f}")
     if getattr(a, "soak", 0):
         result["soak"] = []
         print(f"\n{'engine':<10} {'wall s':>7} {'steps':>9} {'RSS start MB':>13} {'RSS end MB':>11} "
@@ -522,7 +547,8 @@ def main(a) -> dict:
     for t in result["targets"]:
         print(f"{t['target']:<58} {t['measured']:>12}  {'yes' if t['met'] else 'NO'}")
     if getattr(a, "markdown", None):
-        print(f"tables: {write_results(result, a.markdown)} (section 'bench')")
+        section = getattr(a, "section", "bench")
+        print(f"tables: {write_results(result, a.markdown, section=section)} (section '{section}')")
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json).write_text(json.dumps(result, indent=1, default=float))

@@ -69,7 +69,9 @@ def sensitivity_text(sens: dict[str, pd.DataFrame], cfg: dict, seconds: float, e
              "displacement along +z from 2 s to the end (or the fall) over the time, `fell` 1 for a fall. "
              f"Sobol indices (SALib, Saltelli sampling, {cfg['n']} base samples, n (k + 2) walks for k knobs; "
              "a fallen walk enters the distance with the sample's largest distance) rank the knobs by the "
-             "distance's total index ST; `low`/`high` are the one-at-a-time walks at the ends of the range; "
+             "distance's total index ST; `_conf` is the 95 % half-width of an index (SALib's bootstrap: with "
+             "few base samples it is wide, and an index above 1 or below 0 is within its noise); `low`/`high` "
+             "are the one-at-a-time walks at the ends of the range; "
              "the speed's elasticity is d ln(speed)/d ln(knob) between them (linear knobs: at the default). "
              f"Computed in {seconds:.0f} s.", ""]
     for e in engines:

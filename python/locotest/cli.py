@@ -499,6 +499,9 @@ def build_parser():
     b.add_argument("--markdown", nargs="?", type=output_file, const="docs/results.md", default=None, metavar="FILE",
                    help="also write the tables into the 'bench' section of this results file (default "
                    "docs/results.md)")
+    b.add_argument("--section", choices=("bench", "bench-crowd"), default="bench",
+                   help="the results file's section to write: 'bench' (Table 8) or 'bench-crowd' (a run of large "
+                   "crowds, e.g. --characters 1,1000)")
     b.add_argument("--from", dest="from_json", type=input_file, default=None, metavar="FILE",
                    help="measure nothing: render the tables of a stored run (its JSON) into --markdown")
     b.add_argument("--callgrind", action="store_true", help="also count instructions per step with valgrind")

@@ -29,7 +29,7 @@ build and which machine measured it.
 """
 
 # the order sections take when a file is first written
-ORDER = ("original-comparison", "report", "bench")
+ORDER = ("original-comparison", "report", "bench", "bench-crowd")
 
 
 def cpu_model() -> str:

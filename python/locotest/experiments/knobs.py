@@ -94,6 +94,12 @@ KNOB_TABLE: dict[str, dict[str, Any]] = {
     "sor_w": dict(low=1.0, high=1.6, default=1.3, scale="linear", what="SOR factor"),
     "warmstarting_factor": dict(low=0.5, high=1.0, default=0.85, scale="linear", what="warm-start share"),
     "tolerance": dict(low=1e-12, high=1e-6, default=1e-10, what="solver tolerance"),
+    # PhysX's own: its solver's iterations per body, the distance at which contacts start, how fast contacts
+    # push shapes apart
+    "position_iterations": dict(factor=4.0, integer=True, what="solver position iterations"),
+    "velocity_iterations": dict(factor=4.0, integer=True, what="solver velocity iterations"),
+    "contact_offset": dict(low=0.001, high=0.004, default=0.002, what="contact offset (m)"),
+    "max_depenetration_velocity": dict(low=0.5, high=2.0, default=1.0, what="largest depenetration speed (m/s)"),
 }
 
 
@@ -289,7 +295,8 @@ def ranking_table(ranking: pd.DataFrame, engine: str) -> pd.DataFrame:
     g = ranking[ranking["engine"] == engine]
     cols = ["rank", "knob", "low_value", "default_value", "high_value"]
     for m in OUTPUTS:
-        for c in (f"ST_{m}", f"S1_{m}"):
+        # the total index with its 95 % half-width (SALib's bootstrap): with few base samples it is wide
+        for c in (f"ST_{m}", f"ST_{m}_conf", f"S1_{m}"):
             if c in g:
                 cols.append(c)
     for c in ("distance_low", "distance_high", "speed_low", "speed_high", "fell_low", "fell_high", "elasticity_speed"):

@@ -185,7 +185,10 @@ def robustness_table(df: pd.DataFrame) -> pd.DataFrame:
     t = d.pivot(index=["engine", "phase"], columns="direction_deg", values="cell")
     t = t.reindex(pd.MultiIndex.from_frame(d[["engine", "phase"]].drop_duplicates()))
     t.columns = [f"{c:g}°" for c in t.columns]
-    return t.reset_index()
+    t = t.reset_index()
+    # the onset phase is a fraction of the step (0, 0.25, ...): as text, so that a table's number format keeps it
+    t["phase"] = [f"{v:g}" for v in t["phase"]]
+    return t
 
 
 def polar_figure(df: pd.DataFrame, title: str | None = None):
