@@ -4,6 +4,8 @@ import math
 import numpy as np
 import pytest
 
+import locotest
+
 from locotest import experiments as ex
 from locotest.experiments import knobs as kn
 from locotest.experiments import robustness as rb
@@ -198,3 +200,13 @@ def test_the_full_size_estimate_scales_with_the_measured_pace():
     assert one > 10.0 * (walks_full * 8.0) / (walks_quick * 5.0)
     assert beyond.estimate_seconds(dict(section, robustness_seconds=20.0, sensitivity_seconds=20.0)) == \
         pytest.approx(2 * one)
+
+
+@pytest.mark.parametrize("engine", locotest.engines())
+def test_every_knob_end_is_a_value_its_engine_takes(engine):
+    # the range's ends and the default, as a sweep hands them to a walk, build a World of that engine (an
+    # integer knob such as position_iterations must arrive as an int)
+    for k in kn.engine_knobs(engine):
+        for v in (k.value(0.0), k.default, k.value(1.0)):
+            job = kn._walk_job(engine, "bipv3", "normal", 1.0, {k.name: v})
+            locotest.World(engine, dt=job["dt"], **job["options"])

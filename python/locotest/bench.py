@@ -36,10 +36,14 @@ def _crowd(engine, character, n, threads, controller="normal", dt=0.0005):
     return w
 
 
-def _time(w, steps: int) -> float:
-    t0 = time.perf_counter()
+def _time(w, steps: int, cpu: list | None = None) -> float:
+    """Wall seconds per step of `steps` steps; the process's CPU seconds per step go to `cpu` when given."""
+    c0, t0 = time.process_time(), time.perf_counter()
     w.step(steps)
-    return (time.perf_counter() - t0) / steps
+    t = (time.perf_counter() - t0) / steps
+    if cpu is not None:
+        cpu.append((time.process_time() - c0) / steps)
+    return t
 
 
 def steps_per_slice(n: int, steps: int) -> int:
@@ -72,8 +76,15 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
         del cap
         for t in thread_counts:
             ours = _crowd(engine, character, n, t, controller=style, dt=dt)
-            bare = _crowd(engine, character, n, t, controller=None, dt=dt)
-            for c in range(n):
+            try:
+                bare = _crowd(engine, character, n, t, controller=None, dt=dt)
+            except RuntimeError as e:
+                # PhysX: a process holds at most about 1,000 scenes (a pthread key each), so a crowd of 1,000
+                # in worlds of their own has no bare twin beside it; the row keeps its other figures
+                if "thread-local key" not in str(e):
+                    raise
+                bare = None
+            for c in range(n if bare is not None else 0):
                 bare.replay_torques(c, torques[c])
             # the crowd's one-character match: the same walk, stepped over the same steps
             ref = _crowd(engine, character, 1, 1, controller=style, dt=dt) if n > 1 else None
@@ -82,32 +93,42 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
                     w.step(warmup)
             worlds[n, t] = (ours, bare, ref, per)
     times = {key: ([], [], []) for key in worlds}
+    cpu = {key: ([], []) for key in worlds}  # CPU seconds per step of ours and of its one-character match
     for r in range(repeats):
         for key, (ours, bare, ref, per) in worlds.items():
             # which of the pair goes first alternates, so that neither is always timed just after the other
             pair = ((ours, times[key][0]), (bare, times[key][1]))
             for w, out in (pair if r % 2 == 0 else pair[::-1]):
-                out.append(_time(w, per))
+                if w is None:
+                    out.append(float("nan"))
+                    continue
+                out.append(_time(w, per, cpu[key][0] if w is ours else None))
                 if w is ours and ref is not None:
-                    times[key][2].append(_time(ref, per))
+                    times[key][2].append(_time(ref, per, cpu[key][1]))
     rows = []
     for (n, t), (ours, bare, ref, per) in worlds.items():
         to, tb = np.array(times[n, t][0]), np.array(times[n, t][1])
         row = dict(engine=engine, characters=n, threads=ours.threads, steps_per_slice=per,
                    us_per_step=float(np.median(to)) * 1e6, bare_us_per_step=float(np.median(tb)) * 1e6,
-                   over_bare=float(np.median(to / tb)), same_motion=ours.state_hash() == bare.state_hash(),
+                   over_bare=float(np.median(to / tb)),
+                   same_motion=None if bare is None else ours.state_hash() == bare.state_hash(),
                    repeats_us=(to * 1e6).tolist(), bare_repeats_us=(tb * 1e6).tolist())
         row["control_us_per_step"] = row["us_per_step"] - row["bare_us_per_step"]
         row["steps_per_second"] = 1e6 / row["us_per_step"]
         row["us_per_character"] = row["us_per_step"] / n
         # per round: this row against its one character over the same steps, and against one thread
         if ref is not None:
+            # in CPU time: a crowd's slice lasts seconds and its match's milliseconds, and on a shared machine
+            # the short one often gets a whole core where the long one gets its share (wall-time ratios of 2.0
+            # with a third process running); the wall-time ratio is kept beside it
             tr = np.array(times[n, t][2])
+            co, cr = np.array(cpu[n, t][0]), np.array(cpu[n, t][1])
             row["one_us_per_step"] = float(np.median(tr)) * 1e6
-            row["scaling"] = float(np.median(to / (n * tr)))
+            row["scaling"] = float(np.median(co / (n * cr)))
+            row["scaling_wall"] = float(np.median(to / (n * tr)))
         else:
             row["one_us_per_step"] = row["us_per_step"]
-            row["scaling"] = 1.0
+            row["scaling"] = row["scaling_wall"] = 1.0
         row["thread_speedup"] = float(np.median(np.array(times[n, 1][0]) / to)) if (n, 1) in times else float("nan")
         rows.append(row)
     return rows
@@ -442,8 +463,9 @@ def results_section(result: dict, source: str | None = None, section: str = "ben
              f"`{command_line(result)}`: {result.get('character', 'bipv3')} normal walk, every character in an "
              "engine world of its own. \"bare\" is the same engine stepping the same walk with the controllers' "
              "torques replayed from a buffer (same final state hash), so `ours / bare` is the cost of the "
-             "controller; `n / (n × one)` is the per-character cost against one character stepped over the same steps "
-             "of the walk in the same round; the speed-up is one thread against several, beside what the host gave "
+             "controller; `n / (n × one)` is the per-character CPU time against that of one character stepped over the "
+             "same steps of the walk in the same round (the process's CPU time, all threads: on a shared machine "
+             "a long slice and a short one get different shares of a core); the speed-up is one thread against several, beside what the host gave "
              "as many plain processes, each stepping one character, just before and after the engine's rounds (on "
              "a shared machine a thread speed-up means something only beside it). The targets are those of the "
              "performance issues.", "",
@@ -505,7 +527,7 @@ def main(a) -> dict:
         print(f"{r['engine']:<10} {r['characters']:>5} {r['threads']:>3} {r['us_per_step']:>9.1f} "
               f"{r['bare_us_per_step']:>9.1f} {r['over_bare']:>9.3f} {r['us_per_character']:>8.1f} "
               f"{r['scaling']:>9.3f} {r['thread_speedup']:>8.2f} {_host_text(r):>5} {r['steps_per_second']:>8.0f} "
-              f"{'yes' if r['same_motion'] else 'NO'}")
+              f"{'–' if r['same_motion'] is None else 'yes' if r['same_motion'] else 'NO'}")
     if any(r["threads"] > 1 for r in rows):
         print(f"host: what the machine gave {max(thread_counts)} plain processes stepping one character each, "
               "just before and after the engine's rounds (a thread speed-up is read against it)")

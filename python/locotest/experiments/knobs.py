@@ -124,7 +124,9 @@ def engine_knobs(engine: str) -> list[Knob]:
 def _walk_job(engine, character, style, seconds, values: dict[str, float]) -> dict:
     values = dict(values)
     dt = values.pop("dt", 0.0005)
-    opts = {k: (int(v) if float(v).is_integer() and k == "iterations" else v) for k, v in values.items()}
+    # an integer knob (solver iterations) goes to its engine as an int: its option takes integers only
+    opts = {k: (int(v) if KNOB_TABLE.get(k, {}).get("integer") and float(v).is_integer() else v)
+            for k, v in values.items()}
     return walk_config(engine, character, style, seconds, dt=dt, options=opts)
 
 

@@ -11,9 +11,13 @@
 #include <sapien/physx/rigid_component.h>
 #include <sapien/scene.h>
 
+#include <pthread.h>
+
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <mutex>
+#include <string>
 #include <unordered_map>
 
 #include "locotest/core/joint_coordinates.h"
@@ -118,6 +122,28 @@ std::string physx_library() {
 std::mutex& build_mutex() {
   static std::mutex m;
   return m;
+}
+
+// Every PhysX 5.3 scene takes one of the process's thread-local keys (PxTlsAlloc, a pthread key; glibc has
+// 1024 in all) and gives it back when released. When none is left PhysX does not notice: the scene keeps key 0
+// and deletes it when released, which is another library's key (Python's own thread-state key: the next
+// time the interpreter looked up a thread it ended the process, "Couldn't create autoTSSkey mapping", after
+// 2,000 PhysX worlds). So a world is refused while fewer keys are free than making one takes (SAPIEN's scene
+// and ours, for a moment both), with the count of PhysX worlds alive. Called under build_mutex().
+std::atomic<int> g_live_worlds{0};
+
+void check_thread_keys(const char* engine) {
+  constexpr int kNeeded = 2, kSpare = 8;  // the two scenes of a build, and some for other libraries
+  pthread_key_t keys[kNeeded + kSpare];
+  int made = 0;
+  while (made < kNeeded + kSpare && pthread_key_create(&keys[made], nullptr) == 0) ++made;
+  for (int i = 0; i < made; ++i) pthread_key_delete(keys[i]);
+  if (made < kNeeded + kSpare)
+    throw std::runtime_error(
+        std::string(engine) + ": no thread-local key is left for another PhysX world (" +
+        std::to_string(g_live_worlds.load()) + " PhysX worlds are alive; PhysX 5.3 holds one of the process's "
+        "1024 pthread keys per scene). Release some worlds first, or put the characters into one engine world "
+        "(World(..., shared_world=True)), which is one scene for all of them");
 }
 
 px::PxVec3 pxv(const Vec3& v) { return px::PxVec3(float(v.x()), float(v.y()), float(v.z())); }
@@ -282,6 +308,7 @@ class PhysxEngine final : public Engine {
     info_.precision = "single";
 
     std::lock_guard<std::mutex> lock(build_mutex());
+    check_thread_keys(engine_name(articulation));
     spx::PhysxSceneConfig cfg;
     cfg.gravity = sp::Vec3(0.f, float(s_.gravity), 0.f);
     cfg.bounceThreshold = float(s_.bounce_threshold);
@@ -295,6 +322,7 @@ class PhysxEngine final : public Engine {
     system_ = std::make_shared<SlimPhysxSystem>(s_.broad_phase == "sap"    ? px::PxBroadPhaseType::eSAP
                                                 : s_.broad_phase == "abp" ? px::PxBroadPhaseType::eABP
                                                                           : px::PxBroadPhaseType::ePABP);
+    live_.count();
     scene_ = std::make_shared<sp::Scene>(std::vector<std::shared_ptr<sp::System>>{system_});
     pxscene_ = system_->getPxScene();
     // our own contact reports instead of SAPIEN's, which allocate a list per pair and step
@@ -924,6 +952,12 @@ class PhysxEngine final : public Engine {
   double tuned_dt_ = 5e-4;
   std::string unusable_;
   ContactSink sink_;
+  // counts this world among the PhysX worlds alive from its scene's making to the end (for check_thread_keys)
+  struct LiveWorld {
+    bool counted = false;
+    void count() { counted = true, ++g_live_worlds; }
+    ~LiveWorld() { if (counted) --g_live_worlds; }
+  } live_;
   std::shared_ptr<spx::PhysxSystemCpu> system_;
   std::shared_ptr<sp::Scene> scene_;
   px::PxScene* pxscene_ = nullptr;
