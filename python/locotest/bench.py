@@ -11,6 +11,7 @@ performance issue against this run.
 """
 from __future__ import annotations
 
+import gc
 import json
 import os
 import re
@@ -76,6 +77,8 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
         del cap
         for t in thread_counts:
             ours = _crowd(engine, character, n, t, controller=style, dt=dt)
+            # the crowd's one-character match: the same walk, stepped over the same steps
+            ref = _crowd(engine, character, 1, 1, controller=style, dt=dt) if n > 1 else None
             try:
                 bare = _crowd(engine, character, n, t, controller=None, dt=dt)
             except RuntimeError as e:
@@ -84,10 +87,10 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
                 if "thread-local key" not in str(e):
                     raise
                 bare = None
+            if bare is None:
+                gc.collect()  # the worlds of the twin made before the refusal
             for c in range(n if bare is not None else 0):
                 bare.replay_torques(c, torques[c])
-            # the crowd's one-character match: the same walk, stepped over the same steps
-            ref = _crowd(engine, character, 1, 1, controller=style, dt=dt) if n > 1 else None
             for w in (ours, bare, ref):
                 if w is not None:
                     w.step(warmup)
