@@ -133,7 +133,7 @@ std::mutex& build_mutex() {
 std::atomic<int> g_live_worlds{0};
 
 void check_thread_keys(const char* engine) {
-  constexpr int kNeeded = 2, kSpare = 8;  // the two scenes of a build, and some for other libraries
+  constexpr int kNeeded = 2, kSpare = 4;  // the two scenes of a build, and a few for other libraries
   pthread_key_t keys[kNeeded + kSpare];
   int made = 0;
   while (made < kNeeded + kSpare && pthread_key_create(&keys[made], nullptr) == 0) ++made;
