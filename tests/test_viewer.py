@@ -123,10 +123,20 @@ def test_viewer_draws_each_recording_and_follows_the_timeline(browser):
         v.show_grf.value = True
         v.show_path.value = True
         wait_for(lambda: green(screenshot(browser)) > green(plain) + 100, 20, "the contact force arrows")
-        with_paths = screenshot(browser)
+        # the two toggles reach the browser as separate messages: the paths may be drawn a redraw later
+        plain_px = [mask(plain, colour(i)).sum() for i in range(len(recs))]
+
+        def paths_drawn():
+            img = screenshot(browser)
+            return [mask(img, colour(i)).sum() > plain_px[i] + 50 for i in range(len(recs))]
+
+        t = time.time()
+        drawn_paths = paths_drawn()
+        while not all(drawn_paths) and time.time() - t < 20:
+            time.sleep(0.5)
+            drawn_paths = paths_drawn()
         for i in range(len(recs)):
-            assert mask(with_paths, colour(i)).sum() > mask(plain, colour(i)).sum() + 50, \
-                f"{engines[i]}'s COM path is not drawn"
+            assert drawn_paths[i], f"{engines[i]}'s COM path is not drawn"
 
 
 def test_viewer_rejects_a_bad_layout():

@@ -481,6 +481,11 @@ long World::advance_in_blocks(long n, bool pooled, bool stop_on_fall, const std:
   // to what takes about 0.1 s, so that Ctrl-C answers; the results do not depend on the blocking. The block
   // starts small in a new world and keeps the length it grew to from one call to the next.
   long block = every > 0 ? (interrupt ? std::min(every, interrupt_block_) : every) : std::max(1L, n);
+  // characters in their own engines step one after another, each `block` steps in a row: cut to a step or two,
+  // each engine starts every block with cold caches (1,000 PhysX characters cost 1.5 x as much at one step a
+  // block as at 16). The floor makes Ctrl-C answer after at most kCrowdBlock steps of the whole world.
+  const long crowd_floor = (!layout_.shared && chars_.size() > 1 && every > 0) ? std::min(every, kCrowdBlock) : 1L;
+  block = std::max(block, crowd_floor);
   for (long done = 0; done < n;) {
     const long m = std::min(block, n - done);
     const auto t0 = std::chrono::steady_clock::now();
@@ -494,7 +499,7 @@ long World::advance_in_blocks(long n, bool pooled, bool stop_on_fall, const std:
     if (interrupt && every > 0) {
       interrupt();
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      if (secs > 0.2) block = std::max(1L, long(double(m) * 0.1 / secs));
+      if (secs > 0.2) block = std::max(crowd_floor, long(double(m) * 0.1 / secs));
       else if (secs < 0.05 && block < every && m == block) block = std::min(every, 2 * block);
       interrupt_block_ = block;
     }

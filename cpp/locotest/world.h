@@ -42,6 +42,8 @@ class WorldBusy : public std::runtime_error {
 constexpr int kMaxThreads = 256;
 /// The most physics steps one step(), run() or push duration may span (about 16 years at dt = 0.5 ms).
 constexpr double kMaxSteps = 1e12;
+/// The fewest steps each character of a crowd in its own engines takes in a row between interrupt checks.
+constexpr long kCrowdBlock = 16;
 /// The largest magnitude of a joint torque (N m), push force (N) or push torque (N m) a World accepts.
 constexpr double kMaxLoad = 1e9;
 /// A joint torque beyond this (N m) after every source is summed ends the step as a divergence.

@@ -25,8 +25,9 @@ SIZES = {
                                   bisections=1, onset_step=4, window=2.5),
                   sensitivity=dict(n=2, seconds=5.0, first_step=3, steps=3),
                   knobs=("dt", "friction", "iterations")),
-    # full: 8 directions x 4 onset phases to 25 N, and 16 Sobol base samples per engine over all its knobs
-    "full": dict(robustness=dict(directions=8, phases=4, grid=tuple(float(m) for m in range(100, 1201, 100)),
+    # full: 16 directions (robustness_map's default) x 4 onset phases to 25 N, and 16 Sobol base samples per
+    # engine over all its knobs
+    "full": dict(robustness=dict(directions=16, phases=4, grid=tuple(float(m) for m in range(100, 1201, 100)),
                                  bisections=2, onset_step=6, window=4.0),
                  sensitivity=dict(n=16, seconds=8.0, first_step=4, steps=6),
                  knobs=None),
