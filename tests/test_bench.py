@@ -38,6 +38,22 @@ def test_a_small_bench_run_writes_rows_and_targets(tmp_path, capsys):
     assert "host, plain processes" in table and "(host: " in table
 
 
+
+def test_the_crowd_section_lists_only_the_crowds_targets():
+    # a stored run of 1 and 1,000 characters: its one-character rows are the crowd's references, measured beside
+    # it, and the one-character targets are Table 8's; the crowd section shows the crowd's targets alone
+    rows = [dict(engine="ode", characters=n, threads=1, us_per_step=50.0 * n, bare_us_per_step=40.0 * n,
+                 over_bare=1.25, us_per_character=50.0, scaling=1.0 if n == 1 else 1.2, thread_speedup=1.0,
+                 steps_per_second=1e6 / (50 * n)) for n in (1, 1000)]
+    result = dict(rows=rows, steps=1000, repeats=2, cores=2, build={}, machine={})
+    result["targets"] = bench.targets(result)
+    assert any("ours / bare" in t["target"] for t in result["targets"])
+    crowd = bench.results_section(result, section="bench-crowd")
+    table8 = bench.results_section(result, section="bench")
+    assert "| ode: 1000 characters / (1000 x one) <= 1.10 | 1.200 | **no** |" in crowd
+    assert "ours / bare engine <= 1.10" not in crowd and "us/step <= 0.85" not in crowd
+    assert "| ode: ours / bare engine <= 1.10 (1 character) | 1.250 | **no** |" in table8
+
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
 def test_callgrind_counts_a_step():

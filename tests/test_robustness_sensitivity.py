@@ -2,6 +2,7 @@
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import locotest
@@ -117,6 +118,17 @@ def test_sobol_of_the_ishigami_function_recovers_its_known_indices():
     oat = out["oat"].set_index("knob")
     assert oat.loc["x2", "y_low"] == pytest.approx(0.0, abs=1e-12) and oat.loc["x2", "y_high"] == pytest.approx(0.0, abs=1e-12)
 
+
+
+def test_the_sobol_intervals_are_the_same_on_every_run():
+    # the bootstrap half-widths come from a seeded generator, seed 0 (the default) included
+    ks = [kn.Knob(f"x{i}", -math.pi, math.pi, 0.0, scale="linear") for i in (1, 2, 3)]
+    u = kn.sobol_samples(ks, 64)
+    y = {"y": np.array([ishigami(dict(values=dict(zip(("x1", "x2", "x3"), row))))["y"] for row in u])}
+    first, again = kn.sobol_analysis(ks, y), kn.sobol_analysis(ks, y)
+    assert (first["ST_y_conf"] > 0).all()
+    pd.testing.assert_frame_equal(first, again)
+    assert not kn.sobol_analysis(ks, y, seed=1).equals(first)
 
 def test_knobs_come_from_the_registry():
     import locotest

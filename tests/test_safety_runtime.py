@@ -476,6 +476,27 @@ def test_ctrl_c_answers_within_a_block_when_steps_are_slow():
     assert float(words[1]) < 8.0, f"Ctrl-C took {float(words[1]):.1f} s to answer"
 
 
+
+def test_ctrl_c_answers_in_a_crowd_of_worlds_of_their_own():
+    # each of 150 characters in an engine of its own takes at least 16 steps in a row between checks (warm
+    # caches): Ctrl-C then waits for 16 of the whole world's steps, still well under a second here
+    out = run_child("""
+        import signal, threading, time
+        w = locotest.World("ode")
+        for k in range(150):
+            w.add_character("instant", controller="normal")
+        threading.Timer(1.5, lambda: signal.raise_signal(signal.SIGINT)).start()
+        t0 = time.monotonic()
+        try:
+            w.step(200_000)
+        except KeyboardInterrupt:
+            print("interrupted", time.monotonic() - t0, w.steps_taken)
+    """, timeout=300)
+    words = out.split()
+    assert words[0] == "interrupted"
+    assert float(words[1]) < 8.0, f"Ctrl-C took {float(words[1]):.1f} s to answer"
+    assert 16 <= int(words[2]) < 200_000
+
 # -- shared worlds: the engine written in Python collides characters as the C++ adapters do ----------------------
 
 def test_the_python_mujoco_engine_drops_one_character_onto_another():

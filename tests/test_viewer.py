@@ -97,19 +97,21 @@ def test_viewer_draws_each_recording_and_follows_the_timeline(browser):
         thumb.send_keys(Keys.END)
         wait_for(lambda: v.time > v.t1 - 0.05, 20, "the server to see the slider move")
         # the browser redraws when the server's new poses arrive: on a loaded machine that can take seconds
-        def changed_fraction():
+        # and each character's new pose may arrive in a redraw of its own: wait for the picture and for every one
+        def changed():
             img = screenshot(browser)
-            return (np.abs(img.astype(int) - before.astype(int)).max(axis=-1) > 40).mean(), img
+            fraction = (np.abs(img.astype(int) - before.astype(int)).max(axis=-1) > 40).mean()
+            moved = [(mask(before, colour(i)) ^ mask(img, colour(i))).sum() > 100 for i in range(len(recs))]
+            return fraction, moved
 
         t = time.time()
-        fraction, after = changed_fraction()
-        while fraction <= 0.002 and time.time() - t < 30:
+        fraction, moved = changed()
+        while (fraction <= 0.002 or not all(moved)) and time.time() - t < 30:
             time.sleep(0.5)
-            fraction, after = changed_fraction()
+            fraction, moved = changed()
         assert fraction > 0.002, f"the picture did not change when the timeline moved ({fraction:.4f} of pixels)"
         for i in range(len(recs)):
-            a, b = mask(before, colour(i)), mask(after, colour(i))
-            assert (a ^ b).sum() > 100, f"{engines[i]} did not move with the timeline"
+            assert moved[i], f"{engines[i]} did not move with the timeline"
 
         # the contact forces toggle on as green arrows at the feet, the pelvis paths as lines on the ground
         def green(img):
@@ -117,14 +119,33 @@ def test_viewer_draws_each_recording_and_follows_the_timeline(browser):
             img = img.astype(int)
             return int(((img[..., 1] - np.maximum(img[..., 0], img[..., 2])) > 25).sum())
 
+        # back to 1.5 s: wait for the new pose to be drawn and the picture to hold still, not a fixed time
+        at_end = screenshot(browser)
         v.set_time(1.5)
-        time.sleep(2.0)
-        plain = screenshot(browser)
+
+        def differs(a, b):
+            return (np.abs(a.astype(int) - b.astype(int)).max(axis=-1) > 40).mean()
+
+        wait_for(lambda: differs(screenshot(browser), at_end) > 0.002, 30, "the pose at 1.5 s to be drawn")
+
+        def settle(img):
+            # screenshots until two in a row agree: the last message's redraw is on the page
+            t = time.time()
+            while time.time() - t < 20:
+                time.sleep(0.5)
+                again = screenshot(browser)
+                if differs(again, img) < 0.0005:
+                    return again
+                img = again
+            return img
+
+        plain = settle(screenshot(browser))
         v.show_grf.value = True
-        v.show_path.value = True
         wait_for(lambda: green(screenshot(browser)) > green(plain) + 100, 20, "the contact force arrows")
-        # the two toggles reach the browser as separate messages: the paths may be drawn a redraw later
-        plain_px = [mask(plain, colour(i)).sum() for i in range(len(recs))]
+        # the arrows may hide a little of each character: the paths are counted against the picture with arrows
+        with_arrows = settle(screenshot(browser))
+        v.show_path.value = True
+        plain_px = [mask(with_arrows, colour(i)).sum() for i in range(len(recs))]
 
         def paths_drawn():
             img = screenshot(browser)

@@ -389,8 +389,16 @@ def _host_text(row: dict) -> str:
     return "–" if h != h else f"{h:.2f}"
 
 
-def to_markdown(result: dict) -> str:
-    """The run as Markdown tables (cost per step, instructions, memory, soak, targets)."""
+def _crowd_target(t: dict) -> bool:
+    # "ENGINE: N characters / (N x one) <= 1.10" with N of 1,000 and more
+    m = re.match(r"\S+: (\d+) characters / ", t["target"])
+    return bool(m) and int(m.group(1)) >= 1000
+
+
+def to_markdown(result: dict, section: str = "bench") -> str:
+    """The run as Markdown tables (cost per step, instructions, memory, soak, targets). In the ``bench-crowd``
+    section only the crowds' targets: the single-character rows there are the crowds' references, and the
+    single-character targets are Table 8's."""
     lines = ["| engine | characters | threads | µs/step | bare µs/step | ours / bare | µs/character | n / (n × one) "
              "| thread speed-up | host, plain processes | steps/s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in result["rows"]:
@@ -417,9 +425,10 @@ def to_markdown(result: dict) -> str:
         for r in result["soak"]:
             lines.append(f"| {r['engine']} | {r['wall_seconds']:.0f} | {r['steps']:,} | {r['rss_start']:,} | "
                          f"{r['rss_end']:,} | {r['heap_start'] or 0:,} | {r['heap_end'] or 0:,} |")
-    if result.get("targets"):
+    shown = [t for t in result.get("targets") or [] if section != "bench-crowd" or _crowd_target(t)]
+    if shown:
         lines += ["", "| target | measured | met |", "|---|---|---|"]
-        for t in result["targets"]:
+        for t in shown:
             lines.append(f"| {t['target']} | {t['measured']} | {'yes' if t['met'] else '**no**'} |")
     return "\n".join(lines) + "\n"
 
@@ -466,13 +475,17 @@ def results_section(result: dict, source: str | None = None, section: str = "ben
              f"`{command_line(result)}`: {result.get('character', 'bipv3')} normal walk, every character in an "
              "engine world of its own. \"bare\" is the same engine stepping the same walk with the controllers' "
              "torques replayed from a buffer (same final state hash), so `ours / bare` is the cost of the "
-             "controller; `n / (n × one)` is the per-character CPU time against that of one character stepped over the "
-             "same steps of the walk in the same round (the process's CPU time, all threads: on a shared machine "
-             "a long slice and a short one get different shares of a core); the speed-up is one thread against several, beside what the host gave "
+             "controller; `n / (n × one)` is the per-character CPU time against that of one character stepped "
+             "over the same steps of the walk in the same round (the process's CPU time, all threads: on a shared "
+             "machine a long slice and a short one get different shares of a core); the speed-up is one thread "
+             "against several, beside what the host gave "
              "as many plain processes, each stepping one character, just before and after the engine's rounds (on "
              "a shared machine a thread speed-up means something only beside it). The targets are those of the "
-             "performance issues.", "",
-             stamp(result.get("build", {}), mach), "", to_markdown(result).rstrip(), "", original_cost_note()]
+             "performance issues" + ("; here only the crowds': the one-character rows are their references, and "
+                                     "the one-character targets are Table 8's." if section == "bench-crowd" else "."),
+             "",
+             stamp(result.get("build", {}), mach), "", to_markdown(result, section).rstrip(), "",
+             original_cost_note()]
     return "\n".join(lines)
 
 

@@ -433,7 +433,8 @@ class World:
             SimulationDivergedError: a state became non-finite or a body exceeded ``max_speed`` (an engine's
                 own internal failure, such as ODE's, included); the world is unusable afterwards.
             WorldBusyError: another thread is using this World.
-            KeyboardInterrupt: Ctrl-C, checked every 2000 steps or about every 0.1 s where steps are slow.
+            KeyboardInterrupt: Ctrl-C, checked every 2000 steps or about every 0.1 s where steps are slow
+                (but not under 16 steps in a crowd of characters in worlds of their own).
         """
         self._core.step(_check_int(n, "n"))
 

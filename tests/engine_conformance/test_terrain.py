@@ -161,11 +161,15 @@ def test_the_controller_walks_on_a_terrain_box_reading_its_forces_per_foot(t_eng
     # ground reaction forces per foot come from it, carry the weight, and drive the stance changes as on the ground
     w = locotest.World(engine=t_engine, dt=DT, terrain=T.slope(-5.0, distance=6.0))
     c = w.add_character("instant", controller="normal")
-    rec = w.record(c, hz=100)
+    # every step recorded: the feet's contacts chatter, and a 100 Hz sample of this walk was off by 5 % on physx
+    # and 4-10 % on physx-articulation (measured: on PhysX this walk came out otherwise on an AMD EPYC than on
+    # the Intel Xeon of the first measurement, where the flat-ground walks are the same bits on both)
+    hz = round(1 / DT)
+    rec = w.record(c, hz=hz)
     w.run(2.0)
     assert not w.fallen(c), f"{t_engine}: fell on the plateau at {w.fall_time(c)} s"
     assert w.controller(c).cycle >= 2, f"{t_engine}: no stance change on the plateau"
-    grf = rec.grf[20:]  # from 0.2 s: settled on its feet
+    grf = rec.grf[int(0.2 * hz):]  # from 0.2 s: settled on its feet
     mg = float(np.sum(w.body_masses(c))) * G
     carried = grf[:, :, 1].sum(axis=1).mean() / mg
     assert carried == pytest.approx(1, abs=tol("weight_carried", t_engine)), f"{t_engine}: the feet carry {carried:.3f} mg"

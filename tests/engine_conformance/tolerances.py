@@ -94,10 +94,10 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
         "dart": (0.08, "the check samples every fifth step, and DART's hard contacts chatter (the support of one "
                        "step ranges from 0 to 7 mg during a stance): sampled, 0.933 mg; averaged over every step "
                        "of the walk, 1.0045 mg (measured)"),
-        "physx-articulation": (0.12, "the walk on a terrain plateau, sampled at 100 Hz, is carried by 1.0996 mg "
-                                     "(1.0828 mg on the flat ground sampled the same way): the articulation's "
-                                     "feet chatter between steps; averaged over every step of the walk, 1.011 "
-                                     "mg (measured, flat 1.0078)"),
+        "physx-articulation": (0.12, "the articulation's contacts chatter between steps: the ragdoll at rest "
+                                     "carries 1.053 mg, the flat walk sampled every fifth step 1.030 mg and "
+                                     "sampled at 100 Hz 1.0828 mg; averaged over every step of a walk, 1.010 mg "
+                                     "on a terrain plateau (measured)"),
     },
     "reported_friction": {
         "default": (True, "a contact's force includes the friction it applied"),

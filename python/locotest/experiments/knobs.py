@@ -189,7 +189,9 @@ def sobol_analysis(knobs: Sequence[Knob], y: dict[str, np.ndarray], seed: int = 
                 rows[k.name].update({f"S1_{name}": 0.0, f"S1_{name}_conf": 0.0, f"ST_{name}": 0.0,
                                      f"ST_{name}_conf": 0.0})
             continue
-        si = sobol.analyze(problem, values, calc_second_order=False, conf_level=0.95, seed=seed)
+        # SALib seeds its bootstrap only for a seed that is true: 0 would draw the intervals unseeded, so that
+        # the same walks gave other half-widths on every run; seed s reaches it as s + 1
+        si = sobol.analyze(problem, values, calc_second_order=False, conf_level=0.95, seed=int(seed) + 1)
         for i, k in enumerate(knobs):
             rows[k.name].update({f"S1_{name}": float(si["S1"][i]), f"S1_{name}_conf": float(si["S1_conf"][i]),
                                  f"ST_{name}": float(si["ST"][i]), f"ST_{name}_conf": float(si["ST_conf"][i])})

@@ -197,8 +197,8 @@ def polar_figure(df: pd.DataFrame, title: str | None = None):
     from ..plotting import _plt
     plt = _plt()
     phases = sorted(df["phase"].unique())
-    fig, axes = plt.subplots(1, len(phases), subplot_kw=dict(projection="polar"), figsize=(3.6 * len(phases), 4.0),
-                             squeeze=False)
+    fig, axes = plt.subplots(1, len(phases), subplot_kw=dict(projection="polar"), figsize=(4.2 * len(phases), 4.4),
+                             squeeze=False, gridspec_kw=dict(wspace=0.45))
     top = np.nanmax(df["survived_n"].to_numpy(dtype=float)) if df["survived_n"].notna().any() else 1.0
     for ax, p in zip(axes[0], phases):
         for i, (e, g) in enumerate(df[df["phase"] == p].groupby("engine", sort=False)):
@@ -209,7 +209,11 @@ def polar_figure(df: pd.DataFrame, title: str | None = None):
         ax.set_theta_zero_location("N")
         ax.set_theta_direction(1)  # counterclockwise: 90 degrees is the character's left
         ax.set_ylim(0, top * 1.1 if np.isfinite(top) and top > 0 else 1.0)
-        ax.set_title(f"onset phase {p:.2f}", fontsize=10)
-    axes[0][-1].legend(loc="upper left", bbox_to_anchor=(1.05, 1.0), fontsize=8)
+        # the magnitudes' labels small, on the front-right diagonal (pushes from there fall soonest)
+        ax.set_rlabel_position(337.5)
+        ax.tick_params(axis="y", labelsize=7)
+        ax.tick_params(axis="x", labelsize=8, pad=1)
+        ax.set_title(f"onset phase {p:.2f}", fontsize=10, pad=14)
+    axes[0][-1].legend(loc="upper left", bbox_to_anchor=(1.2, 1.0), fontsize=8)
     fig.suptitle(title or "largest push survived (N) by direction; 0 = forward, 90 = left", y=1.04)
     return fig
