@@ -1,6 +1,7 @@
 #include "locotest/recording.h"
 
 #include <algorithm>
+#include <thread>
 
 #include "locotest/controller/walk_controller.h"
 #include "locotest/core/joint_coordinates.h"
@@ -12,6 +13,9 @@ void Recording::reserve(size_t extra) {
   size_t f = frames() + extra;
   if (f <= time.capacity()) return;
   f = std::max(f, 2 * time.capacity());
+  // the buffers move: no snapshot reader may be copying from them meanwhile
+  open.store(false);
+  while (readers.load() > 0) std::this_thread::yield();
   time.reserve(f);
   com_world.reserve(f * n_bodies * 3);
   com_root.reserve(f * n_bodies * 3);
@@ -25,6 +29,7 @@ void Recording::reserve(size_t extra) {
   grf.reserve(f * 6);
   joint_angles.reserve(f * n_joints * 3);
   capacity_frames = f;
+  open.store(true);
 }
 
 void sample(Recording& r, const CharacterData& s, const WalkController* controller, double time) {

@@ -32,14 +32,17 @@ struct Recording {
   std::vector<double> joint_angles;   // (frames, joints, 3): joint coordinates (joint_coordinates.h)
   size_t n_joints = 0;
   size_t frames() const { return time.size(); }
-  /// Makes room for `extra` more frames (every buffer at once); never while a snapshot reader is inside.
+  /// Makes room for `extra` more frames (every buffer at once). When the buffers must move it first closes the
+  /// recording to snapshot readers and waits until none is inside; called by the World's owner thread only.
   void reserve(size_t extra);
   size_t capacity_frames = 0;  ///< frames every buffer holds without reallocating
 
-  // Reading while the World steps on another thread (World::read_recording): the stepping thread stores
-  // `published` after each complete frame, and lets readers in (`open`) only while no buffer can move.
+  // Reading from any thread at any time (World::read_recording), with no lock on the stepping path: the owner
+  // thread stores `published` after each complete frame; a reader enters (`readers`), checks that the buffers
+  // are not being moved (`open`) and copies the first `published` frames. Writes past them go to reserved
+  // capacity, which a reader never touches.
   std::atomic<size_t> published{0};
-  std::atomic<bool> open{false};
+  std::atomic<bool> open{true};
   mutable std::atomic<int> readers{0};
   Recording() = default;
   Recording(const Recording&) = delete;

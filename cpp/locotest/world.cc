@@ -360,13 +360,8 @@ void World::after_step(CharacterSlot& slot, int index, long step) {
   for (int r : s.recordings) {
     Recording& rec = *recordings_[size_t(r)];
     if (!recording_active_[size_t(r)] || t < rec.next_time - 1e-9 * dt_) continue;
-    if (rec.frames() >= rec.capacity_frames) {
-      // more frames than reserved (cannot happen for hz <= 1/dt): move the buffers with no reader inside
-      rec.open.store(false);
-      while (rec.readers.load() > 0) std::this_thread::yield();
-      rec.reserve(64);
-      rec.open.store(true);
-    }
+    // more frames than reserved (cannot happen for hz <= 1/dt): reserve moves the buffers with no reader inside
+    if (rec.frames() >= rec.capacity_frames) rec.reserve(64);
     sample(rec, s, controller, t);
   }
 }
@@ -470,13 +465,9 @@ long World::advance(long m, bool pooled, bool stop_on_fall) {
 
 long World::advance_in_blocks(long n, bool pooled, bool stop_on_fall, const std::function<void()>& interrupt,
                               long every) {
+  // snapshot readers (read_recording) copy published frames meanwhile; only a reserve that moves a buffer
+  // waits for them, here, before the first step
   reserve_recordings(n);
-  // snapshot readers (read_recording) may copy published frames while the buffers stay where they are
-  struct Open {
-    World* w;
-    ~Open() { w->open_recordings(false); }
-  } open{this};
-  open_recordings(true);
   // the interrupt is checked every `every` steps, or sooner where steps are slow (many bodies): a block is cut
   // to what takes about 0.1 s, so that Ctrl-C answers; the results do not depend on the blocking. The block
   // starts small in a new world and keeps the length it grew to from one call to the next.
@@ -590,53 +581,28 @@ void World::reserve_recordings(long steps) {
     }
 }
 
-void World::open_recordings(bool open) {
-  for (size_t r = 0; r < recordings_.size(); ++r) {
-    Recording& rec = *recordings_[r];
-    if (open) {
-      rec.open.store(true);  // a stopped recording does not change either
-    } else {
-      rec.open.store(false);
-      while (rec.readers.load() > 0) std::this_thread::yield();
-    }
-  }
-}
-
 void World::read_recording(int r, const std::function<void(const Recording&, size_t frames)>& read) const {
-  const char* holder = nullptr;
-  // a few tries: the other call may just be returning, or a step just be starting (its recordings are opened
-  // to readers once their buffers are reserved, microseconds in)
-  for (int attempt = 0; attempt < 2000; ++attempt) {
-    if (attempt > 0) std::this_thread::yield();
-    holder = nullptr;
-    if (activity_.compare_exchange_strong(holder, "reading a recording", std::memory_order_acq_rel)) {
-      struct Release {
-        const World* w;
-        ~Release() { w->activity_.store(nullptr, std::memory_order_release); }
-      } release{this};
-      if (r < 0 || size_t(r) >= recordings_.size()) throw std::out_of_range(recording_range(r));
-      const Recording& rec = *recordings_[size_t(r)];
-      read(rec, rec.frames());
+  // never the World's own Use: a reader must not make the owner's next call fail. The recording list changes
+  // only in record() (under the lock); a recording's buffers move only in Recording::reserve, which waits for
+  // the readers inside and keeps new ones out meanwhile (microseconds, at the start of a run).
+  const Recording* rec = nullptr;
+  {
+    std::lock_guard<std::mutex> lock(recordings_mutex_);
+    if (r < 0 || size_t(r) >= recordings_.size()) throw std::out_of_range(recording_range(r));
+    rec = recordings_[size_t(r)].get();
+  }
+  for (;;) {
+    rec->readers.fetch_add(1);
+    struct Leave {
+      const Recording& r;
+      ~Leave() { r.readers.fetch_sub(1); }
+    } leave{*rec};
+    if (rec->open.load()) {
+      read(*rec, rec->published.load(std::memory_order_acquire));
       return;
     }
-    // another thread holds the world: while it steps, the frames published so far are a consistent snapshot
-    // (recordings_ itself changes only in record(), which needs the world to itself)
-    if (holder == std::string("stepping") && r >= 0 && size_t(r) < recordings_.size()) {
-      const Recording& rec = *recordings_[size_t(r)];
-      rec.readers.fetch_add(1);
-      struct Leave {
-        const Recording& r;
-        ~Leave() { r.readers.fetch_sub(1); }
-      } leave{rec};
-      if (rec.open.load()) {
-        read(rec, rec.published.load(std::memory_order_acquire));
-        return;
-      }
-      continue;
-    }
-    if (attempt >= 1) break;  // busy with something other than stepping: one retry only
+    std::this_thread::yield();
   }
-  throw busy_error(holder, "reading a recording");
 }
 
 std::string World::recording_range(int r) const {
@@ -669,7 +635,10 @@ int World::record(int c, double hz) {
   r->n_joints = s.model.joints.size();
   r->next_time = time_;
   r->reserve(64);
-  recordings_.push_back(std::move(r));
+  {
+    std::lock_guard<std::mutex> lock(recordings_mutex_);
+    recordings_.push_back(std::move(r));
+  }
   recording_active_.push_back(true);
   chars_[c].data.recordings.push_back(int(recordings_.size()) - 1);
   sample(*recordings_.back(), s, chars_[c].actuation.controller.get(), time_);

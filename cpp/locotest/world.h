@@ -5,6 +5,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <utility>
@@ -61,7 +62,7 @@ struct WorldLayout {
 /// Threading: a World is used by one thread at a time. Its methods are not synchronised themselves; a caller
 /// that may share a World across threads holds a World::Use for the duration of each call (the Python bindings
 /// take one for every call, and step_worlds one per world), so that a second concurrent call fails with
-/// WorldBusy instead of racing. Recordings may still be read while the world steps (read_recording).
+/// WorldBusy instead of racing. Recordings may be read from any thread at any time (read_recording).
 class World {
  public:
   /// The use of the world by one call, for as long as it lives; one atomic exchange, no lock.
@@ -153,10 +154,10 @@ class World {
   int record(int c, double hz);
   Recording& recording(int r);
   void stop_recording(int r);
-  /// Calls `read` with recording r and the number of its complete frames. While no other Use is alive it takes
-  /// one itself; while another thread steps the world it reads the frames completed so far (a consistent
-  /// snapshot: the stepping thread appends into reserved buffers and publishes each frame once written).
-  /// @throws WorldBusy when neither is possible (the world is busy with something other than stepping)
+  /// Calls `read` with recording r and the number of its complete frames, from any thread, at any time: a
+  /// consistent snapshot of the frames written so far (the stepping thread appends into reserved buffers and
+  /// publishes each frame once written). It takes no Use, so it never makes another call on the world fail.
+  /// @throws std::out_of_range for a handle that is not a recording of this world
   void read_recording(int r, const std::function<void(const Recording&, size_t frames)>& read) const;
 
   /// The blow-up speed (m/s); @throws std::invalid_argument unless finite and > 0
@@ -195,8 +196,6 @@ class World {
   void control(CharacterSlot& s);
   void after_step(CharacterSlot& s, int index, long step);
   void reserve_recordings(long steps);
-  /// Lets snapshot readers into the active recordings (true), or waits until none is inside (false).
-  void open_recordings(bool open);
   std::string recording_range(int r) const;
   /// The activity of the Use alive now (nullptr: none); see Use.
   mutable std::atomic<const char*> activity_{nullptr};
@@ -218,6 +217,7 @@ class World {
   Terrain terrain_;
   std::map<std::pair<uint64_t, uint64_t>, std::shared_ptr<const CompiledStyle>> styles_;  // by model, style fingerprint
   std::vector<std::unique_ptr<Recording>> recordings_;  // stable addresses: a snapshot reader holds one
+  mutable std::mutex recordings_mutex_;  // record() appending against a reader's look-up; never taken per step
   std::vector<bool> recording_active_;
   double time_ = 0;
   long steps_ = 0;
