@@ -81,6 +81,8 @@ class Viewer:
         self.t0 = min(float(r.time[0]) for r in self.recordings)
         self.t1 = max(float(r.time[-1]) for r in self.recordings)
         self._lock = threading.RLock()
+        # scene updates sent so far (a slider move, a toggle, the player): a test or a caller waits on it
+        self.updates = 0
         self._build_scene()
         self._build_gui(layout)
         self._stop = threading.Event()
@@ -226,6 +228,8 @@ class Viewer:
             target = self._centre(t)
             for client in self.server.get_clients().values():
                 self._aim(client, target)
+        # every message of this update is on its way to the clients: a frame asked for now shows it
+        self.updates += 1
 
     def _play_loop(self):
         last = time.perf_counter()

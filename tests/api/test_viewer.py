@@ -1,8 +1,10 @@
 """The browser viewer in a real browser: Debian's chromium, headless, driven by chromedriver through selenium,
-loads the page viser serves, the test waits for the scene, takes screenshots and checks that each recording
-is drawn in its colour where the side-by-side layout puts it, and that moving the timeline (the page's own
-slider, by keyboard) changes the picture."""
-import io
+loads the page viser serves. The pictures checked are frames the page itself draws on request (viser's
+get_render): the request travels the page's websocket behind every scene update sent before it, so each frame
+shows the scene as the server last set it, with no waiting on when a screenshot happens to be taken. The test
+checks that each recording is drawn in its colour where the side-by-side layout puts it, that moving the
+timeline (the page's own slider, by keyboard) changes the picture, and that the force arrows and the paths
+toggle on."""
 import shutil
 import time
 
@@ -45,9 +47,10 @@ def browser():
     d.quit()
 
 
-def screenshot(d) -> np.ndarray:
-    from PIL import Image
-    return np.asarray(Image.open(io.BytesIO(d.get_screenshot_as_png())).convert("RGB"))
+def drawn_frame(client) -> np.ndarray:
+    """The page's own rendering of its scene now, RGB (viser's get_render, lossless)."""
+    img = client.get_render(600, 900, transport_format="png", timeout=120)
+    return np.ascontiguousarray(img[..., :3]) * (img[..., 3:] > 0)
 
 
 def mask(img, rgb):
@@ -66,7 +69,6 @@ def wait_for(cond, seconds, what):
     raise AssertionError(f"waited {seconds} s for {what}")
 
 
-@pytest.mark.slow
 def test_viewer_draws_each_recording_and_follows_the_timeline(browser):
     engines = ["ode", "bullet"] if "bullet" in locotest.engines() else locotest.engines()[:2]
     recs = [walk(e) for e in engines]
@@ -74,44 +76,32 @@ def test_viewer_draws_each_recording_and_follows_the_timeline(browser):
         browser.get(v.url)
         wait_for(lambda: browser.find_elements(By.TAG_NAME, "canvas") and v.server.get_clients(), 60,
                  "the page's canvas and its websocket")
-
-        def drawn():
-            img = screenshot(browser)
-            return all(mask(img, colour(i)).sum() > 150 for i in range(len(recs)))
-
-        wait_for(drawn, 60, "both characters to be drawn")
-        before = screenshot(browser)
+        client = next(iter(v.server.get_clients().values()))
+        v.set_time(v.t0)  # the scene and the camera as a time sets them, sent before the frame asked for next
+        before = drawn_frame(client)
         # each in its colour, side by side in order: the first one's pixels left of the second one's
         xs = []
         for i in range(len(recs)):
             ys, x = np.nonzero(mask(before, colour(i)))
-            assert len(x) > 150, f"{engines[i]} is not drawn"
+            assert len(x) > 150, f"{engines[i]} is not drawn ({len(x)} pixels of its colour)"
             xs.append(np.median(x))
             # standing on the ground, in the middle band of the page
             assert 0.2 * before.shape[0] < np.median(ys) < 0.9 * before.shape[0]
         assert xs[0] < xs[1], f"{engines[0]} should be left of {engines[1]}: median x {xs}"
 
-        # move the timeline from the page: focus the time slider's thumb and press End
+        # move the timeline from the page: focus the time slider's thumb and press End; the server's own time
+        # says when the page's message has arrived, and the frame asked for after it shows the new poses
         thumb = browser.find_elements(By.CSS_SELECTOR, "[role='slider']")[0]
         thumb.click()
+        n = v.updates
         thumb.send_keys(Keys.END)
-        wait_for(lambda: v.time > v.t1 - 0.05, 20, "the server to see the slider move")
-        # the browser redraws when the server's new poses arrive: on a loaded machine that can take seconds
-        # and each character's new pose may arrive in a redraw of its own: wait for the picture and for every one
-        def changed():
-            img = screenshot(browser)
-            fraction = (np.abs(img.astype(int) - before.astype(int)).max(axis=-1) > 40).mean()
-            moved = [(mask(before, colour(i)) ^ mask(img, colour(i))).sum() > 100 for i in range(len(recs))]
-            return fraction, moved
-
-        t = time.time()
-        fraction, moved = changed()
-        while (fraction <= 0.002 or not all(moved)) and time.time() - t < 30:
-            time.sleep(0.5)
-            fraction, moved = changed()
+        wait_for(lambda: v.time > v.t1 - 0.05 and v.updates > n, 60, "the server to see the slider move")
+        at_end = drawn_frame(client)
+        fraction = (np.abs(at_end.astype(int) - before.astype(int)).max(axis=-1) > 40).mean()
         assert fraction > 0.002, f"the picture did not change when the timeline moved ({fraction:.4f} of pixels)"
         for i in range(len(recs)):
-            assert moved[i], f"{engines[i]} did not move with the timeline"
+            moved = (mask(before, colour(i)) ^ mask(at_end, colour(i))).sum()
+            assert moved > 100, f"{engines[i]} did not move with the timeline ({moved} pixels changed)"
 
         # the contact forces toggle on as green arrows at the feet, the pelvis paths as lines on the ground
         def green(img):
@@ -119,45 +109,21 @@ def test_viewer_draws_each_recording_and_follows_the_timeline(browser):
             img = img.astype(int)
             return int(((img[..., 1] - np.maximum(img[..., 0], img[..., 2])) > 25).sum())
 
-        # back to 1.5 s: wait for the new pose to be drawn and the picture to hold still, not a fixed time
-        at_end = screenshot(browser)
+        def toggled(checkbox):
+            n = v.updates
+            checkbox.value = True
+            wait_for(lambda: v.updates > n, 60, f"the scene update of '{checkbox.label}'")
+            return drawn_frame(client)
+
         v.set_time(1.5)
-
-        def differs(a, b):
-            return (np.abs(a.astype(int) - b.astype(int)).max(axis=-1) > 40).mean()
-
-        wait_for(lambda: differs(screenshot(browser), at_end) > 0.002, 30, "the pose at 1.5 s to be drawn")
-
-        def settle(img):
-            # screenshots until two in a row agree: the last message's redraw is on the page
-            t = time.time()
-            while time.time() - t < 20:
-                time.sleep(0.5)
-                again = screenshot(browser)
-                if differs(again, img) < 0.0005:
-                    return again
-                img = again
-            return img
-
-        plain = settle(screenshot(browser))
-        v.show_grf.value = True
-        wait_for(lambda: green(screenshot(browser)) > green(plain) + 100, 20, "the contact force arrows")
+        plain = drawn_frame(client)
+        with_arrows = toggled(v.show_grf)
+        assert green(with_arrows) > green(plain) + 100, f"no contact force arrows ({green(plain)} -> {green(with_arrows)})"
         # the arrows may hide a little of each character: the paths are counted against the picture with arrows
-        with_arrows = settle(screenshot(browser))
-        v.show_path.value = True
-        plain_px = [mask(with_arrows, colour(i)).sum() for i in range(len(recs))]
-
-        def paths_drawn():
-            img = screenshot(browser)
-            return [mask(img, colour(i)).sum() > plain_px[i] + 50 for i in range(len(recs))]
-
-        t = time.time()
-        drawn_paths = paths_drawn()
-        while not all(drawn_paths) and time.time() - t < 20:
-            time.sleep(0.5)
-            drawn_paths = paths_drawn()
+        with_paths = toggled(v.show_path)
         for i in range(len(recs)):
-            assert drawn_paths[i], f"{engines[i]}'s COM path is not drawn"
+            plain_px, path_px = mask(with_arrows, colour(i)).sum(), mask(with_paths, colour(i)).sum()
+            assert path_px > plain_px + 50, f"{engines[i]}'s COM path is not drawn ({plain_px} -> {path_px} pixels)"
 
 
 def test_viewer_rejects_a_bad_layout():
