@@ -169,7 +169,7 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
     path.write_text("\n".join(sections + extra["lines"] + [f"Report computed in {elapsed:.0f} s."]) + "\n")
     sweep.save_tables(out)
     if results is not None:
-        write_results_section(sections, quick, results)
+        write_results_section(sections, quick, results, elapsed, cached=sweep.cache_dir is not None)
         beyond.write_results(extra, size, results, "locotest report --quick" if quick else "locotest report")
     for name, df in (("deviation", dev), ("outcomes", outcomes), ("stability", stab), ("push", push), ("timing", tim)):
         df.to_csv(out / f"{name}.csv")
@@ -202,11 +202,30 @@ def proportions_section(engines, quick: bool, sweep, out: Path) -> list[str]:
     return lines + ["![proportions](proportions.png)", ""]
 
 
-def write_results_section(sections: list[str], quick: bool, path: str | Path) -> Path:
-    """The report's tables (no figures, no timing of the run) as the ``report`` section of a results file."""
+# the quick report is the one a user runs to see every table on a 2-core machine: it must fit in ten minutes
+QUICK_TARGET_SECONDS = 600.0
+
+
+def run_time_line(elapsed: float, quick: bool, cached: bool) -> str:
+    """How long the report took to compute, against the quick report's target (a benchmark, not a test)."""
+    how = "reading what it could from the result cache" if cached else "every run computed afresh (--no-cache)"
+    line = f"Computed in {elapsed:.0f} s on the machine above, {how}"
+    if not quick:
+        return line + "."
+    if cached:
+        return line + f"; the quick report's target (under {QUICK_TARGET_SECONDS:.0f} s) is judged without the cache."
+    met = "met" if elapsed < QUICK_TARGET_SECONDS else "**not met**"
+    return line + f"; the quick report's target, under {QUICK_TARGET_SECONDS:.0f} s: {met}."
+
+
+def write_results_section(sections: list[str], quick: bool, path: str | Path, elapsed: float | None = None,
+                          cached: bool = True) -> Path:
+    """The report's tables (no figures) as the ``report`` section of a results file, with the run's time."""
     command = "locotest report --quick" if quick else "locotest report"
     body = [f"## The LocoTest tables{' (quick runs)' if quick else ''}", "",
             f"Written by `{command}`{'; quick: shorter walks, 8 steps compared, a coarser dt search, 1 and 10 characters timed' if quick else ''}."]
+    if elapsed is not None:
+        body += ["", run_time_line(elapsed, quick, cached)]
     for line in sections[1:]:
         if line.startswith("![") or line.startswith("Report computed in") or line == "## Figures (normal walk)":
             continue

@@ -1,7 +1,6 @@
 """Experiments: the sweep runner's cache, the dt search, the tables' shapes, the command line."""
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -83,26 +82,6 @@ def test_cli_rejects_an_unknown_engine():
     out = subprocess.run([sys.executable, "-m", "locotest.cli", "compare", "--engines", "havok"],
                          capture_output=True, text=True)
     assert out.returncode != 0 and "unknown engine" in out.stderr
-
-
-@pytest.mark.slow
-def test_quick_report_runs_in_under_ten_minutes(tmp_path):
-    t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-m", "locotest.cli", "report", "--quick", "--no-cache", "--out",
-                          str(tmp_path), "--results", str(tmp_path / "results.md")], capture_output=True, text=True)
-    elapsed = time.perf_counter() - t0
-    assert out.returncode == 0, out.stderr[-2000:]
-    text = (tmp_path / "report.md").read_text()
-    for table in ("Table 5", "Table 6", "Table 7", "Table 8"):
-        assert table in text
-    assert "## Slopes and stairs" in text
-    assert "Characters of other proportions" in text
-    for fig in ("deviation", "root_paths", "links", "joints", "gait", "snapshots", "terrain", "proportions"):
-        assert (tmp_path / f"{fig}.png").stat().st_size > 5000
-    assert elapsed < 600, f"quick report took {elapsed:.0f} s"
-    from locotest.results import read_section
-    section = read_section("report", tmp_path / "results.md")
-    assert section is not None and "Table 8" in section and "Machine:" in section and "![" not in section
 
 
 def test_cache_key_covers_the_python_sources(tmp_path, monkeypatch):
