@@ -15,18 +15,36 @@ from pathlib import Path
 
 HASH_FILE = Path(__file__).resolve().parents[1] / "tests" / "data" / "state_hashes.json"
 
-# (name, character, style, seconds, push): short enough for the fast test tier, long enough to take steps
-WALKS = [
-    ("instant-normal", "instant", "normal", 2.0, None),
-    ("bipv3-normal", "bipv3", "normal", 2.0, None),
-    ("instant-happy-push", "instant", "happy", 2.0, (150.0, 0.0, -250.0)),
-]
+def _styles() -> list[str]:
+    from locotest.data import original
+    return list(original()["styles"]["instant"])
 
 
-def walk_hash(engine: str, character: str, style: str, seconds: float, push) -> str:
+# the nine styles of the original, in its order (python/locotest/data/original.json)
+STYLES = _styles()
+CHARACTERS = ["instant", "bipv3"]
+# terrain a 2 s walk reaches: the first step or the ramp begins 0.4 m ahead of the root
+TERRAIN = {
+    "staircase": lambda t: t.staircase(steps=4, rise=0.1, run=0.3, distance=0.4),
+    "slope": lambda t: t.slope(10.0, distance=0.4),
+}
+
+# (name, character, style, seconds, push, terrain): 2 s walks, short enough for `make test`, long enough for three
+# steps. Every style on both characters, pushes from behind, the side and the front, and walks onto terrain.
+WALKS = ([(f"{ch}-{st}", ch, st, 2.0, None, None) for ch in CHARACTERS for st in STYLES]
+         + [("instant-happy-push", "instant", "happy", 2.0, (150.0, 0.0, -250.0), None),
+            ("instant-normal-push-front", "instant", "normal", 2.0, (-200.0, 0.0, 0.0), None),
+            ("bipv3-normal-push-side", "bipv3", "normal", 2.0, (0.0, 0.0, 300.0), None),
+            ("instant-normal-staircase", "instant", "normal", 2.0, None, "staircase"),
+            ("bipv3-normal-slope", "bipv3", "normal", 2.0, None, "slope")])
+
+
+def walk_hash(engine: str, character: str, style: str, seconds: float, push, terrain=None) -> str:
     import locotest
+    from locotest import terrain as terrains
 
-    w = locotest.World(engine=engine, dt=0.0005, threads=1)
+    w = locotest.World(engine=engine, dt=0.0005, threads=1,
+                       terrain=TERRAIN[terrain](terrains) if terrain else None)
     c = w.add_character(character, controller=style)
     if push is None:
         w.run(seconds)
@@ -63,8 +81,8 @@ def main(argv=None) -> int:
         print(f"hashes match ({compared} walks on {', '.join(got)})" if not bad else f"{len(bad)} hashes differ")
         return 1 if bad else 0
     stored.setdefault("engines", {}).update(got)
-    stored["walks"] = {name: {"character": ch, "style": st, "seconds": s, "push": pu}
-                       for name, ch, st, s, pu in WALKS}
+    stored["walks"] = {name: {"character": ch, "style": st, "seconds": s, "push": pu, "terrain": te}
+                       for name, ch, st, s, pu, te in WALKS}
     info = locotest.build_info()
     # the library versions the hashes belong to (a new MuJoCo, say, moves them)
     stored["build"] = {"version": info["version"], "engines": info["engines"], "libraries": info["libraries"]}

@@ -1,17 +1,14 @@
 """Every engine's short walks end in the stored state, bit for bit (tools/refresh_hashes.py writes it)."""
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
 
-import locotest
+from helpers import load_tool
 
 ROOT = Path(__file__).resolve().parents[2]
 STORED = json.loads((ROOT / "tests" / "data" / "state_hashes.json").read_text())
-_spec = importlib.util.spec_from_file_location("refresh_hashes", ROOT / "tools" / "refresh_hashes.py")
-refresh = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(refresh)
+refresh = load_tool("refresh_hashes")
 
 
 @pytest.mark.parametrize("walk", [w[0] for w in refresh.WALKS])
@@ -23,3 +20,18 @@ def test_walk_ends_in_stored_state(engine, walk):
     assert got == STORED["engines"][engine][walk], (
         f"{engine} {walk}: the trajectory changed ({STORED['engines'][engine][walk]} -> {got}); if that is "
         "deliberate, run tools/refresh_hashes.py and commit the new hashes with the reason")
+
+
+def test_the_stored_walks_are_the_walks_the_tool_makes():
+    # a walk added to or changed in tools/refresh_hashes.py without refreshing the file fails here, by name
+    described = {name: {"character": ch, "style": st, "seconds": s, "push": list(pu) if pu else None, "terrain": te}
+                 for name, ch, st, s, pu, te in refresh.WALKS}
+    assert STORED["walks"] == described, "run tools/refresh_hashes.py: the stored walks are not the tool's"
+    for engine in STORED["build"]["engines"]:
+        assert set(STORED["engines"][engine]) == set(described), f"{engine}: stored walks differ from the tool's"
+
+
+def test_every_style_and_character_has_a_walk():
+    walked = {(ch, st) for _, ch, st, *_ in refresh.WALKS}
+    assert walked >= {(ch, st) for ch in refresh.CHARACTERS for st in refresh.STYLES}
+    assert any(w[4] for w in refresh.WALKS) and any(w[5] for w in refresh.WALKS), "pushes and terrain walks"
