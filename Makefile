@@ -1,22 +1,25 @@
-# The two commands of the README: `make walk` (the main job) and `make test` (the whole suite);
-# `make test-fast` leaves out the tests marked slow (under 2 minutes on a 2-core machine).
-# Each sets everything up itself on a fresh machine (tools/bootstrap.sh) and is safe to run twice.
+# The two commands of the README: `make walk` (the main job) and `make test` (every test tier but the study's);
+# `make test-all` adds the study tier (the long outcome walks, pushes, dt searches, quick report, long fuzz,
+# notebooks). The tiers are the folders of tests/ (tests/conftest.py). Both run on every core (pytest-xdist)
+# and print the 25 slowest tests. Each sets everything up itself on a fresh machine (tools/bootstrap.sh) and
+# is safe to run twice.
 
 SOURCES := $(shell find cpp bindings python examples/engine_plugin CMakeLists.txt cmake pyproject.toml -type f -not -path '*/__pycache__/*' 2>/dev/null)
 STAMP := .venv/.locotest-installed
 OUT ?= out
 
-.PHONY: walk test test-fast install clean fuzz sanitize sanitize-thread
+.PHONY: walk test test-all install clean fuzz sanitize sanitize-thread
 
 walk: $(STAMP)
 	.venv/bin/python examples/walk.py --out $(OUT)
 
-# -m "" overrides pyproject's default of leaving the slow tests out: the whole suite
-test: $(STAMP)
-	.venv/bin/python -m pytest -q -m ""
+PYTEST := .venv/bin/python -m pytest -q -n auto --durations=25
 
-test-fast: $(STAMP)
-	.venv/bin/python -m pytest -q -m "not slow"
+test: $(STAMP)
+	$(PYTEST) -m "not study"
+
+test-all: $(STAMP)
+	$(PYTEST) -m ""
 
 install: $(STAMP)
 

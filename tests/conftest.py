@@ -1,9 +1,35 @@
+"""The suite's tiers are its folders; each test is marked with the tier it stands in (pyproject.toml lists them).
+
+`make test` (the README's command and CI) runs every tier but study; `make test-all` runs them all."""
+from pathlib import Path
+
 import pytest
 
 import locotest
 
 ENGINES = locotest.engines()
 CHARACTERS = ["bipv3", "instant"]
+TESTS = Path(__file__).resolve().parent
+# folder: what its tests protect
+TIERS = {
+    "conformance": "every engine adapter against the engine-neutral checks, on every registered engine",
+    "controller": "the controller against the original's golden trace and behaviour, on ode",
+    "regression": "stored state hashes of short walks: any change of a trajectory, bit for bit",
+    "api": "everything else a user touches: API, CLI, files, export, render, viewer, sweeps, errors, safety",
+    "study": "the long outcome walks, pushes, dt searches, the quick report, the long fuzz, the notebooks",
+}
+
+
+def tier_of(path) -> str:
+    rel = Path(str(path)).resolve().relative_to(TESTS)
+    if len(rel.parts) < 2 or rel.parts[0] not in TIERS:
+        raise pytest.UsageError(f"tests/{rel} stands outside the tier folders ({', '.join(TIERS)})")
+    return rel.parts[0]
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        item.add_marker(getattr(pytest.mark, tier_of(item.path)))
 
 
 @pytest.fixture(params=ENGINES)

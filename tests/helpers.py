@@ -23,3 +23,29 @@ def mechanical_energy(w, c, g=9.8):
     ke = 0.5 * np.sum(m * np.sum(v * v, axis=1)) + 0.5 * np.sum(inertia * om_body * om_body)
     pe = np.sum(m * g * w.body_positions(c)[:, 1])
     return ke + pe
+
+
+def load_tool(name: str):
+    """A script of tools/ (tools/NAME.py) as a module, registered under locotest_NAME."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "tools" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"locotest_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def assert_walks_like(rec, ref, first=5, last=25):
+    """Speed within 15 % (at least 0.05 m/s) and step duration within 5 % of the original's `ref` over steps first..last."""
+    from locotest import analysis
+
+    speed = analysis.mean_speed(rec, first, last)
+    duration = analysis.mean_step_duration(rec, first, last)
+    tol = max(0.15 * abs(ref["speed"]), 0.05)
+    assert abs(speed - ref["speed"]) <= tol, f"speed {speed:.3f} m/s, original {ref['speed']} (tolerance {tol:.3f})"
+    assert abs(duration - ref["step_duration"]) <= 0.05 * ref["step_duration"], \
+        f"step duration {duration:.4f} s, original {ref['step_duration']}"

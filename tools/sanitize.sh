@@ -16,13 +16,13 @@ case "$mode" in
   address)
     flags="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined"
     runtimes="libasan.so libubsan.so"
-    default_tests=(tests/test_errors.py tests/test_input_safety.py tests/test_controller_files.py
-                   tests/test_fuzz.py tests/test_threads.py tests/engine_conformance)
+    default_tests=(tests/api/test_errors.py tests/api/test_input_safety.py tests/controller/test_controller_files.py
+                   tests/api/test_fuzz.py tests/api/test_threads.py tests/conformance/)
     ;;
   thread)
     flags="-fsanitize=thread -fno-omit-frame-pointer"
     runtimes="libtsan.so"
-    default_tests=(tests/test_threads.py)
+    default_tests=(tests/api/test_threads.py)
     ;;
   *) echo "usage: tools/sanitize.sh address|thread [pytest arguments]" >&2; exit 2 ;;
 esac
@@ -65,7 +65,7 @@ tests=("$@")
 echo "locotest: pytest ${tests[*]} under $mode sanitizer"
 status=0
 # setarch -R: ThreadSanitizer cannot map its shadow memory under the kernel's full address randomisation
-LD_PRELOAD="$preload" setarch "$(uname -m)" -R .venv/bin/python -m pytest -q -p no:cacheprovider -m "not slow" \
+LD_PRELOAD="$preload" setarch "$(uname -m)" -R .venv/bin/python -m pytest -q -p no:cacheprovider -m "not study" \
   "${tests[@]}" || status=$?
 
 n=$(find "$reports" -type f | wc -l)

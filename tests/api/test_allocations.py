@@ -12,7 +12,6 @@ import textwrap
 import pytest
 
 # builds an allocation-counting shim and steps every engine under it in a subprocess
-pytestmark = pytest.mark.slow
 
 SHIM = r"""
 #include <errno.h>

@@ -54,7 +54,6 @@ def test_the_crowd_section_lists_only_the_crowds_targets():
     assert "ours / bare engine <= 1.10" not in crowd and "us/step <= 0.85" not in crowd
     assert "| ode: ours / bare engine <= 1.10 (1 character) | 1.250 | **no** |" in table8
 
-@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
 def test_callgrind_counts_a_step():
     cg = bench.callgrind("ode", steps=100, warmup=20)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 CODE_DIRS = ("cpp", "bindings", "python")
 CODE_SUFFIXES = {".h", ".cc", ".cpp", ".hpp", ".py", ".pyi"}

@@ -2,7 +2,7 @@
 import importlib.util
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 _spec = importlib.util.spec_from_file_location("engine_docs", ROOT / "tools" / "engine_docs.py")
 engine_docs = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(engine_docs)

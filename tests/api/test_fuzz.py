@@ -1,19 +1,13 @@
 """The fuzzer (tools/fuzz.py) in the suite: mutated character and controller files and hostile numbers at the
 API, every case in a worker process on every engine. A crash, a hang, a file answered with anything but
 locotest's own ValueError or a clean run, or two engines disagreeing on a file, fails the test with the inputs
-to replay (`python tools/fuzz.py --replay KIND:SEED:ENGINE`). `make fuzz` runs 10,000 cases."""
-import importlib.util
-import sys
-from pathlib import Path
-
+to replay (`python tools/fuzz.py --replay KIND:SEED:ENGINE`). The study tier runs 1,000 cases (tests/study/test_fuzz_long.py), `make fuzz` 10,000."""
 import pytest
 
 import locotest
+from helpers import load_tool
 
-_spec = importlib.util.spec_from_file_location("locotest_fuzz", Path(__file__).parents[1] / "tools" / "fuzz.py")
-fuzz = importlib.util.module_from_spec(_spec)
-sys.modules["locotest_fuzz"] = fuzz
-_spec.loader.exec_module(fuzz)
+fuzz = load_tool("fuzz")
 
 # the engines a fresh worker process has: the built-in ones (a plugin or a Python engine that another test
 # registered in this process is not registered in the fuzzer's workers)
@@ -45,7 +39,7 @@ def test_the_mutator_is_seeded():
 
 @pytest.mark.parametrize("kind", ["character", "controller"])
 def test_fuzz_smoke_files(kind):
-    # a few seeds of each file kind on every engine (the fast tier; the sanitizer runs use it)
+    # a few seeds of each file kind on every engine (make test; the sanitizer runs use it)
     s = fuzz.fuzz(fuzz.make_cases(12 * len(BUILT_IN), [kind], BUILT_IN, seed0=10_000),
                   workers=2, timeout=120, progress=False)
     assert not s["failures"], _report(s)
@@ -54,13 +48,4 @@ def test_fuzz_smoke_files(kind):
 def test_fuzz_smoke_api():
     s = fuzz.fuzz(fuzz.make_cases(8 * len(BUILT_IN), ["api"], BUILT_IN, seed0=10_000),
                   workers=2, timeout=120, progress=False)
-    assert not s["failures"], _report(s)
-
-
-@pytest.mark.slow
-def test_fuzz_1000_cases():
-    # about 1,000 cases: a third of each kind, every seed on every engine
-    s = fuzz.fuzz(fuzz.make_cases(1000, list(fuzz.KINDS), BUILT_IN), workers=2, timeout=120,
-                  progress=False)
-    assert s["cases"] >= 900
     assert not s["failures"], _report(s)

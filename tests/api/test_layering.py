@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]', re.M)
 # what engine-neutral code may include besides the standard library: the project's own headers, Eigen,
 # nlohmann_json, pybind11 (bindings only), a few POSIX headers and the SSE intrinsics

@@ -35,7 +35,6 @@ def test_a_character_in_a_crowd_of_one_world_allocates_at_most_one_megabyte(engi
     assert 0 < m["shared_heap_per_character"] <= 1_000_000, f"{engine}: {m['shared_heap_per_character']:,.0f} bytes"
 
 
-@pytest.mark.slow
 @pytest.mark.skipif("mujoco" not in locotest.engines(), reason="mujoco not built")
 @pytest.mark.parametrize("solver", ["newton", "pgs"])
 def test_mujoco_arena_holds_fallen_characters_in_one_world(solver):

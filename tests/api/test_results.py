@@ -7,7 +7,7 @@ import pytest
 from locotest import bench, results
 from locotest.cli import main
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # the stored runs, one per release; latest.json is what the last local `locotest bench` wrote (not kept)
 STORED = sorted(p for p in (ROOT / "benchmarks" / "results").glob("*.json") if p.name != "latest.json")
 

@@ -144,7 +144,6 @@ def test_knobs_come_from_the_registry():
         kn.Knob("friction", 2.0, 1.0, 1.5)
 
 
-@pytest.mark.slow
 def test_sensitivity_on_real_walks(tmp_path):
     ks = [kn.Knob("dt", 0.00025, 0.001, 0.0005, what="time step"), kn.Knob("friction", 0.4, 1.6, 0.8)]
     sweep = ex.Sweep(**INLINE)
@@ -171,7 +170,6 @@ def test_sensitivity_rejects_bad_parameters():
         ex.sensitivity(engines=["ode"], n=3, sweep=ex.Sweep(**INLINE))
 
 
-@pytest.mark.slow
 def test_cli_robustness_writes_the_table_figure_and_runs(tmp_path):
     import subprocess
     import sys

@@ -64,18 +64,26 @@ def test_two_threads_stepping_one_world_get_a_busy_error(engine):
 
 
 @pytest.mark.parametrize("engine", ENGINES)
-def test_reading_while_another_thread_steps_is_a_snapshot_or_a_busy_error(engine):
+def test_reading_a_recording_never_fails_the_stepping_thread(engine):
+    # the live-plot pattern: one thread steps in many short calls (each one a chance for a reader to get in the
+    # way of the call's start) and the buffers grow while it does; another reads the recording all along
     out = run_child(f"""
         import threading
         w = locotest.World({engine!r}, threads=1)
         c = w.add_character("instant", controller="normal")
         rec = w.record(c, hz=2000)
-        t = threading.Thread(target=w.step, args=(6000,))
+        errors = []
+        def stepper():
+            try:
+                for _ in range(300):
+                    w.step(20)
+            except BaseException as e:
+                errors.append(repr(e))
+        t = threading.Thread(target=stepper)
         t.start()
         snapshots = busy = 0
         last = 0
         while t.is_alive():
-            # the live-plot pattern: read the recording while the world steps
             time, com = rec.time, rec.com_world
             d = rec.as_dict()
             n = len(d["time"])
@@ -85,16 +93,43 @@ def test_reading_while_another_thread_steps_is_a_snapshot_or_a_busy_error(engine
             last = len(time)
             snapshots += 1
             try:
-                w.body_positions(c)
+                w.body_positions(c)   # any other call is refused while the world steps, and fails only itself
             except RuntimeError as e:
                 assert "World is busy stepping" in str(e), e
                 busy += 1
         t.join()
+        assert not errors, errors
         assert len(rec) == 6001, len(rec)
         print(snapshots, busy)
     """)
     snapshots, busy = map(int, out.split())
     assert snapshots >= 1
+
+
+def test_reading_a_recording_never_fails_the_stepping_thread_many_times():
+    # the same race, two hundred times over on ode, each time with the reader already inside when run() starts
+    run_child("""
+        import threading
+        w = locotest.World("ode", threads=1)
+        c = w.add_character("instant", controller="normal")
+        rec = w.record(c, hz=2000)
+        stop = threading.Event()
+        reads = [0]
+        def reader():
+            while not stop.is_set():
+                d = rec.as_dict()
+                assert all(len(v) == len(d["time"]) for v in d.values()), "a torn snapshot"
+                reads[0] += 1
+        t = threading.Thread(target=reader)
+        t.start()
+        try:
+            for _ in range(200):
+                w.run(0.005)   # 10 steps a call: every call's start races the reader
+        finally:
+            stop.set()
+            t.join()
+        assert len(rec) == 2001 and reads[0] > 0, (len(rec), reads[0])
+    """)
 
 
 @pytest.mark.parametrize("engine", ENGINES)
@@ -126,7 +161,7 @@ def test_add_character_while_another_thread_steps(engine):
         print(refused, w.n_characters, w.steps_taken)
     """)
     refused, n, steps = map(int, out.split())
-    assert n >= 1 and steps == 4010
+    assert steps == 4010, steps
 
 
 def test_step_worlds_rejects_a_world_given_twice():
@@ -142,14 +177,13 @@ def test_step_worlds_refuses_a_world_busy_in_another_thread():
         import threading
         a, b = locotest.World("ode", threads=1), locotest.World("ode", threads=1)
         for w in (a, b): w.add_character("instant", controller="normal")
-        started = threading.Event()
-        def stepper():
-            started.set()
-            a.step(60000)  # 30 s of walking: seconds of stepping
-        t = threading.Thread(target=stepper)
+        rec = a.record(0, hz=2000)
+        t = threading.Thread(target=a.step, args=(60000,))  # 30 s of walking: seconds of stepping
         t.start()
-        started.wait()
-        import time; time.sleep(0.3)
+        # a's stepping has begun once its recording has a frame past the first: a recording is readable at
+        # any time, and its frames only grow while the thread steps
+        while len(rec) < 2:
+            pass
         try:
             locotest.step_worlds([b, a], 100)
             refused = False
@@ -164,23 +198,38 @@ def test_step_worlds_refuses_a_world_busy_in_another_thread():
     """)
 
 
+# Ctrl-C is judged in steps, not seconds: a recording of one frame every 100 steps is read from the timer thread
+# the moment the signal is raised (a recording is readable from any thread at any time), so the steps taken
+# between the signal and the KeyboardInterrupt are known to within 100, whatever the machine's load
+SIGNAL_AND_COUNT = """
+import signal, threading
+at_signal = []
+def interrupt_later(rec, seconds):
+    def fire():
+        at_signal.append((len(rec) - 1) * 100)
+        signal.raise_signal(signal.SIGINT)
+    threading.Timer(seconds, fire).start()
+"""
+
+
 def test_step_worlds_honours_ctrl_c():
-    out = run_child("""
-        import signal, threading, time
-        ws = [locotest.World("ode", threads=1) for _ in range(2)]
-        for w in ws: w.add_character("instant", controller="normal")
-        threading.Timer(1.0, lambda: signal.raise_signal(signal.SIGINT)).start()
-        t0 = time.monotonic()
-        try:
-            locotest.step_worlds(ws, 10_000_000, threads=1)
-            print("not interrupted")
-        except KeyboardInterrupt:
-            print("interrupted", round(time.monotonic() - t0), ws[0].steps_taken == ws[1].steps_taken)
-            ws[0].step(10)  # still usable
-    """, timeout=120)
+    out = run_child(SIGNAL_AND_COUNT + """
+ws = [locotest.World("ode", threads=1) for _ in range(2)]
+for w in ws: w.add_character("instant", controller="normal")
+rec = ws[0].record(0, hz=20)
+interrupt_later(rec, 1.0)
+try:
+    locotest.step_worlds(ws, 400_000, threads=1)
+    print("not interrupted")
+except KeyboardInterrupt:
+    print("interrupted", ws[0].steps_taken - at_signal[0], ws[0].steps_taken == ws[1].steps_taken)
+    ws[0].step(10)  # still usable
+""", timeout=300)
     words = out.split()
     assert words[0] == "interrupted"
-    assert int(words[1]) < 20 and words[2] == "True"
+    # step_worlds checks for Ctrl-C every 2000 steps; the frame count is 100 steps behind at most
+    assert 0 <= int(words[1]) <= 2100, f"{words[1]} steps after the signal"
+    assert words[2] == "True"
 
 
 def test_the_stepping_loop_still_releases_the_gil_and_answers_ctrl_c():
@@ -458,43 +507,40 @@ def test_push_names_the_body_index_and_the_range():
 
 def test_ctrl_c_answers_within_a_block_when_steps_are_slow():
     # a crowd of 40 characters in one shared world: a step is slow, so 2000 of them between checks were
-    # tens of seconds; the check interval now follows the time a block takes
-    out = run_child("""
-        import signal, threading, time
-        w = locotest.World("ode", shared_world=True)
-        for k in range(40):
-            w.add_character("instant", controller="normal", offset=(1.5 * (k % 8), 0, 1.5 * (k // 8)))
-        threading.Timer(1.5, lambda: signal.raise_signal(signal.SIGINT)).start()
-        t0 = time.monotonic()
-        try:
-            w.step(200_000)
-        except KeyboardInterrupt:
-            print("interrupted", time.monotonic() - t0)
-    """, timeout=300)
+    # tens of seconds; the check interval now follows the time a block takes (about 0.1 s: tens of steps here)
+    out = run_child(SIGNAL_AND_COUNT + """
+w = locotest.World("ode", shared_world=True)
+for k in range(40):
+    w.add_character("instant", controller="normal", offset=(1.5 * (k % 8), 0, 1.5 * (k // 8)))
+rec = w.record(0, hz=20)
+interrupt_later(rec, 1.5)
+try:
+    w.step(200_000)
+except KeyboardInterrupt:
+    print("interrupted", w.steps_taken - at_signal[0])
+""", timeout=300)
     words = out.split()
     assert words[0] == "interrupted"
-    assert float(words[1]) < 8.0, f"Ctrl-C took {float(words[1]):.1f} s to answer"
-
+    assert 0 <= int(words[1]) < 1000, f"{words[1]} steps after the signal: the block did not follow the step's cost"
 
 
 def test_ctrl_c_answers_in_a_crowd_of_worlds_of_their_own():
     # each of 150 characters in an engine of its own takes at least 16 steps in a row between checks (warm
-    # caches): Ctrl-C then waits for 16 of the whole world's steps, still well under a second here
-    out = run_child("""
-        import signal, threading, time
-        w = locotest.World("ode")
-        for k in range(150):
-            w.add_character("instant", controller="normal")
-        threading.Timer(1.5, lambda: signal.raise_signal(signal.SIGINT)).start()
-        t0 = time.monotonic()
-        try:
-            w.step(200_000)
-        except KeyboardInterrupt:
-            print("interrupted", time.monotonic() - t0, w.steps_taken)
-    """, timeout=300)
+    # caches): Ctrl-C then waits for a block of the whole world's steps, cut to about 0.1 s, not for 2000 steps
+    out = run_child(SIGNAL_AND_COUNT + """
+w = locotest.World("ode")
+for k in range(150):
+    w.add_character("instant", controller="normal")
+rec = w.record(0, hz=20)
+interrupt_later(rec, 1.5)
+try:
+    w.step(200_000)
+except KeyboardInterrupt:
+    print("interrupted", w.steps_taken - at_signal[0], w.steps_taken)
+""", timeout=300)
     words = out.split()
     assert words[0] == "interrupted"
-    assert float(words[1]) < 8.0, f"Ctrl-C took {float(words[1]):.1f} s to answer"
+    assert 0 <= int(words[1]) < 1000, f"{words[1]} steps after the signal"
     assert 16 <= int(words[2]) < 200_000
 
 # -- shared worlds: the engine written in Python collides characters as the C++ adapters do ----------------------

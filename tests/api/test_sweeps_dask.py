@@ -62,7 +62,6 @@ def test_dask_gives_the_process_pools_results_and_cache(tmp_path, cluster):
     assert len(t) == len(JOBS) and {"engine", "style", "dt", "seconds", "fell", "gait_steps"} <= set(t.columns)
 
 
-@pytest.mark.slow
 def test_a_killed_worker_costs_only_its_runs(tmp_path, cluster):
     cl, client = cluster
     jobs = [ex.walk_config("ode", "instant", "normal", seconds=s) for s in (1.5, 1.6, 1.7, 1.8, 1.9, 2.0, 2.1, 2.2)]

@@ -135,7 +135,6 @@ def test_ode_quick_worlds_draw_from_streams_of_their_own():
     assert hooked[0] == plain[0]
 
 
-@pytest.mark.slow  # a hundred characters per engine
 @pytest.mark.parametrize("engine", locotest.engines())
 def test_a_hundred_characters_each_see_all_their_contacts(engine):
     # the original kept feedback for 200 contacts per step and dropped the rest; here every character of

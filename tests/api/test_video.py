@@ -41,9 +41,8 @@ def colour_mask(img, rgb):
     return (np.abs(got - want).sum(axis=-1) < 0.12) & (img.max(axis=-1) > 60)
 
 
-# every engine's recording renders; ode's in the fast tier, the others' with the slow tests
-@pytest.mark.parametrize("engine", [e if e == "ode" else pytest.param(e, marks=pytest.mark.slow)
-                                    for e in locotest.engines()])
+# every engine's recording renders
+@pytest.mark.parametrize("engine", locotest.engines())
 def test_mp4_has_the_frames_size_and_duration_asked_for(engine, tmp_path):
     rec = walk(engine)
     path = tmp_path / f"{engine}.mp4"
@@ -154,11 +153,10 @@ def test_bad_arguments_name_the_problem(tmp_path):
             render.render_video(empty, tmp_path / "a.mp4")
 
 
-@pytest.mark.slow
 def test_the_docs_example_runs_as_written(tmp_path, monkeypatch):
     import re
     from pathlib import Path
-    text = (Path(__file__).resolve().parents[1] / "docs" / "visualisation.md").read_text()
+    text = (Path(__file__).resolve().parents[2] / "docs" / "visualisation.md").read_text()
     block = re.findall(r"```python\n(.*?)```", text, re.S)[0]
     monkeypatch.chdir(tmp_path)
     exec(compile(block, "<docs/visualisation.md>", "exec"), {"__name__": "__doc_block__"})

@@ -1,6 +1,6 @@
 """What only the Bullet adapter promises: its identity, and that its stops end where ODE's do. Every
 engine-generic check (torque signs, stops, contacts, friction, options by their effect and by their
-declarations) is in tests/engine_conformance/."""
+declarations) is in tests/conformance/."""
 import numpy as np
 import pytest
 
@@ -17,7 +17,7 @@ def test_engine_info():
                     "precision": "double"}
 
 
-# single option values are checked against their declarations for every engine (tests/engine_conformance)
+# single option values are checked against their declarations for every engine (tests/conformance/)
 
 
 def _driven(engine, joint, torque_axis, seconds=2.0):
@@ -48,4 +48,4 @@ def test_hard_stops_end_where_ode_ends(joint, axis, expected):
     assert np.allclose(a, expected, atol=2e-3), f"{joint}: {a}"
 
 
-# the nine styles on this engine are tested with every other engine in tests/test_walking.py
+# the nine styles on this engine are tested with every other engine in tests/study/test_walking.py

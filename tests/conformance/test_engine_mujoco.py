@@ -1,7 +1,7 @@
 """What only the MuJoCo adapter promises: its identity, a rule across two options, reduced coordinates that keep a
 recorded state's joint coordinates, a blow-up reported rather than reset, and its documented alternative
 joint models walking. Every engine-generic check (model, torque signs, stops, contacts, set_state, options by
-their effect) is in tests/engine_conformance/."""
+their effect) is in tests/conformance/."""
 
 import re
 from pathlib import Path
@@ -18,7 +18,7 @@ HAVE_ODE = "ode" in locotest.engines()
 
 def pinned_mujoco():
     """The version pyproject.toml pins, once in build-system.requires and once in dependencies."""
-    pins = set(re.findall(r'"mujoco==([0-9.]+)"', (Path(__file__).parents[1] / "pyproject.toml").read_text()))
+    pins = set(re.findall(r'"mujoco==([0-9.]+)"', (Path(__file__).parents[2] / "pyproject.toml").read_text()))
     assert len(pins) == 1, f"pyproject.toml pins mujoco as {sorted(pins)}: build and run must agree"
     return pins.pop()
 
@@ -36,7 +36,7 @@ def test_engine_info():
 
 
 @pytest.mark.parametrize("options,pattern", [
-    # single values are checked against their declarations for every engine (tests/engine_conformance)
+    # single values are checked against their declarations for every engine (tests/conformance/)
     (dict(contact_timeconst=0.01), r"go together"),
 ])
 def test_bad_option_values(options, pattern):
@@ -75,10 +75,9 @@ def test_a_blow_up_is_reported_and_poisons_the_engine(tmp_path, monkeypatch, cap
         w.step(1)
 
 
-# the nine styles on this engine are tested with every other engine in tests/test_walking.py
+# the nine styles on this engine are tested with every other engine in tests/study/test_walking.py
 
 
-@pytest.mark.slow  # whole walks of two alternative models
 @pytest.mark.parametrize("options", [dict(ball_joint="hinges", armature=0.001),
                                      dict(stop_axes="motor", cardan_branch="principal")],
                          ids=["hinge-chain", "ode-stops"])

@@ -1,6 +1,6 @@
 """What only the PhysX adapters promise: the broad phase, which the scene is made with to keep the heap out of
 the step, changes no bit of the motion. Every engine-generic check (model, torque signs, stops, contacts,
-set_state, options by their effect, allocations) is in tests/engine_conformance/ and tests/test_allocations.py."""
+set_state, options by their effect, allocations) is in tests/conformance/ and tests/api/test_allocations.py."""
 
 import pytest
 
@@ -32,7 +32,6 @@ def test_an_unknown_broad_phase_is_named(engine):
         locotest.World(engine, broad_phase="mbp")
 
 
-@pytest.mark.slow
 def test_worlds_past_the_thread_key_limit_are_refused_not_fatal():
     # PhysX 5.3 takes a pthread key per scene and, when none is left, deletes key 0 (Python's thread-state key)
     # as the scene goes: 2,000 worlds ended the process once they were released. Now the world past the limit

@@ -15,7 +15,7 @@ from locotest.python_engines.mujoco_python import OPTIONS, MujocoPythonEngine, r
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "engine_conformance"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 import test_joints  # noqa: E402  (the conformance suite's checks, run here on this engine)
 
 NAME = "mujoco-python"
@@ -29,8 +29,8 @@ BUILT_IN = [e for e in locotest.engines() if locotest.engine_info(e)["origin"] =
 # the same mjModel and does the same arithmetic in the same order, so the two walk bit for bit. The bound is
 # not 0: an equivalent rewrite that changes the last bits (another summation order, another numpy) is still
 # the same engine, and the walk amplifies a last-bit change: contact_mass x (1 + e) for e = -1e-12, 4e-15,
-# 1e-14 and 1e-12 gave 8.2e-3, 1.1e-3, 8.1e-4 and 9.1e-4 (test_a_last_bit_change_stays_within_the_bound,
-# marked slow, re-measures them). The bound is twice the largest; the study's cross-engine distances start
+# 1e-14 and 1e-12 gave 8.2e-3, 1.1e-3, 8.1e-4 and 9.1e-4 (tests/study/test_python_engine_bound.py
+# re-measures them). The bound is twice the largest; the study's cross-engine distances start
 # at 1.2e-2 (Bullet vs ODE); the torque sign turned round (WrongTorqueSign) does not walk at all: a forearm
 # passes the World's 100 m/s limit at 0.23 s.
 LAST_BIT_CHANGES = (-1e-12, 4e-15, 1e-14, 1e-12)
@@ -199,19 +199,6 @@ def test_walks_instant_normal_for_20_s_close_to_the_cpp_adapter():
     assert np.isfinite(d) and d < BOUND, f"distance {d:.3e} to the C++ mujoco adapter; bound {BOUND:.1e}"
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(not HAVE_CPP_MUJOCO, reason="needs the C++ mujoco adapter to compare with")
-def test_a_last_bit_change_stays_within_the_bound():
-    _, _, ref, _ = walk("mujoco")
-    distances = []
-    for e in LAST_BIT_CHANGES:
-        w, c, rec, _ = walk(NAME, contact_mass=5.0 * (1 + e))
-        assert not w.fallen(c)
-        distances.append(analysis.motion_distance(rec, ref, first_step=5, steps=10, hz=30))
-    print("\nlast-bit changes " + ", ".join(f"{e:+.0e}: {d:.2e}" for e, d in zip(LAST_BIT_CHANGES, distances)))
-    assert 0 < max(distances) < BOUND
-
-
 # -- errors and options ---------------------------------------------------------------------------------
 
 def test_an_error_inside_the_engine_surfaces_as_itself():
@@ -282,7 +269,7 @@ def test_options_take_effect():
 
 # -- the conformance suite's torque-sign check ----------------------------------------------------------
 
-# the suite's own check (tests/engine_conformance/test_joints.py), on this engine and on its wrong-sign twin
+# the suite's own check (tests/conformance/test_joints.py), on this engine and on its wrong-sign twin
 TORQUE_SIGN = test_joints.test_a_joint_torque_turns_the_parent_about_plus_tau_and_the_child_about_minus_tau
 
 

@@ -167,7 +167,7 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                    "cpu_workers": "PhysX's worker threads split the same work without changing its arithmetic: "
                                   "the same bits with 0, 1 or 2 workers",
                    "broad_phase": "each broad phase finds the same pairs and PhysX hands them on in the same order "
-                                  "(tests/test_engine_physx.py); it chooses what the step allocates"}, ""),
+                                  "(tests/conformance/test_engine_physx.py); it chooses what the step allocates"}, ""),
         "physx-articulation": ({"enhanced_determinism": "as physx", "cpu_workers": "as physx", "broad_phase": "as physx",
                                 "friction_every_iteration": "the check's run steps the same bits with it off, "
                                                             "with TGS and with PGS (measured)"}, ""),

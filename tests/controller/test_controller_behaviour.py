@@ -8,7 +8,7 @@ import pytest
 
 _testing = pytest.importorskip("locotest._testing", reason="built without LOCOTEST_BUILD_TESTING")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONTROLLERS = ROOT / "python" / "locotest" / "data" / "controllers"
 CHARACTERS = ROOT / "python" / "locotest" / "data" / "characters"
 DT = 0.0005

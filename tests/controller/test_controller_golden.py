@@ -13,7 +13,7 @@ import pytest
 
 _testing = pytest.importorskip("locotest._testing", reason="built without LOCOTEST_BUILD_TESTING")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = sorted((ROOT / "tests" / "data" / "golden").glob("*.json"))
 DATA = ROOT / "python" / "locotest" / "data"
 CHARACTER_FILE = {"bipv3": "bipv3.json", "instantchar": "instant.json"}
