@@ -4,7 +4,7 @@ project(locotest VERSION 0.1.0 LANGUAGES CXX)
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
-set(CMAKE_EXPORT_COMPILE_COMMANDS ON)  # tests/test_layering.py reads which include paths each layer sees
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)  # tests/api/test_layering.py reads which include paths each layer sees
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
@@ -22,7 +22,7 @@ include(cmake/LocotestEngines.cmake)
 
 # One target per layer. Each sees only the include paths of the layers below it: no layer but an adapter is
 # ever given an engine's include path, so the core, the controller, the World and the bindings cannot
-# include an engine header (tests/test_layering.py checks the compile commands and the includes).
+# include an engine header (tests/api/test_layering.py checks the compile commands and the includes).
 
 # --- core: the engine-neutral character model (Eigen, nlohmann_json, the standard library) ----------------
 file(GLOB LOCOTEST_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/locotest/core/*.cc)

@@ -242,7 +242,7 @@ class World:
     Threads: a World is used by one thread at a time. While ``step`` or ``run`` is under way (they release the
     GIL), a call on the same World from another thread raises :class:`locotest.WorldBusyError`, a
     ``RuntimeError`` ("World is busy stepping ..."), and changes nothing; reading a :class:`Recording` is safe
-    meanwhile (a snapshot of the frames so far). Give each thread a World of its own, or step many at once with
+    from any thread at any time (a snapshot of the frames so far) and never makes the stepping call fail. Give each thread a World of its own, or step many at once with
     :func:`step_worlds`.
     """
 

@@ -14,7 +14,7 @@ body's and the ground's; restitution has no MuJoCo counterpart and is left out, 
 It is a test of the Python engine interface as much as an engine. It does the C++ adapter's arithmetic in
 the same order where the walk needs it (state read-out, contact forces), and the walks tested come out bit
 for bit the same; that is observed, not promised: the test holds it to the same motion within a bound on the
-study's distance (tests/test_python_engine.py).
+study's distance (tests/conformance/test_python_engine.py).
 
 Register it with :func:`register_mujoco_python`.
 """

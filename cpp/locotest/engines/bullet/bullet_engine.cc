@@ -534,7 +534,7 @@ class BulletEngine final : public Engine {
   }
 
   // body A of every joint constraint is the child, body B the parent: Bullet's angles then read the child's
-  // rotation relative to the parent (checked in tests/test_engine_bullet.py against joint_coordinates)
+  // rotation relative to the parent (checked in tests/conformance/test_engine_bullet.py against joint_coordinates)
   std::unique_ptr<btTypedConstraint> make_joint(const CharacterModel& m, int ji, btRigidBody& p, btRigidBody& c,
                                                 std::vector<std::unique_ptr<btTypedConstraint>>* extra) {
     const Joint& j = m.joints[ji];
