@@ -81,8 +81,10 @@ def test_reading_a_recording_never_fails_the_stepping_thread(engine):
                 errors.append(repr(e))
         t = threading.Thread(target=stepper)
         t.start()
-        snapshots = busy = 0
+        snapshots = 0
         last = 0
+        # only the recording is read here: any other call on the World (body_positions, say) takes the World for
+        # its own use, and a stepping call that starts meanwhile is refused, as it should be
         while t.is_alive():
             time, com = rec.time, rec.com_world
             d = rec.as_dict()
@@ -92,18 +94,12 @@ def test_reading_a_recording_never_fails_the_stepping_thread(engine):
             assert np.isfinite(d["com_world"]).all()
             last = len(time)
             snapshots += 1
-            try:
-                w.body_positions(c)   # any other call is refused while the world steps, and fails only itself
-            except RuntimeError as e:
-                assert "World is busy stepping" in str(e), e
-                busy += 1
         t.join()
         assert not errors, errors
         assert len(rec) == 6001, len(rec)
-        print(snapshots, busy)
+        print(snapshots)
     """)
-    snapshots, busy = map(int, out.split())
-    assert snapshots >= 1
+    assert int(out) >= 1
 
 
 def test_reading_a_recording_never_fails_the_stepping_thread_many_times():
