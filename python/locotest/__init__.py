@@ -55,16 +55,14 @@ from .data import character_path, controller_path, characters, styles
 from .world import Controller, Recording, World, step_worlds
 from . import terrain
 from .character_generator import make_character
-from .recording_file import load_recording
-from .registry import (PythonEngine, engine_info, engine_options, load_engine_plugin, register_engine,
+from .recording import load_recording
+from .registry import (PythonEngine, engine_info, engine_options, engines, load_engine_plugin, register_engine,
                        unregister_engine)
+# the renderer and the exporters register themselves with the layers below them (Recording.video,
+# World.to_mjcf); both import only numpy at the top
+from . import export as _export, render as _render  # noqa: F401
 
 __version__ = _core.build_info()["version"]
-
-
-def engines() -> list[str]:
-    """Engine names this build can create, e.g. ``['ode', 'ode-quick']``."""
-    return list(_core.engines())
 
 
 __all__ = [

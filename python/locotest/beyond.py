@@ -37,7 +37,7 @@ SECTION = "robustness-sensitivity"
 
 
 def _fmt_table(df: pd.DataFrame, spec: str = ".3g") -> str:
-    from .report import markdown_table
+    from .results import markdown_table
     return markdown_table(df, spec=spec)
 
 

@@ -59,7 +59,7 @@ def _save_runs(sweep, a, folder=None):
 
 
 def _show(df, a, index=False):
-    from .report import markdown_table
+    from .results import markdown_table
     print(markdown_table(df, index=index))
     if getattr(a, "csv", None):
         df.to_csv(a.csv)
@@ -188,7 +188,7 @@ def cmd_sensitivity(a):
 
 
 def _table(df):
-    from .report import markdown_table
+    from .results import markdown_table
     return markdown_table(df)
 
 

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import world as _world
+
 # rotation taking locotest's y-up frame to a z-up one (x forward -> ... as scene.Y_UP_TO_Z_UP): 120 deg about (1,1,1)
 Z_UP_QUAT = (0.5, 0.5, 0.5, 0.5)
 UPS = ("z", "y")
@@ -348,3 +350,7 @@ def joint_positions(rec) -> np.ndarray:
         p = jt["parent"]
         out[:, j] = com[:, p] + q[:, p] @ np.asarray(jt["anchor_parent"], float)
     return out
+
+
+# World.to_mjcf writes with this module's writer (the World layer sits below it and does not import it)
+_world.register_mjcf_writer(model_to_mjcf)

@@ -76,6 +76,11 @@ class PythonEngine:
     # options() -> dict of the options in force
 
 
+def engines() -> list[str]:
+    """Engine names this build can create, e.g. ``['ode', 'ode-quick']`` (the built-in ones and any registered)."""
+    return list(_core.engines())
+
+
 def register_engine(name: str, factory: Callable[[dict], Any], *, options: Sequence[dict] = (),
                     library: str = "", solver: str = "", replace: bool = False) -> None:
     """Registers an engine written in Python.

@@ -16,6 +16,7 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
+from . import recording as _recording
 from .scene import Sampler, check_recordings, colour, instants, quat_to_z_up, to_z_up
 
 VIEWS = ("side", "front", "free")
@@ -379,3 +380,7 @@ def render_video(recordings, path=None, *, fps: float = 30.0, width: int = 640, 
         if tmp is not None:
             tmp.cleanup()
     return Video(path if path is not None else Path("video.mp4"), n, width, height, fps, data=data)
+
+
+# Recording.video renders with this module (the recording layer sits below it and does not import it)
+_recording.register_video_renderer(render_video)

@@ -1,7 +1,6 @@
 """`locotest report`: the study's four tables on every engine installed, as Markdown, with figures."""
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 
@@ -12,7 +11,7 @@ from . import build_info, engines as available_engines
 from . import experiments as ex
 from . import plotting
 from .data import original
-from .results import machine, stamp, write_section
+from .results import machine, markdown_table, stamp, write_section
 from .experiments.jobs import run_walk, walk_config
 
 def study_note() -> str:
@@ -39,27 +38,6 @@ def original_note() -> str:
             f"{inst['normal']['step_duration']:.3f} s; ODE-quick vs ODE distance {min(quick):.1e} to {max(quick):.1e}; "
             f"one BipV3 character costs {cost['ode']} µs per step with dWorldStep, {cost['ode-quick']} µs with "
             "dWorldQuickStep.")
-
-
-def _fmt(v, spec=".3g"):
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "–"
-    if isinstance(v, (bool, np.bool_)):
-        return "yes" if v else "no"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        return format(float(v), spec)
-    return str(v)
-
-
-def markdown_table(df: pd.DataFrame, index: bool = False, spec: str = ".3g") -> str:
-    d = df.reset_index() if index else df
-    cols = list(d.columns)
-    lines = ["| " + " | ".join(str(c) for c in cols) + " |", "|" + "---|" * len(cols)]
-    for _, row in d.iterrows():
-        lines.append("| " + " | ".join(_fmt(row[c], spec) for c in cols) + " |")
-    return "\n".join(lines)
 
 
 def build_report(out: str | Path, quick: bool = False, character: str = "instant", engines=None,

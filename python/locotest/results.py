@@ -13,11 +13,15 @@ engines and their versions, compiler flags) and of the machine (CPU model, cores
 from __future__ import annotations
 
 import datetime
+import math
 import os
 import platform
 import re
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+import pandas as pd
 
 DEFAULT_PATH = Path("docs") / "results.md"
 
@@ -110,3 +114,27 @@ def read_section(name: str, path: str | os.PathLike = DEFAULT_PATH) -> str | Non
     begin, end = _markers(name)
     m = re.search(re.escape(begin) + r"\n(.*?)\n" + re.escape(end), path.read_text(), re.S)
     return m.group(1) if m else None
+
+
+# -- tables -----------------------------------------------------------------------------------------------
+
+def _fmt(v, spec=".3g"):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "–"
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return format(float(v), spec)
+    return str(v)
+
+
+def markdown_table(df: pd.DataFrame, index: bool = False, spec: str = ".3g") -> str:
+    """A frame as a Markdown table: floats in `spec`, booleans as yes/no, a value not computed (None, NaN) as –."""
+    d = df.reset_index() if index else df
+    cols = list(d.columns)
+    lines = ["| " + " | ".join(str(c) for c in cols) + " |", "|" + "---|" * len(cols)]
+    for _, row in d.iterrows():
+        lines.append("| " + " | ".join(_fmt(row[c], spec) for c in cols) + " |")
+    return "\n".join(lines)

@@ -30,7 +30,7 @@ def colour(i: int) -> tuple[float, float, float]:
 
 def check_recordings(recordings) -> list:
     """One recording or a list of them, each a ``locotest.Recording`` with frames."""
-    from .world import Recording
+    from .recording import Recording
     recs = [recordings] if isinstance(recordings, Recording) else list(recordings)
     if not recs:
         raise ValueError("recordings: got none; pass a Recording or a list of them")

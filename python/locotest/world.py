@@ -16,8 +16,19 @@ from . import _core
 from . import terrain as _terrain
 from .character_generator import GAIN_RULES, mass_ratio, scale_gains
 from .data import character_path, controller_path
+from .recording import Recording
 
 DEFAULT_GAIN_RULE = "proportional"
+
+# what World.to_mjcf writes with: locotest.export registers its model_to_mjcf when the package is imported (the
+# World sits below the exporters and never imports them)
+_mjcf_writer = None
+
+
+def register_mjcf_writer(model_to_mjcf) -> None:
+    """Sets what ``World.to_mjcf`` writes with: ``model_to_mjcf(model, path, up=..., limits=...)``."""
+    global _mjcf_writer
+    _mjcf_writer = model_to_mjcf
 
 
 def _gain_factor(character_file: str, gain_scale: float | str | None) -> float | None:
@@ -29,138 +40,6 @@ def _gain_factor(character_file: str, gain_scale: float | str | None) -> float |
         spec = json.loads(Path(character_file).read_text())
         return mass_ratio(spec) if "generator" in spec else None
     return float(gain_scale)
-
-
-class Recording:
-    """A character's motion sampled at a fixed rate while the world steps.
-
-    Every array is a fresh numpy copy of the frames recorded so far; while another thread steps the world,
-    of the frames complete at that moment (every array cut to the same count), so a live plot can follow a run:
-    ``time`` (frames,) s; ``com_world`` and ``com_root`` (frames, bodies, 3) m, every link's centre of mass
-    in the world and in the character root frame (pelvis position, heading rotation); ``orientations``
-    (frames, bodies, 4) wxyz; ``root_position`` (frames, 3); ``root_orientation`` (frames, 4);
-    ``heading`` (frames,) rad; ``stance`` (frames,) 0 left / 1 right / -1 no controller; ``phase``
-    (frames,); ``cycle`` (frames,) completed steps; ``grf`` (frames, 2, 3) N, ground force on the left
-    and right foot (toes included); ``joint_angles`` (frames, joints, 3) rad, as ``World.joint_angles``.
-
-    Beside the frames it carries what a video, the viewer or an export needs: ``engine``, ``dt``, ``hz``,
-    ``character_name``, ``model`` (the character as loaded: bodies with masses, inertias and shapes, joints),
-    ``pushes``. ``save(path)`` writes it to a file that ``locotest.load_recording`` reads back; in Jupyter it
-    shows itself as a video.
-    """
-
-    _FIELDS = ("time", "com_world", "com_root", "orientations", "root_position", "root_orientation",
-               "heading", "stance", "phase", "cycle", "grf", "joint_angles")
-
-    def __init__(self, world: "World", core_id: int, character: int, hz: float):
-        self._world = world
-        # the core world the recording was made in: after World.reset() it is not the world's current one, and
-        # the recording keeps reading (and stopping) its own
-        self._core = world._core
-        self._id = core_id
-        self._frozen: dict[str, np.ndarray] | None = None
-        self.character = character
-        self.hz = hz
-        self.engine = world.engine
-        self.dt = world.dt
-        self.body_names = world.body_names(character)
-        self.joint_names = world.joint_names(character)
-        self.height = world.character_height(character)
-        self.character_name = world.character_name(character)
-        # what a renderer or an exporter needs: the shapes, joints and masses as the world loaded them
-        self.model = world._character_models[character]
-        self.start_time = world.time
-        self._cache: dict[str, np.ndarray] | None = None
-        self._cache_frames = -1
-
-    @classmethod
-    def _from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> "Recording":
-        """A recording that holds its frames itself (``locotest.load_recording``)."""
-        rec = cls.__new__(cls)
-        rec._world = None
-        rec._frozen = {k: np.asarray(arrays[k]) for k in Recording._FIELDS}
-        for k in ("character", "hz", "engine", "dt", "body_names", "joint_names", "height", "character_name",
-                  "model", "start_time"):
-            setattr(rec, k, meta[k])
-        rec._pushes = [dict(p) for p in meta.get("pushes", [])]
-        rec._core, rec._id = None, -1
-        rec._cache, rec._cache_frames = None, -1
-        return rec
-
-    def _arrays(self) -> dict[str, np.ndarray]:
-        if self._frozen is not None:
-            return self._frozen
-        # frames only ever grow; reading them is safe while another thread steps the world (a snapshot)
-        frames = self._core.recording_frames(self._id)
-        if self._cache is None or self._cache_frames != frames:
-            self._cache = self._core.recording_arrays(self._id)
-            self._cache_frames = len(self._cache["time"])
-        return self._cache
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        if name in Recording._FIELDS:
-            return self._arrays()[name]
-        raise AttributeError(name)
-
-    @property
-    def pushes(self) -> list[dict[str, Any]]:
-        """The pushes given to this character through ``World.push`` while it was recorded: dicts of
-        ``body`` (name), ``force`` and ``torque`` (N, N m, world frame), ``start`` and ``duration`` (s)."""
-        if self._world is None:
-            return [dict(p) for p in self._pushes]
-        return [dict(p) for p in self._world._pushes
-                if p["character"] == self.character and p["start"] + p["duration"] >= self.start_time]
-
-    def metadata(self) -> dict[str, Any]:
-        """What the frames do not say: engine, dt, rate, names, the character model and the pushes (JSON-able)."""
-        pushes = [{k: v for k, v in p.items() if k != "character"} for p in self.pushes]
-        return dict(character=self.character, hz=float(self.hz), engine=self.engine, dt=float(self.dt),
-                    body_names=list(self.body_names), joint_names=list(self.joint_names), height=float(self.height),
-                    character_name=self.character_name, model=self.model, start_time=float(self.start_time),
-                    pushes=pushes)
-
-    def save(self, path) -> "Path":
-        """Writes the frames and the metadata to an NPZ file (docs/visualisation.md#recording-files).
-
-        Args:
-            path: the file to write; ``.npz`` is appended when it has another suffix.
-
-        Returns:
-            The path written.
-        """
-        from .recording_file import save_recording
-        return save_recording(self, path)
-
-    def video(self, path=None, **kwargs):
-        """Renders this recording to a video (``locotest.render.render_video``; same keywords)."""
-        from .render import render_video
-        return render_video([self], path, **kwargs)
-
-    def _repr_mimebundle_(self, include=None, exclude=None):
-        # Jupyter: the walk as an inline video, small enough to render in a few seconds
-        from .render import render_video
-        video = render_video([self], None, width=320, height=240, fps=15)
-        return {"text/html": video._repr_html_(), "text/plain": repr(self)}
-
-    def __repr__(self) -> str:
-        try:
-            n = len(self)
-            t = self.time[-1] if n else 0.0
-        except RuntimeError:
-            return f"Recording({self.character_name} on {self.engine}, of a world that has been reset)"
-        return f"Recording({self.character_name} on {self.engine}, {n} frames at {self.hz:g} Hz, {t:.2f} s)"
-
-    def stop(self) -> None:
-        """Stops sampling; the frames so far stay readable. After ``World.reset()`` a recording made before it
-        stops itself only (it was already done sampling: its world is gone)."""
-        if self._frozen is None:
-            self._core.stop_recording(self._id)
-
-    def __len__(self) -> int:
-        return len(self._arrays()["time"])
-
-    def as_dict(self) -> dict[str, np.ndarray]:
-        return dict(self._arrays())
 
 
 class Controller:
@@ -255,9 +134,8 @@ class World:
         self._engine = engine
         self._dt = float(dt)
         self._options = dict(options)
+        # its range is checked once, by the core ("threads must be in [0, 256] (0 = every core), got ...")
         self._threads = 0 if threads is None else _check_int(threads, "threads")
-        if self._threads < 0:
-            raise ValueError(f"threads must be >= 1 (or None for every core), got {threads}")
         self._shared = bool(shared_world)
         self._spawns: list[dict[str, Any]] = []
         self._terrain = _terrain.Terrain()
@@ -500,10 +378,10 @@ class World:
         Returns:
             The XML text.
         """
-        from .export import model_to_mjcf
+        if _mjcf_writer is None:
+            raise RuntimeError("no MJCF writer is registered: import locotest (locotest.export registers it)")
         c = _check_int(character, "character")
-        return model_to_mjcf(self._character_models[c], path, up=up,
-                             limits=self.joint_limits(c))
+        return _mjcf_writer(self._character_models[c], path, up=up, limits=self.joint_limits(c))
 
     def fallen(self, character: int) -> bool:
         """Whether the character has fallen: its root CM went below ``fall_height`` (0.35 m) above the

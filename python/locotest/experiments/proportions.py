@@ -273,7 +273,7 @@ def section(df: pd.DataFrame, command: str, seconds: float, first_step: int, las
              f"{len(df)} walks in {elapsed:.0f} s of wall time "
              f"({', '.join(f'{e} {walls[e]:.0f} s' for e in dict.fromkeys(df['engine']))} of stepping).", ""]
     for style in dict.fromkeys(df["style"]):
-        from ..report import markdown_table
+        from ..results import markdown_table
         masses = df[df["style"] == style].drop_duplicates(["height_factor", "leg"]).set_index(
             ["height_factor", "leg"])[["height", "mass"]]
         table = masses.join(walk_map(df, style))

@@ -202,7 +202,7 @@ def terrain_figure(df: pd.DataFrame):
 
 def markdown(df: pd.DataFrame) -> str:
     """The outcome table as Markdown (one row per engine and terrain)."""
-    from ..report import markdown_table
+    from ..results import markdown_table
 
     d = df.drop(columns=["angle_deg", "walks"]).rename(columns={"step_height": "step_height (m)", "progress": "progress (m)",
                                                          "fall_time": "fall_time (s)", "wall_s": "wall (s)"})
