@@ -34,6 +34,9 @@ target_link_libraries(locotest_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann
 file(GLOB LOCOTEST_CONTROLLER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/locotest/controller/*.cc)
 add_library(locotest_controller STATIC ${LOCOTEST_CONTROLLER_SOURCES})
 target_link_libraries(locotest_controller PUBLIC locotest_core)
+# the controller alone in a loop (benchmarks/README.md): built only when asked for, not by pip
+add_executable(controller_loop EXCLUDE_FROM_ALL benchmarks/controller_loop.cc)
+target_link_libraries(controller_loop PRIVATE locotest_controller)
 
 # --- engine interface: the Engine class and declared options (what an adapter or a plugin builds on) -----
 add_library(locotest_engine_api STATIC cpp/locotest/engine/options.cc)

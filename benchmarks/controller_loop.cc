@@ -1,6 +1,6 @@
 // The controller alone, in a loop: wall time of WalkController::compute + post_step on a fixed bipv3 state
 // (style normal, four contacts under the left foot), with its data hot in cache and after 400 KB of other
-// data has been touched between calls. Not built by the package; see benchmarks/README.md for the command.
+// data has been touched between calls. CMake's target controller_loop, not built by pip: benchmarks/README.md.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>

@@ -48,4 +48,6 @@ esac
 SAPIEN_PIN=$(grep -o -m 1 '"sapien==[0-9][0-9.]*"' pyproject.toml | tr -d '"' || true)
 [ -n "$SAPIEN_PIN" ] || { echo "locotest: no sapien==X.Y.Z pin in pyproject.toml" >&2; exit 1; }
 .venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11==3.1.0" "$MUJOCO_PIN" "$SAPIEN_PIN" cmake ninja
-.venv/bin/python -m pip install -q --no-build-isolation ".[${LOCOTEST_EXTRAS:-test}]"
+# the test suite's hooks (locotest._testing) are built here, for the tests; a plain `pip install .` leaves them out
+.venv/bin/python -m pip install -q --no-build-isolation -C cmake.define.LOCOTEST_BUILD_TESTING=ON \
+  ".[${LOCOTEST_EXTRAS:-test}]"

@@ -23,8 +23,8 @@ FORMAT = "locotest-controller/1"
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = REPO / "python" / "locotest" / "data" / "controllers"
 
-# study name -> the original file's name; the order here is the order of the study (13.2)
-STUDY_STYLES = ["inplace", "normal", "happy", "sneak", "chicken", "drunken", "jump", "snake", "wire"]
+# the study's styles in the study's order (13.2), as the package's record of the original lists them
+STUDY_STYLES = list(json.loads((REPO / "python" / "locotest" / "data" / "original.json").read_text())["styles"]["instant"])
 
 DESCRIPTIONS = {
     "inplace": "Neutral stepping on the spot: constant targets, no strength ramps, no swing-foot deltas.",

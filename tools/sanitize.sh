@@ -37,7 +37,7 @@ mkdir -p "$reports"
 echo "locotest: building the extension with -fsanitize=${flags#-fsanitize=} into $site"
 # RelWithDebInfo: optimised, with line numbers in the reports; the compiler cache serves a rebuild
 .venv/bin/python -m pip install -q --no-build-isolation --no-deps --upgrade --target "$site" \
-  -C build-dir="$root/cmake" -C cmake.build-type=RelWithDebInfo \
+  -C build-dir="$root/cmake" -C cmake.build-type=RelWithDebInfo -C cmake.define.LOCOTEST_BUILD_TESTING=ON \
   -C cmake.define.CMAKE_C_FLAGS="$flags" -C cmake.define.CMAKE_CXX_FLAGS="$flags" \
   -C cmake.define.CMAKE_SHARED_LINKER_FLAGS="$flags" -C cmake.define.CMAKE_MODULE_LINKER_FLAGS="$flags" .
 

@@ -52,8 +52,8 @@ World::Use::~Use() { w_.activity_.store(nullptr, std::memory_order_release); }
 World::World(const std::string& engine, double dt, const OptionMap& options, const WorldLayout& layout)
     : engine_name_(engine), dt_(dt), engine_options_(options), layout_(layout) {
   if (!std::isfinite(dt) || !(dt > 0))
-    throw std::invalid_argument("dt must be a positive finite number of seconds, got " + std::to_string(dt));
-  if (dt > 0.1) throw std::invalid_argument("dt must be at most 0.1 s, got " + std::to_string(dt));
+    throw std::invalid_argument("dt must be a positive finite number of seconds, got " + number_text(dt));
+  if (dt > 0.1) throw std::invalid_argument("dt must be at most 0.1 s, got " + number_text(dt));
   if (layout.threads < 0 || layout.threads > kMaxThreads)
     throw std::invalid_argument("threads must be in [0, " + std::to_string(kMaxThreads) + "] (0 = every core), got " +
                                 std::to_string(layout.threads));

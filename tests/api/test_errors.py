@@ -23,6 +23,20 @@ def test_bad_dt(dt):
         locotest.World(engine="ode", dt=dt)
 
 
+@pytest.mark.parametrize("dt,shown", [(-1e-7, "got -1e-07"), (0.25, "got 0.25"), (-0.0, "got -0")])
+def test_a_bad_dt_is_named_as_given(dt, shown):
+    # the value as it reads back, not to six fixed decimals ("-0.000000" for -1e-7)
+    with pytest.raises(ValueError) as e:
+        locotest.World(engine="ode", dt=dt)
+    assert shown in str(e.value) and "0.000000" not in str(e.value), str(e.value)
+
+
+def test_threads_out_of_range_get_the_cores_one_message():
+    for bad in (-1, 257):
+        with pytest.raises(ValueError, match=r"threads must be in \[0, 256\] \(0 = every core\), got " + str(bad)):
+            locotest.World(engine="ode", threads=bad)
+
+
 def test_dt_of_wrong_type():
     with pytest.raises(TypeError, match="dt"):
         locotest.World(engine="ode", dt="0.001")

@@ -13,7 +13,7 @@ INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]', re.M)
 # what engine-neutral code may include besides the standard library: the project's own headers, Eigen,
 # nlohmann_json, pybind11 (bindings only), a few POSIX headers and the SSE intrinsics
 ALLOWED = re.compile(r"^(locotest/|Eigen/|nlohmann/|pybind11/|dlfcn\.h$|pthread\.h$|unistd\.h$|sys/|[a-z]*mmintrin\.h$)")
-LAYER_ORDER = ["core", "controller", "engine", "world", "engines", "bindings"]
+LAYER_ORDER = ["core", "controller", "engine", "world", "testing", "engines", "bindings"]
 
 
 def layer_of(path: Path) -> str:
@@ -21,7 +21,7 @@ def layer_of(path: Path) -> str:
     if rel.startswith("bindings/"):
         return "bindings"
     part = rel.split("/")[2] if rel.startswith("cpp/locotest/") and rel.count("/") >= 3 else ""
-    if part in ("core", "controller", "engine", "engines"):
+    if part in ("core", "controller", "engine", "engines", "testing"):
         return part
     return "world"  # cpp/locotest/world.*, step_pool.*, recording.*: the World layer
 
@@ -60,6 +60,8 @@ def test_engine_neutral_code_includes_only_allowed_headers():
 def test_a_layer_includes_only_layers_below_it():
     below = {"core": {"core"}, "controller": {"core", "controller"}, "engine": {"core", "engine"},
              "world": {"core", "controller", "engine", "world"},
+             # the tests' hooks (golden-instant replay, controller probes): the controller on a model, no engine
+             "testing": {"core", "controller", "testing"},
              "engines": {"core", "engine", "engines"}, "bindings": set(LAYER_ORDER)}
     offenders = []
     for f in sources("cpp", "bindings"):

@@ -23,12 +23,13 @@ import numpy as np
 import pandas as pd
 
 from .. import analysis, engines as available_engines
+from ..data import original
 from .jobs import distance, run_walk, walk_config, walk_measures
 from .runner import Sweep
 from .robustness import robustness_map, robustness_summary
 from .knobs import Knob, engine_knobs, sensitivity
 
-STUDY_STYLES = ["inplace", "normal", "happy", "sneak", "chicken", "drunken", "jump", "snake", "wire"]
+STUDY_STYLES = list(original()["styles"]["instant"])
 
 
 def _engines(engines):
