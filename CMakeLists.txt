@@ -9,16 +9,12 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-option(LOCOTEST_WITH_ODE "Build the ODE adapters (ode, ode-quick)" ON)
-option(LOCOTEST_WITH_BULLET "Find Bullet (double precision) for the bullet adapter" ON)
-option(LOCOTEST_WITH_MUJOCO "Find MuJoCo from the installed mujoco wheel for the mujoco adapter" ON)
-option(LOCOTEST_WITH_DART "Find DART 6.12 (Debian libdart-dev) for the dart adapter" ON)
-option(LOCOTEST_WITH_PHYSX "Find PhysX 5 from the installed sapien wheel for the physx adapters" ON)
-
 find_package(PkgConfig)
 find_package(Threads REQUIRED)
 include(cmake/LocotestDependencies.cmake)
 include(cmake/LocotestEngines.cmake)
+# each engine's LOCOTEST_WITH_<NAME> option and dependency (cpp/locotest/engines/<name>/find.cmake)
+locotest_find_engine_dependencies(${CMAKE_CURRENT_SOURCE_DIR}/cpp/locotest/engines)
 
 # One target per layer. Each sees only the include paths of the layers below it: no layer but an adapter is
 # ever given an engine's include path, so the core, the controller, the World and the bindings cannot
@@ -51,7 +47,7 @@ add_library(locotest_world STATIC
     cpp/locotest/step_pool.cc)
 target_link_libraries(locotest_world PUBLIC locotest_controller locotest_engine_api Threads::Threads ${CMAKE_DL_LIBS})
 
-# --- one target per adapter (cpp/locotest/engines/<name>/CMakeLists.txt), then the one registration file --
+# --- one target per adapter (cpp/locotest/engines/<name>/), then the generated registration file ---------
 locotest_add_engines(${CMAKE_CURRENT_SOURCE_DIR}/cpp/locotest/engines)
 
 # --- the Python extension ---------------------------------------------------------------------------------

@@ -6,48 +6,43 @@ this package adds name resolution, recordings as numpy arrays and the analysis o
 from __future__ import annotations
 
 
-def _load_ode_rng() -> None:
-    # ODE's quickstep draws from one process-wide random seed; this small library gives each thread a
-    # stream of its own and must be in the global symbol scope before ODE is loaded (ode_rng_hook.cc).
-    # Without it (or with LOCOTEST_NO_ODE_RNG=1) ode-quick gives the same results, one world's quickstep
-    # at a time.
-    import ctypes
-    import os
-    from pathlib import Path
-
-    lib = Path(__file__).with_name("liblocotest_ode_rng.so")
-    if lib.exists() and not os.environ.get("LOCOTEST_NO_ODE_RNG"):
-        try:
-            ctypes.CDLL(str(lib), mode=os.RTLD_GLOBAL | os.RTLD_NOW)
-        except OSError:
-            pass
-
-
-_load_ode_rng()
-
-
-def _load_oidn() -> None:
-    # the physx adapters link the sapien wheel's libsapien.so, whose renderer library asks for
-    # libOpenImageDenoise.so.2 by a name the wheel does not ship (only the versioned file): loading that file
-    # first lets the dynamic linker match it by its soname. Physics never calls it.
+def _preload_engine_libraries() -> None:
+    # the shared libraries the built engines need loaded before locotest._core, as each engine's folder lists
+    # them (cpp/locotest/engines/<name>/preload; the build writes them all into engine_preloads.txt). A line
+    # reads "<package> <file in the package> <global|local> [unless <VARIABLE>]"; a package that is not
+    # installed, a file that is missing or a library that does not load is passed over, as the engine then
+    # does without it (or fails to load with the linker's own message).
     import ctypes
     import importlib.util
     import os
     from pathlib import Path
 
-    spec = importlib.util.find_spec("sapien")
-    if spec is None or not spec.submodule_search_locations:
+    listing = Path(__file__).with_name("engine_preloads.txt")
+    if not listing.exists():
         return
-    oidn = Path(list(spec.submodule_search_locations)[0]) / "oidn_library"
-    for name in ("libOpenImageDenoise_core.so.2.0.1", "libOpenImageDenoise.so.2.0.1"):
-        if (oidn / name).exists():
+    for line in listing.read_text().splitlines():
+        words = line.split("#", 1)[0].split()
+        if len(words) < 3:
+            continue
+        package, name, scope, *rest = words
+        if rest[:1] == ["unless"] and len(rest) == 2 and os.environ.get(rest[1]):
+            continue
+        if package == "locotest":
+            folder = Path(__file__).parent
+        else:
+            spec = importlib.util.find_spec(package)
+            if spec is None or not spec.submodule_search_locations:
+                continue
+            folder = Path(list(spec.submodule_search_locations)[0])
+        if (folder / name).exists():
+            mode = os.RTLD_GLOBAL if scope == "global" else os.RTLD_LOCAL
             try:
-                ctypes.CDLL(str(oidn / name), mode=os.RTLD_LOCAL | os.RTLD_NOW)
+                ctypes.CDLL(str(folder / name), mode=mode | os.RTLD_NOW)
             except OSError:
                 pass
 
 
-_load_oidn()
+_preload_engine_libraries()
 
 from ._core import SimulationDivergedError, WorldBusyError, build_info, engines_not_built
 from . import _core

@@ -5,5 +5,7 @@ if(NOT LOCOTEST_WITH_BULLET)
 endif()
 locotest_add_engine(ID BULLET
     SOURCES bullet_engine.cc
+    HEADER bullet_engine.h
+    REGISTER "describe_bullet_engine()"
     LIBRARIES PkgConfig::BULLET
     DEFINITIONS LOCOTEST_BULLET_VERSION="${BULLET_VERSION}")

@@ -6,5 +6,7 @@ if(NOT LOCOTEST_WITH_DART)
 endif()
 locotest_add_engine(ID DART
     SOURCES dart_engine.cc
+    HEADER dart_engine.h
+    REGISTER "describe_dart_engine()"
     LIBRARIES dart
     DEFINITIONS LOCOTEST_DART_VERSION="${DART_VERSION}")

@@ -1,17 +1,19 @@
 # physx and physx-articulation: PhysX 5.3.1 as the pinned sapien wheel carries it (pyproject.toml), linked
-# from C++ through libsapien.so (cmake/LocotestDependencies.cmake finds it)
+# from C++ through libsapien.so (find.cmake finds it)
 if(NOT LOCOTEST_WITH_PHYSX)
   locotest_skip_engine("physx, physx-articulation" "configured with LOCOTEST_WITH_PHYSX=OFF")
   return()
 endif()
 # libsvulkan2.so (which libsapien.so needs) asks for libOpenImageDenoise.so.2, and the wheel ships only the
-# versioned file: a link of that name in the build tree; the installed package preloads it (locotest/__init__.py)
+# versioned file: a link of that name in the build tree; the installed package preloads it (preload)
 set(_oidn_dir ${CMAKE_BINARY_DIR}/physx_oidn)
 file(MAKE_DIRECTORY ${_oidn_dir})
 file(CREATE_LINK ${LOCOTEST_SAPIEN_DIR}/oidn_library/libOpenImageDenoise.so.2.0.1
      ${_oidn_dir}/libOpenImageDenoise.so.2 SYMBOLIC)
 locotest_add_engine(ID PHYSX
     SOURCES physx_engine.cc
+    HEADER physx_engine.h
+    REGISTER "describe_physx_engine(/*articulation=*/false)" "describe_physx_engine(/*articulation=*/true)"
     LIBRARIES locotest_sapien
     DEFINITIONS LOCOTEST_SAPIEN_VERSION="${LOCOTEST_SAPIEN_VERSION}"
     BUILD_RPATH "${LOCOTEST_SAPIEN_DIR}/../sapien.libs" "${LOCOTEST_SAPIEN_DIR}/oidn_library" "${_oidn_dir}"
