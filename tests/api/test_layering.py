@@ -38,7 +38,8 @@ def sources(*folders):
 
 
 def neutral_sources():
-    """Every C++ file but the adapters' own folders (builtin.cc, the registration, is neutral too)."""
+    """Every C++ file but the adapters' own folders (the registration of the built engines is generated in the
+    build tree from cmake/builtin_engines.cc.in)."""
     for f in sources("cpp", "bindings"):
         rel = f.relative_to(ROOT).parts
         if len(rel) > 4 and rel[2] == "engines":
@@ -72,8 +73,8 @@ def test_a_layer_includes_only_layers_below_it():
             target = layer_of(ROOT / "cpp" / name)
             if target not in below[layer]:
                 offenders.append(f"{f.relative_to(ROOT)} ({layer}) includes {name} ({target})")
-            # an adapter includes no other adapter: only builtin.cc sees them all
-            if layer == "engines" and target == "engines" and f.name != "builtin.cc":
+            # an adapter includes no other adapter: only the generated registration sees them all
+            if layer == "engines" and target == "engines":
                 if Path(name).parts[2] != f.relative_to(ROOT).parts[3]:
                     offenders.append(f"{f.relative_to(ROOT)} includes another adapter's {name}")
     assert not offenders, "\n".join(offenders)
