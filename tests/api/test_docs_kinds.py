@@ -36,13 +36,6 @@ FORBIDDEN = [
 MEASURED_COLUMNS = re.compile(r"^\|.*\b(distance to ode|ode speed|µs/step|us/step|us_per_step|wall time|heap calls)\b.*\|\s*$",
                               re.I | re.M)
 
-# phrases still in a part of a page that another branch is rewriting: (page, section heading, pattern).
-# Strict: once the phrase is gone, the entry must go too.
-PENDING = [
-    ("docs/engines.md", "## Adding an engine", r"\btook \d"),
-]
-
-
 def reference_pages() -> dict[str, str]:
     """Each reference page's text, by its path from the repository root; README's generated sections cut."""
     pages = {f"docs/{p.name}": p.read_text(encoding="utf-8") for p in sorted(DOCS.glob("*.md")) if p.name != "results.md"}
@@ -50,24 +43,12 @@ def reference_pages() -> dict[str, str]:
     return pages
 
 
-def section_of(text: str, heading: str) -> str:
-    """The lines of `text` from `heading` to the next heading of the same level or above."""
-    level = len(heading) - len(heading.lstrip("#"))
-    start = text.find("\n" + heading + "\n")
-    if start < 0:
-        return ""
-    rest = text[start + 1:]
-    m = re.search(rf"\n#{{1,{level}}} ", rest[len(heading):])
-    return rest if not m else rest[:len(heading) + m.start() + 1]
-
-
-def violations(text: str, exempt: tuple[tuple[str, str], ...] = ()) -> list[str]:
-    """What a reference page's text says that it should not, as 'line N: why: the text'. `exempt` holds
-    (section text, pattern) pairs: a line of that section may still match that one pattern."""
+def violations(text: str) -> list[str]:
+    """What a reference page's text says that it should not, as 'line N: why: the text'."""
     bad = []
     for k, line in enumerate(text.splitlines(), 1):
         for pattern, why in FORBIDDEN:
-            if pattern.search(line) and not any(pattern.pattern == p and line in s for s, p in exempt):
+            if pattern.search(line):
                 bad.append(f"line {k}: {why}: {line.strip()[:120]}")
     for m in MEASURED_COLUMNS.finditer(text):
         k = text.count("\n", 0, m.start()) + 1
@@ -79,16 +60,8 @@ def violations(text: str, exempt: tuple[tuple[str, str], ...] = ()) -> list[str]
 def test_reference_pages_hold_no_issue_numbers_history_or_measured_tables():
     bad = []
     for name, text in reference_pages().items():
-        exempt = tuple((section_of(text, h), p) for page, h, p in PENDING if page == name)
-        bad += [f"{name}: {v}" for v in violations(text, exempt)]
+        bad += [f"{name}: {v}" for v in violations(text)]
     assert not bad, "reference pages that carry history or measurements:\n" + "\n".join(bad)
-
-
-@pytest.mark.parametrize("page, heading, pattern", PENDING)
-def test_pending_phrases_are_still_there(page, heading, pattern):
-    section = section_of(reference_pages()[page], heading)
-    assert section, f"{page} has no section {heading!r}: drop its PENDING entry"
-    assert re.search(pattern, section), f"{page} {heading}: {pattern!r} is gone, drop its PENDING entry"
 
 
 def test_the_changelog_holds_release_0_1_0():

@@ -73,8 +73,8 @@ class EnginePluginHost {
 /// @throws std::invalid_argument when the file cannot be loaded, lacks the entry points or has another ABI
 std::vector<std::string> load_engine_plugin(const std::string& path);
 
-/// Registers the adapters compiled into this build (generated from cmake/builtin_engines.cc.in), and notes those this
-/// build left out (add_not_built).
+/// Registers the adapters compiled into this build, and notes those this build left out (add_not_built); its
+/// definition is generated from the engines' folders (cmake/builtin_engines.cc.in).
 void register_builtin_engines(EngineRegistry& r);
 
 }  // namespace locotest
