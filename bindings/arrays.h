@@ -16,6 +16,23 @@ namespace bindings {
 namespace py = pybind11;
 using Array = py::array_t<double>;
 
+/// A push as Python sees it: character, body (its name), force and torque (lists), start and duration (s).
+inline py::dict push_dict(const PushRecord& p) {
+  py::dict d;
+  d["character"] = p.character;
+  d["body"] = p.body_name;
+  py::list force, torque;
+  for (int i = 0; i < 3; ++i) {
+    force.append(p.force[i]);
+    torque.append(p.torque[i]);
+  }
+  d["force"] = force;
+  d["torque"] = torque;
+  d["start"] = p.start;
+  d["duration"] = p.duration;
+  return d;
+}
+
 inline void put3(double* p, const Vec3& v) {
   p[0] = v.x();
   p[1] = v.y();

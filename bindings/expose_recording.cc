@@ -39,6 +39,14 @@ void expose_recording(py::module_& m) {
              w.stop_recording(r);
            },
            py::arg("recording"))
+      .def("recording_pushes",
+           [](const World& w, int rid) {
+             py::list out;
+             for (const PushRecord& p : w.recording_pushes(rid)) out.append(bindings::push_dict(p));
+             return out;
+           },
+           py::arg("recording"), "The pushes on the recorded character while it was recorded, those under way "
+           "at its start included (also while another thread steps the world).")
       .def("recording_frames",
            [](const World& w, int rid) {
              size_t n = 0;

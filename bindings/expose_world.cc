@@ -8,6 +8,7 @@
 #include "controller_handle.h"
 #include "expose.h"
 #include "options_convert.h"
+#include "python_engine.h"
 #include "locotest/controller/controller_spec.h"
 #include "locotest/controller/walk_controller.h"
 #include "locotest/world.h"
@@ -149,6 +150,34 @@ void expose_world(py::module_& m) {
              w.set_controller(c, load_controller(path));
            },
            py::arg("character"), py::arg("path"))
+      .def("set_controller_text",
+           [](World& w, int c, const std::string& text, const std::string& source) {
+             World::Use use(w, "setting a controller");
+             w.set_controller(c, parse_controller(text, source));
+           },
+           py::arg("character"), py::arg("text"), py::arg("source"),
+           "Gives the character a controller parsed from JSON text; `source` names it in error messages.")
+      .def("reset",
+           [](World& w) {
+             World::Use use(w, "resetting");
+             w.reset();
+           },
+           "Back to time 0 with the same characters, start poses and controllers (World::reset).")
+      .def("pushes",
+           [](const World& w) {
+             World::Use use(w, "reading its state");
+             py::list out;
+             for (const PushRecord& p : w.pushes()) out.append(bindings::push_dict(p));
+             return out;
+           },
+           "The pushes since the start or the last reset: dicts of character, body (name), force, torque, start, "
+           "duration.")
+      .def("character_model",
+           [](const World& w, int c) {
+             World::Use use(w, "reading its state");
+             return model_to_dict(w.character(c).model);
+           },
+           py::arg("character"), "The character's model as loaded, as the dict locotest._core.character_model gives.")
       .def("controller",
            [](World& w, int c) -> std::optional<ControllerHandle> {
              World::Use use(w, "reading its state");

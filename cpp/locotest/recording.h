@@ -3,6 +3,7 @@
 
 #include <atomic>
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include "locotest/character_data.h"
@@ -10,6 +11,17 @@
 namespace locotest {
 
 class WalkController;
+
+/// A push given through World::push, as the World and each recording of the character keep it.
+struct PushRecord {
+  int character = 0;
+  int body = 0;
+  std::string body_name;
+  Vec3 force = Vec3::Zero();   ///< N, world frame
+  Vec3 torque = Vec3::Zero();  ///< N m, world frame
+  double start = 0;            ///< simulated time of the push's first step (s)
+  double duration = 0;         ///< s, as asked
+};
 
 /// One recording of a character, sampled at a fixed rate. Frames are appended into buffers reserved
 /// ahead of each run, so the stepping loop does not allocate.
@@ -31,6 +43,9 @@ struct Recording {
   std::vector<double> grf;            // (frames, 2, 3): ground force on left foot+toes, right foot+toes
   std::vector<double> joint_angles;   // (frames, joints, 3): joint coordinates (joint_coordinates.h)
   size_t n_joints = 0;
+  /// the pushes on the character while recorded, those under way when it started included; written and read
+  /// under the World's recordings mutex (World::recording_pushes), never in the stepping loop
+  std::vector<PushRecord> pushes;
   size_t frames() const { return time.size(); }
   /// Makes room for `extra` more frames (every buffer at once). When the buffers must move it first closes the
   /// recording to snapshot readers and waits until none is inside; called by the World's owner thread only.

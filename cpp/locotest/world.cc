@@ -163,7 +163,39 @@ int World::add_character(const CharacterModel& model, const std::optional<Vec3>&
   d.foot_side = foot_sides(model);
   slot.actuation.extra.tau.assign(model.joints.size(), Vec3::Zero());
   chars_.push_back(std::move(slot));
+  if (spawns_.size() < chars_.size()) spawns_.push_back(Spawn{model, position, heading, use_start_state, offset, {}});
   return int(chars_.size()) - 1;
+}
+
+void World::reset() {
+  // the recordings keep their frames and their handles; they belong to the world before the reset
+  std::vector<uint64_t> serials;
+  for (const CharacterSlot& s : chars_) serials.push_back(s.controller_serial);
+  for (size_t r = 0; r < recording_active_.size(); ++r) recording_active_[r] = false;
+  chars_.clear();
+  pool_.reset();
+  engines_.clear();
+  engines_.push_back(description_->create(engine_options_));
+  if (!terrain_.empty()) engines_.front()->set_terrain(terrain_);
+  first_engine_used_ = false;
+  pushes_.clear();
+  time_ = 0;
+  steps_ = 0;
+  interrupt_block_ = 16;
+  poisoned_.clear();
+  for (size_t i = 0; i < spawns_.size(); ++i) {
+    const Spawn& sp = spawns_[i];
+    add_character(sp.model, sp.position, sp.heading, sp.use_start_state, sp.offset);
+    if (sp.controller) set_controller(int(i), *sp.controller);
+    // a controller handle taken before the reset is stale now
+    chars_[i].controller_serial = serials[i] + 1;
+  }
+}
+
+std::vector<PushRecord> World::recording_pushes(int r) const {
+  std::lock_guard<std::mutex> lock(recordings_mutex_);
+  if (r < 0 || size_t(r) >= recordings_.size()) throw std::out_of_range(recording_range(r));
+  return recordings_[size_t(r)]->pushes;
 }
 
 void World::set_controller(int c, const ControllerSpec& spec) {
@@ -183,6 +215,7 @@ void World::set_controller(int c, const ControllerSpec& spec) {
   next->reset(d.state.data());
   controller = std::move(next);
   ++chars_[c].controller_serial;
+  spawns_[size_t(c)].controller = std::make_shared<const ControllerSpec>(spec);
 }
 
 WalkController* World::controller(int c) {
@@ -281,6 +314,11 @@ void World::push(int c, int body, const Vec3& force, const Vec3& torque, double 
   p.torque = torque;
   p.steps_left = std::max(1L, steps_of(duration, dt_, "push: duration", true));
   s.actuation.pushes.active.push_back(p);
+  const PushRecord logged{c, body, s.data.model.bodies[size_t(body)].name, force, torque, time_, duration};
+  pushes_.push_back(logged);
+  std::lock_guard<std::mutex> lock(recordings_mutex_);
+  for (int r : s.data.recordings)
+    if (recording_active_[size_t(r)]) recordings_[size_t(r)]->pushes.push_back(logged);
 }
 
 void World::capture_torques(int c, long steps) {
@@ -635,6 +673,9 @@ int World::record(int c, double hz) {
   r->n_joints = s.model.joints.size();
   r->next_time = time_;
   r->reserve(64);
+  // the pushes still under way belong to the recording too
+  for (const PushRecord& p : pushes_)
+    if (p.character == c && p.start + p.duration >= time_) r->pushes.push_back(p);
   {
     std::lock_guard<std::mutex> lock(recordings_mutex_);
     recordings_.push_back(std::move(r));

@@ -99,6 +99,17 @@ class World {
   void set_terrain(const Terrain& terrain);
   const Terrain& terrain() const { return terrain_; }
 
+  /// Back to time 0: fresh engine worlds holding the same characters, in the same start poses, with the
+  /// controllers they were last given (the spawn log). Pushes, fixed roots, held poses, constant torques and
+  /// torque captures end; settings (max_speed, fall_height) and the terrain stay. Recordings taken before stay
+  /// readable with the frames they had and are written no more; controller handles taken before are stale.
+  /// A world left unusable by a failure is usable again.
+  void reset();
+  /// The pushes given since the start (or the last reset), in order.
+  const std::vector<PushRecord>& pushes() const { return pushes_; }
+  /// The pushes recording r has seen (a copy, taken under the recordings mutex: any thread, any time).
+  std::vector<PushRecord> recording_pushes(int r) const;
+
   /// Adds a character. With `position` the pose is moved so that the root CM is there.
   /// `use_start_state` picks the character file's start state when it has one, else the identity pose.
   /// `offset` then translates the whole pose (e.g. to place many characters apart).
@@ -214,6 +225,17 @@ class World {
   long block_first_ = 0, block_length_ = 0;
   bool block_stop_on_fall_ = false;
   std::vector<CharacterSlot> chars_;
+  /// what reset() rebuilds each character from: its model and start, and the last controller it was given
+  struct Spawn {
+    CharacterModel model;
+    std::optional<Vec3> position;
+    double heading = 0;
+    bool use_start_state = true;
+    Vec3 offset = Vec3::Zero();
+    std::shared_ptr<const ControllerSpec> controller;
+  };
+  std::vector<Spawn> spawns_;
+  std::vector<PushRecord> pushes_;
   Terrain terrain_;
   std::map<std::pair<uint64_t, uint64_t>, std::shared_ptr<const CompiledStyle>> styles_;  // by model, style fingerprint
   std::vector<std::unique_ptr<Recording>> recordings_;  // stable addresses: a snapshot reader holds one

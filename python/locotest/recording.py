@@ -69,7 +69,7 @@ class Recording:
         self.height = world.character_height(character)
         self.character_name = world.character_name(character)
         # what a renderer or an exporter needs: the shapes, joints and masses as the world loaded them
-        self.model = world._character_models[character]
+        self.model = world._core.character_model(character)
         self.start_time = world.time
         self._cache: dict[str, np.ndarray] | None = None
         self._cache_frames = -1
@@ -109,8 +109,7 @@ class Recording:
         ``body`` (name), ``force`` and ``torque`` (N, N m, world frame), ``start`` and ``duration`` (s)."""
         if self._world is None:
             return [dict(p) for p in self._pushes]
-        return [dict(p) for p in self._world._pushes
-                if p["character"] == self.character and p["start"] + p["duration"] >= self.start_time]
+        return self._core.recording_pushes(self._id)
 
     def metadata(self) -> dict[str, Any]:
         """What the frames do not say: engine, dt, rate, names, the character model and the pushes (JSON-able)."""

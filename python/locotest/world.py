@@ -4,7 +4,6 @@ from __future__ import annotations
 import json
 import math
 import numbers
-import tempfile
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -137,22 +136,10 @@ class World:
         # its range is checked once, by the core ("threads must be in [0, 256] (0 = every core), got ...")
         self._threads = 0 if threads is None else _check_int(threads, "threads")
         self._shared = bool(shared_world)
-        self._spawns: list[dict[str, Any]] = []
         self._terrain = _terrain.Terrain()
-        # the character as loaded, kept from add_character on: its file may be gone by the time a recording
-        # or an export asks (a generated character in a temporary folder)
-        self._character_models: dict[int, dict[str, Any]] = {}
-        self._pushes: list[dict[str, Any]] = []
-        self._core_id = 0
-        self._new_core()
+        self._core = _core.World(self._engine, self._dt, self._options, self._threads, self._shared)
         if terrain is not None:
             self.add_terrain(terrain)
-
-    def _new_core(self) -> None:
-        self._core = _core.World(self._engine, self._dt, self._options, self._threads, self._shared)
-        self._core_id += 1
-        if self._terrain:
-            self._core.set_terrain(*self._terrain.core_args())
 
     # -- terrain ---------------------------------------------------------------------------------------
     def add_terrain(self, *pieces: Any) -> None:
@@ -250,48 +237,39 @@ class World:
             raise ValueError(f"gain_scale must be 'auto', None or a positive number, got {gain_scale!r}")
         if gain_rule not in GAIN_RULES:
             raise ValueError(f"unknown gain_rule {gain_rule!r}; expected one of: {', '.join(GAIN_RULES)}")
-        spawn = dict(name=name, position=None if position is None else [float(v) for v in position],
-                     heading=float(heading), controller=controller, start=start,
-                     offset=None if offset is None else [float(v) for v in offset],
-                     gain_scale=gain_scale, gain_rule=gain_rule)
-        if spawn["position"] is not None and len(spawn["position"]) != 3:
-            raise ValueError(f"position must have 3 components, got {len(spawn['position'])}")
-        handle = self._spawn(spawn)
-        self._spawns.append(spawn)
-        return handle
-
-    def _spawn(self, s: dict[str, Any]) -> int:
-        path = character_path(s["name"])
-        ctl_path = controller_path(s["controller"]) if s["controller"] is not None else None
-        h = self._core.add_character(path, s["position"], s["heading"], s["start"] == "default", s["offset"])
-        self._character_models[h] = _core.character_model(str(path))
+        position = None if position is None else [float(v) for v in position]
+        offset = None if offset is None else [float(v) for v in offset]
+        if position is not None and len(position) != 3:
+            raise ValueError(f"position must have 3 components, got {len(position)}")
+        path = character_path(name)
+        ctl_path = controller_path(controller) if controller is not None else None
+        h = self._core.add_character(path, position, float(heading), start == "default", offset)
         if ctl_path is not None:
-            factor = _gain_factor(path, s["gain_scale"])
+            factor = _gain_factor(path, gain_scale)
             # the proportional rule at 1 is the style itself (the editor's rule resets kd even then)
-            if factor is None or (factor == 1.0 and s["gain_rule"] == "proportional"):
+            if factor is None or (factor == 1.0 and gain_rule == "proportional"):
                 self._core.set_controller(h, ctl_path)
             else:
-                # the rescaled style goes through a file of its own: the core reads controllers from files
-                spec = scale_gains(json.loads(Path(ctl_path).read_text()), factor, s["gain_rule"])
-                with tempfile.TemporaryDirectory(prefix="locotest-gains-") as tmp:
-                    scaled = Path(tmp) / Path(ctl_path).name
-                    scaled.write_text(json.dumps(spec))
-                    self._core.set_controller(h, str(scaled))
+                spec = scale_gains(json.loads(Path(ctl_path).read_text()), factor, gain_rule)
+                self._core.set_controller_text(h, json.dumps(spec), f"{ctl_path} (gains scaled by {factor:g}, "
+                                                                    f"{gain_rule} rule)")
         return h
 
     def reset(self) -> None:
-        """Back to time 0: a fresh engine world with the same characters, controllers and start poses.
+        """Back to time 0, in the core: fresh engine worlds with the same characters, start poses and
+        controllers (those they were last given). Pushes, fixed roots, held poses and constant torques end.
 
         Recordings taken before the reset stay readable and keep the frames they had; they belong to the
-        world before the reset, so stopping one does not touch a recording of the new world. The world's
-        settings (``max_speed``, ``fall_height``) are kept."""
-        settings = {name: getattr(self._core, name) for name in _SETTINGS}
-        self._new_core()
-        self._pushes = []
-        for name, value in settings.items():
-            setattr(self._core, name, value)
-        for s in self._spawns:
-            self._spawn(s)
+        world before the reset and are written no more, so stopping one does not touch a recording of the new
+        world. Controllers taken before are stale (take them anew). The world's settings (``max_speed``,
+        ``fall_height``) and its terrain are kept."""
+        self._core.reset()
+
+    @property
+    def pushes(self) -> list[dict[str, Any]]:
+        """The pushes given since the start or the last reset, in order: dicts of ``character``, ``body``
+        (name), ``force`` and ``torque`` (N, N m, world frame), ``start`` and ``duration`` (s)."""
+        return self._core.pushes()
 
     def controller(self, character: int) -> Controller:
         """The walking controller of a character (ValueError if it has none)."""
@@ -355,11 +333,8 @@ class World:
         character has at most 64 pushes under way. Raises ValueError otherwise, IndexError for a body index
         outside the character's bodies (the message gives the range)."""
         index = self._body_index(character, body)
+        # the core logs it for the world and for the character's recordings (a video draws it as an arrow)
         self._core.push(character, index, [float(v) for v in force], [float(v) for v in torque], float(duration))
-        # kept for the recordings (a video draws the push as an arrow)
-        self._pushes.append(dict(character=int(character), body=self.body_names(character)[index],
-                                 force=[float(v) for v in force], torque=[float(v) for v in torque],
-                                 start=float(self.time), duration=float(duration)))
 
     def record(self, character: int, hz: float = 30.0) -> Recording:
         """Starts recording a character at ``hz`` frames per second (the first frame is now); ``hz`` is in
@@ -381,7 +356,7 @@ class World:
         if _mjcf_writer is None:
             raise RuntimeError("no MJCF writer is registered: import locotest (locotest.export registers it)")
         c = _check_int(character, "character")
-        return _mjcf_writer(self._character_models[c], path, up=up, limits=self.joint_limits(c))
+        return _mjcf_writer(self._core.character_model(c), path, up=up, limits=self.joint_limits(c))
 
     def fallen(self, character: int) -> bool:
         """Whether the character has fallen: its root CM went below ``fall_height`` (0.35 m) above the
