@@ -10,8 +10,10 @@ set(_oidn_dir ${CMAKE_BINARY_DIR}/physx_oidn)
 file(MAKE_DIRECTORY ${_oidn_dir})
 file(CREATE_LINK ${LOCOTEST_SAPIEN_DIR}/oidn_library/libOpenImageDenoise.so.2.0.1
      ${_oidn_dir}/libOpenImageDenoise.so.2 SYMBOLIC)
+# physx_process.cc (one per process), physx_engine.cc (the scene both share), physx_rigid.cc, physx_articulation.cc
+file(GLOB _sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 locotest_add_engine(ID PHYSX
-    SOURCES physx_engine.cc
+    SOURCES ${_sources}
     LIBRARIES locotest_sapien
     DEFINITIONS LOCOTEST_SAPIEN_VERSION="${LOCOTEST_SAPIEN_VERSION}"
     BUILD_RPATH "${LOCOTEST_SAPIEN_DIR}/../sapien.libs" "${LOCOTEST_SAPIEN_DIR}/oidn_library" "${_oidn_dir}"
