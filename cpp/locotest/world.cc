@@ -95,7 +95,7 @@ void World::check_usable() const {
 void World::set_terrain(const Terrain& terrain) {
   check_usable();
   if (!chars_.empty())
-    throw std::invalid_argument("terrain must be set before the first character is added (this world holds " +
+    throw std::invalid_argument("add_terrain: terrain must be added before the first character (this world holds " +
                                 std::to_string(chars_.size()) + ")");
   terrain.validate();
   Terrain t = terrain;

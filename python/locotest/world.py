@@ -150,9 +150,7 @@ class World:
             ValueError: a character has been added already, or the engine cannot build terrain.
             TypeError: something that is not a terrain piece.
         """
-        if self.n_characters:
-            raise ValueError(f"add_terrain: terrain must be added before the first character (this world holds "
-                             f"{self.n_characters})")
+        # the core refuses terrain once a character exists ("terrain must be added before the first character")
         added = [p for item in pieces for p in _terrain.as_terrain(item).pieces]
         merged = _terrain.Terrain(self._terrain.pieces + added)
         self._core.set_terrain(*merged.core_args())
@@ -239,8 +237,6 @@ class World:
             raise ValueError(f"unknown gain_rule {gain_rule!r}; expected one of: {', '.join(GAIN_RULES)}")
         position = None if position is None else [float(v) for v in position]
         offset = None if offset is None else [float(v) for v in offset]
-        if position is not None and len(position) != 3:
-            raise ValueError(f"position must have 3 components, got {len(position)}")
         path = character_path(name)
         ctl_path = controller_path(controller) if controller is not None else None
         h = self._core.add_character(path, position, float(heading), start == "default", offset)
