@@ -1,7 +1,7 @@
 """Writes the robustness map and the engine-knob sensitivity of the normal walk on every engine into the
 'robustness-sensitivity' section of docs/results.md (the generator of that section), with figures in --out.
 
-    .venv/bin/python examples/beyond_study.py            # the full size (locotest.beyond.SIZES["full"])
+    .venv/bin/python examples/beyond_study.py            # the full size (locotest.report.beyond.SIZES["full"])
     .venv/bin/python examples/beyond_study.py --quick    # the quick size, as `locotest report --quick`
     .venv/bin/python examples/beyond_study.py --workers 4              # on a Dask LocalCluster
     .venv/bin/python examples/beyond_study.py --scheduler tcp://host:8786   # on a running cluster
@@ -10,7 +10,7 @@ import argparse
 import sys
 
 import locotest
-from locotest import beyond
+from locotest.report import beyond
 from locotest.experiments import Sweep
 
 

@@ -25,13 +25,13 @@ def mechanical_energy(w, c, g=9.8):
     return ke + pe
 
 
-def load_tool(name: str):
-    """A script of tools/ (tools/NAME.py) as a module, registered under locotest_NAME."""
+def load_tool(name: str, folder: str = "tools"):
+    """A script of tools/ (tools/NAME.py, or FOLDER/NAME.py) as a module, registered under locotest_NAME."""
     import importlib.util
     import sys
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "tools" / f"{name}.py"
+    path = Path(__file__).resolve().parents[1] / folder / f"{name}.py"
     spec = importlib.util.spec_from_file_location(f"locotest_{name}", path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module

@@ -1,12 +1,14 @@
-"""The benchmark's machinery (not its timings): it runs, its bare floor replays the same motion, and its
-target summary reads the rows it measured."""
+"""The benchmark's machinery (not its timings): it runs, its bare floor replays the same motion, and the
+performance issues' targets (benchmarks/targets.py) read the rows it measured."""
 import json
 import shutil
 
 import pytest
+from helpers import load_tool
 
 import locotest
 from locotest import bench
+from locotest.report import bench as bench_text
 
 
 def test_a_small_bench_run_writes_rows_and_targets(tmp_path, capsys):
@@ -30,12 +32,15 @@ def test_a_small_bench_run_writes_rows_and_targets(tmp_path, capsys):
     # a thread row carries what the host gave two plain processes, before and after the engine's rounds
     assert len(rows[2, 2]["host_speedups"]) == 2 and 0 < rows[2, 2]["host_speedup"] < 4
     assert rows[1, 1]["host_speedups"] == [] and rows[1, 1]["host_speedup"] != rows[1, 1]["host_speedup"]
-    names = [t["target"] for t in result["targets"]]
-    assert any("ours / bare" in n for n in names) and any("speed-up" in n for n in names)
-    assert "target" in capsys.readouterr().out
+    assert "targets" not in result, "a target is not a measurement: benchmarks/targets.py checks them"
     table = (tmp_path / "bench.md").read_text()
-    assert table.count("| ode | ") == 4 and "| target | measured | met |" in table
-    assert "host, plain processes" in table and "(host: " in table
+    assert table.count("| ode | ") == 4 and "| target | measured | met |" not in table
+    assert "host, plain processes" in table
+    targets = load_tool("targets", "benchmarks")
+    names = [t["target"] for t in targets.targets(result)]
+    assert any("ours / bare" in n for n in names) and any("speed-up" in n for n in names)
+    assert "(host: " in targets.markdown(result)
+    assert targets.main([str(out)]) == 0 and "| target | measured | met |" in capsys.readouterr().out
 
 
 
@@ -46,13 +51,16 @@ def test_the_crowd_section_lists_only_the_crowds_targets():
                  over_bare=1.25, us_per_character=50.0, scaling=1.0 if n == 1 else 1.2, thread_speedup=1.0,
                  steps_per_second=1e6 / (50 * n)) for n in (1, 1000)]
     result = dict(rows=rows, steps=1000, repeats=2, cores=2, build={}, machine={})
-    result["targets"] = bench.targets(result)
-    assert any("ours / bare" in t["target"] for t in result["targets"])
-    crowd = bench.results_section(result, section="bench-crowd")
-    table8 = bench.results_section(result, section="bench")
+    targets = load_tool("targets", "benchmarks")
+    assert any("ours / bare" in t["target"] for t in targets.targets(result))
+    crowd = targets.markdown(result, section="bench-crowd")
+    table8 = targets.markdown(result, section="bench")
     assert "| ode: 1000 characters / (1000 x one) <= 1.10 | 1.200 | **no** |" in crowd
     assert "ours / bare engine <= 1.10" not in crowd and "us/step <= 0.85" not in crowd
     assert "| ode: ours / bare engine <= 1.10 (1 character) | 1.250 | **no** |" in table8
+    # the library's sections quote no target
+    for section in ("bench", "bench-crowd"):
+        assert "target" not in bench_text.results_section(result, section=section)
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
 def test_callgrind_counts_a_step():

@@ -6,7 +6,8 @@ import math
 import pytest
 
 import locotest
-from locotest import cli, cli_args
+from locotest import cli
+from locotest.cli import args as cli_args
 from locotest import experiments as ex
 
 
@@ -17,10 +18,9 @@ def _no_work(monkeypatch):
         raise AssertionError("the command ran with an argument it should have refused")
     for name in ("deviation", "timestep_stability", "push_recovery"):
         monkeypatch.setattr(ex, name, reached)
-    import locotest.bench
-    monkeypatch.setattr(locotest.bench, "main", reached)
-    monkeypatch.setattr(cli, "cmd_walk", reached)
-    monkeypatch.setattr(cli, "cmd_report", reached)
+    from importlib import import_module
+    for command in ("bench", "walk", "report"):
+        monkeypatch.setattr(import_module(f"locotest.cli.{command}"), "run", reached)
 
 
 BAD = [

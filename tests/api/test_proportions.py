@@ -1,10 +1,12 @@
-"""locotest.experiments.proportions: the grid of generated characters, the tables, the note, the figure."""
+"""locotest.experiments.proportions: the grid of generated characters, the tables, the figure; its note and section
+(locotest.report.proportions)."""
 import math
 
 import pandas as pd
 import pytest
 
 from locotest.experiments import Sweep, proportions as prop
+from locotest.report import proportions as text
 
 
 def test_the_grid_spans_the_heights_and_legs():
@@ -28,7 +30,7 @@ def test_a_small_grid_on_ode_gives_one_row_per_walk(tmp_path):
     assert df.iloc[1]["height"] == pytest.approx(1.3 * inst["height"], rel=1e-9)
     table = prop.walk_map(df)
     assert list(table.columns) == ["ode"] and "m/s" in table.loc[(1.0, 1.0), "ode"]
-    lines = prop.section(df, "test", 3.0, 1, 4, 1.0)
+    lines = text.section(df, "test", 3.0, 1, 4, 1.0)
     assert any("| 1 | 1 | 1.76 | 50.4 |" in line for line in lines)
     prop.figure(df).savefig(tmp_path / "p.png")
     assert (tmp_path / "p.png").stat().st_size > 5000
@@ -44,11 +46,11 @@ def _frame(outcomes):
 
 def test_the_note_says_whether_the_edge_depends_on_the_engine():
     same = _frame({"a": {0.7: False, 1.0: True}, "b": {0.7: False, 1.0: True}})
-    note = prop.edge_note(same)
+    note = text.edge_note(same)
     assert "1 of 2 characters walk on every engine" in note and "falls on every engine: 0.7x height" in note
     assert "the edge is the same on every engine" in note
     split = _frame({"a": {0.7: True, 1.0: True}, "b": {0.7: False, 1.0: True}})
-    assert "the edge depends on the engine: 0.7x / 1x walks on a only" in prop.edge_note(split)
+    assert "the edge depends on the engine: 0.7x / 1x walks on a only" in text.edge_note(split)
     assert prop.walk_map(split).loc[(0.7, 1.0), "b"] == "falls at 1.0 s"
 
 
@@ -56,10 +58,10 @@ def test_the_note_names_walks_that_hardly_advance():
     df = _frame({"a": {0.85: True, 1.0: True}})
     df.loc[df["height_factor"] == 0.85, "speed"] = -0.02
     assert "stays up but makes under 25% of the best walk's speed the way the style asks: 0.85x / 1x on a " \
-        "(-0.02 m/s)" in prop.edge_note(df)
-    assert "stays up but" not in prop.edge_note(_frame({"a": {1.0: True}}))
+        "(-0.02 m/s)" in text.edge_note(df)
+    assert "stays up but" not in text.edge_note(_frame({"a": {1.0: True}}))
     # wire asks to walk backwards: a steady backward walk is not slow; inplace asks for no speed at all
     back = _frame({"a": {0.85: True, 1.0: True}}).assign(style="wire", speed=-0.4)
-    assert "stays up but" not in prop.edge_note(back)
-    assert "stays up but" not in prop.edge_note(df.assign(style="inplace"))
-    assert prop.edge_note(_frame({"a": {1.0: True}})).startswith("**normal**: 1 of 1 characters walk on a.")
+    assert "stays up but" not in text.edge_note(back)
+    assert "stays up but" not in text.edge_note(df.assign(style="inplace"))
+    assert text.edge_note(_frame({"a": {1.0: True}})).startswith("**normal**: 1 of 1 characters walk on a.")

@@ -3,10 +3,11 @@
 Layers, bottom to top: the core and what the World is built from (``_core``, ``data``, ``terrain``,
 ``character_generator``, ``registry``, the engines written in Python) -> ``recording`` -> ``world`` ->
 ``analysis``, ``scene``, ``gait`` -> ``render``, ``export``, ``viewer``, ``plotting`` -> ``experiments``,
-``bench`` -> ``results`` -> ``report``, ``beyond`` -> ``cli``, ``cli_args``. The package's ``__init__`` is the
-façade above them all; a name imported from it counts as an import of the module that defines it. A layer
+``bench`` (they compute tables and figures) -> ``results`` (Markdown tables, stamps, sections) -> ``report``
+(the text of every experiment) -> ``cli`` (argparse, one module per command). The package's ``__init__`` is
+the façade above them all; a name imported from it counts as an import of the module that defines it. A layer
 below reaches one above only through a registration (``Recording.video``: ``render`` registers itself,
-``World.to_mjcf``: ``export``)."""
+``World.to_mjcf``: ``export``). No upward import is tolerated."""
 import ast
 from pathlib import Path
 
@@ -20,15 +21,9 @@ LAYERS = [
     {"render", "export", "viewer", "plotting"},
     {"experiments", "bench"},
     {"results"},
-    {"report", "beyond"},
-    {"cli", "cli_args"},
+    {"report"},
+    {"cli"},
 ]
-# upward imports that remain, each to go (the house issue's one walk job, Markdown in the report layer and
-# argparse in the command line's); a new one fails the test, and so does one of these once it is gone
-KNOWN = {
-    ("experiments.proportions", "results"), ("experiments.proportions", "cli_args"),
-    ("experiments.terrain", "results"), ("experiments.terrain", "cli_args"), ("bench", "results"),
-}
 
 
 def module_name(path: Path) -> str:
@@ -104,8 +99,20 @@ def test_every_module_has_a_layer():
 
 
 def test_no_module_imports_a_layer_above_it():
-    upward = {(me, dep.split(".")[0]) for me, dep in edges() if dep == "__init__" or layer(dep) > layer(me)}
-    new = sorted(upward - KNOWN)
-    gone = sorted(KNOWN - upward)
-    assert not new, "imports of a layer above (or of the package's façade):\n" + "\n".join(f"{m} -> {d}" for m, d in new)
-    assert not gone, "no longer imported upwards: remove from KNOWN:\n" + "\n".join(f"{m} -> {d}" for m, d in gone)
+    upward = sorted({(me, dep.split(".")[0]) for me, dep in edges() if dep == "__init__" or layer(dep) > layer(me)})
+    assert not upward, "imports of a layer above (or of the package's façade):\n" + "\n".join(f"{m} -> {d}" for m, d in upward)
+
+
+def test_an_import_inside_a_function_counts():
+    # every relative import of the package made inside a function is among the module's imports
+    facade = facade_names()
+    seen = 0
+    for f in sorted(PACKAGE.rglob("*.py")):
+        inner = [n for fn in ast.walk(ast.parse(f.read_text())) if isinstance(fn, ast.FunctionDef)
+                 for n in ast.walk(fn) if isinstance(n, ast.ImportFrom) and n.level and n.module]
+        found = imports_of(f, facade)
+        for n in inner:
+            assert any(d == n.module.split(".")[0] or d.split(".")[-1] == n.module.split(".")[-1]
+                       or d.startswith(n.module.split(".")[0]) or d.endswith(n.module) for d in found), (f, n.module)
+            seen += 1
+    assert seen > 10

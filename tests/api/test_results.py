@@ -4,7 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from locotest import bench, results
+from locotest import results
+from locotest.report import bench
 from locotest.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -54,7 +55,7 @@ def test_bench_renders_a_stored_run_without_measuring(tmp_path, capsys):
     main(["bench", "--from", str(STORED[-1]), "--markdown", str(out)])
     body = results.read_section("bench", out)
     stored = json.loads(STORED[-1].read_text())
-    assert body is not None and "| target | measured | met |" in body
+    assert body is not None and "| engine | characters | threads |" in body
     assert f"| {stored['rows'][0]['engine']} | {stored['rows'][0]['characters']} |" in body
     assert stored["build"]["source_hash"][:12] in body and bench.command_line(stored) in body
 

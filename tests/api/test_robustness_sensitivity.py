@@ -62,7 +62,7 @@ def test_the_map_table_and_figure(tmp_path):
     assert " / " in t.loc[0, "0°"]
     # the onset phases (fractions of a step) stay readable whatever number format renders the table
     assert list(t["phase"]) == ["0", "0.5", "0", "0.5"]
-    from locotest.beyond import _fmt_table
+    from locotest.report.beyond import _fmt_table
     assert "| a | 0.5 |" in _fmt_table(t, spec=".0f")
     from locotest.plotting import save
     save(rb.polar_figure(df), tmp_path / "polar.png")
@@ -196,7 +196,7 @@ def test_cli_rejects_bad_sweep_arguments(args, message):
 
 
 def test_the_full_size_estimate_scales_with_the_measured_pace():
-    from locotest import beyond
+    from locotest.report import beyond
     quick = beyond.SIZES["quick"]
     df = ex.robustness_map(engines=["ode"], sweep=ex.Sweep(**INLINE), probe=smooth_stub, **quick["robustness"])
     ks = [k for k in kn.engine_knobs("ode") if k.name in quick["knobs"]]

@@ -176,9 +176,9 @@ def test_the_terrain_experiment_reports_outcome_and_place():
     assert up["outcome"] == "falls" and 1.0 < up["fall_time"] < 6.0 and "up the ramp" in up["where"]
     assert stairs["outcome"] == "falls" and stairs["where"] in ("before the stairs", "step 1 of 4")
     assert (df["wall_s"] > 0).all()
-    text = tx.markdown(df)
-    assert "| ode | slope +10 deg |" in text
-    assert "ode: flat walks" in tx.summary(df)
+    from locotest.report import terrain as terrain_text
+    assert "| ode | slope +10 deg |" in terrain_text.markdown(df)
+    assert "ode: flat walks" in terrain_text.summary(df)
 
 
 def test_the_terrain_command_line_has_help():

@@ -1,7 +1,9 @@
 """The original's figures live in one file (python/locotest/data/original.json) that tests, report and bench read."""
 import pytest
 
-from locotest import bench, data, report
+from helpers import load_tool
+
+from locotest import data, report
 
 
 def test_original_figures_are_read_from_the_data_file():
@@ -26,5 +28,5 @@ def test_report_and_bench_follow_the_data_file(changed_original):
     note = report.original_note()
     assert "0.42 m/s" in note and "12.5 µs" in note
     rows = [dict(engine="ode", characters=1, threads=1, us_per_step=11.0, over_bare=1.0)]
-    t = [t for t in bench.targets(dict(rows=rows)) if "us/step" in t["target"]]
+    t = [t for t in load_tool("targets", "benchmarks").targets(dict(rows=rows)) if "us/step" in t["target"]]
     assert len(t) == 1 and "12.5" in t[0]["target"] and t[0]["met"] == (11.0 <= 0.85 * 12.5)

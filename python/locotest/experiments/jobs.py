@@ -1,10 +1,17 @@
 """The runs experiments are made of, as top-level functions of a configuration dict (picklable)."""
 from __future__ import annotations
 
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .. import SimulationDivergedError, World, analysis
+from .. import engines as available_engines
+from .. import terrain as T
+from ..character_generator import make_character
 
 # what a walk keeps of its recording: enough for every analysis, small enough to cache
 KEPT = ("time", "cycle", "phase", "stance", "com_root", "com_world", "orientations", "root_position", "heading", "grf",
@@ -21,33 +28,107 @@ class StoredRecording(dict):
             raise AttributeError(name) from e
 
 
-def walk_config(engine: str = "ode", character: str = "instant", style: str = "normal", seconds: float = 20.0,
+def walk_config(engine: str = "ode", character: str | dict = "instant", style: str = "normal", seconds: float = 20.0,
                 dt: float = 0.0005, hz: float = 30.0, options: dict | None = None, params: dict | None = None,
-                push: dict | None = None, stop_on_fall: bool = True) -> dict[str, Any]:
-    """A walk job. ``params`` sets controller parameters (speed, step_width, ...) after start-up;
-    ``push`` = {body, force, duration, onset_step} pushes at the first simulation step of that step; with
-    ``onset_phase`` (0..1) at the first simulation step of that step whose phase reaches it, and with
-    ``window`` (s) the walk ends that long after the push began (or at ``seconds``, whichever is first)."""
-    return dict(engine=engine, character=character, style=style, seconds=float(seconds), dt=float(dt),
-                hz=float(hz), options=dict(options or {}), params=dict(params or {}), push=push,
-                stop_on_fall=bool(stop_on_fall))
+                push: dict | None = None, stop_on_fall: bool = True, terrain: dict | None = None,
+                gain_scale: float | str | None = "auto", gain_rule: str | None = None) -> dict[str, Any]:
+    """A walk job (a plain, picklable dict; its whole content keys the result cache).
+
+    ``character`` is a built-in name or a character file, or a dict of :func:`locotest.make_character`'s
+    parameters (the character is built for the walk). ``terrain`` = {kind: 'slope' | 'staircase', params}
+    builds that piece of :mod:`locotest.terrain` under the walk. ``gain_scale`` and ``gain_rule`` go to
+    ``World.add_character`` (None: its default rule). ``params`` sets controller parameters (speed,
+    step_width, step_height, ...) after start-up; ``push`` = {body, force, duration, onset_step} pushes at
+    the first simulation step of that step; with ``onset_phase`` (0..1) at the first simulation step of that
+    step whose phase reaches it, and with ``window`` (s) the walk ends that long after the push began (or at
+    ``seconds``, whichever is first)."""
+    if terrain is not None and terrain.get("kind") not in ("slope", "staircase"):
+        raise ValueError(f"walk_config: terrain kind must be 'slope' or 'staircase', got {terrain.get('kind')!r}")
+    return dict(engine=engine, character=dict(character) if isinstance(character, dict) else character, style=style,
+                seconds=float(seconds), dt=float(dt), hz=float(hz), options=dict(options or {}),
+                params=dict(params or {}), push=push, stop_on_fall=bool(stop_on_fall),
+                terrain=None if terrain is None else dict(kind=terrain["kind"], params=dict(terrain["params"])),
+                gain_scale=gain_scale, gain_rule=gain_rule)
+
+
+# engines a fresh worker process registers itself before a walk on them (see register_extra_engines)
+EXTRA_ENGINES = ("ode-plugin", "mujoco-python")
+
+
+def register_extra_engines() -> list[str]:
+    """Loads the example C++ plugin (ode-plugin) and registers mujoco-python, where available; returns the
+    names it added. Worker processes of a sweep register them again themselves (see run_walk)."""
+    from .. import engines, load_engine_plugin
+    from ..registry import example_plugin_path
+
+    added = []
+    if "ode-plugin" not in engines() and example_plugin_path() is not None:
+        added += load_engine_plugin(example_plugin_path())
+    if "mujoco-python" not in engines():
+        try:
+            from ..python_engines.mujoco_python import register_mujoco_python
+            added.append(register_mujoco_python())
+        except ImportError:
+            pass
+    return added
+
+
+def terrain_piece(terrain: dict) -> T.TerrainPiece:
+    """The :mod:`locotest.terrain` piece of a walk job's ``terrain`` entry."""
+    return (T.slope if terrain["kind"] == "slope" else T.staircase)(**terrain["params"])
+
+
+def _highest_stood(w: World, c: int, arrays: dict) -> float:
+    # the highest ground a foot stood on: terrain under each foot while that foot carries weight
+    names = w.body_names(c)
+    feet = [names.index(n) for n in ("lFoot", "rFoot")]
+    com = arrays["com_world"]
+    grf = arrays["grf"]
+    stood = 0.0
+    for k, b in enumerate(feet):
+        for i in np.flatnonzero(grf[:, k, 1] > 50.0):
+            stood = max(stood, w.terrain_height(com[i, b, 0], com[i, b, 2]))
+    return stood
 
 
 def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
-    """Runs one walk; returns its outcome and the kept recording arrays.
+    """Runs one walk (a :func:`walk_config`); returns its outcome and the kept recording arrays.
 
     Outcome keys: ``fell`` and ``fall_time``, ``diverged`` (and ``error``), ``gait_steps`` (stance phases
-    completed), ``physics_steps`` (steps of dt), ``seconds``, ``min_root_height``, ``wall_seconds``.
+    completed), ``physics_steps`` (steps of dt), ``seconds``, ``min_root_height``, ``wall_seconds`` (of the
+    stepping), ``root_start`` and ``root_end`` (the root's world position before and after). A generated
+    character adds ``generated`` = {height, mass} (its file's); a walk on terrain adds ``terrain_under_root``
+    (the terrain's height under the root at the end) and ``highest_stood`` (the highest terrain a loaded foot
+    stood on).
     """
-    w = World(engine=cfg["engine"], dt=cfg["dt"], **cfg["options"])
-    c = w.add_character(cfg["character"], controller=cfg["style"])
+    if cfg["engine"] in EXTRA_ENGINES and cfg["engine"] not in available_engines():
+        register_extra_engines()  # a fresh worker process
+    terrain = cfg.get("terrain")
+    kw = dict(terrain=terrain_piece(terrain)) if terrain else {}
+    add = dict(controller=cfg["style"], gain_scale=cfg.get("gain_scale", "auto"))
+    if cfg.get("gain_rule") is not None:
+        add["gain_rule"] = cfg["gain_rule"]
+    generated = None
+    if isinstance(cfg["character"], dict):
+        with tempfile.TemporaryDirectory(prefix="locotest-walk-") as tmp:
+            path = Path(tmp) / "character.json"
+            spec = make_character(path, name="proportions", **cfg["character"])
+            generated = dict(height=float(spec["height"]), mass=float(sum(b["mass"] for b in spec["bodies"])))
+            w = World(engine=cfg["engine"], dt=cfg["dt"], **kw, **cfg["options"])
+            c = w.add_character(str(path), **add)
+    else:
+        w = World(engine=cfg["engine"], dt=cfg["dt"], **kw, **cfg["options"])
+        c = w.add_character(cfg["character"], **add)
     ctl = w.controller(c)
     for k, v in cfg["params"].items():
         setattr(ctl, k, v)
     rec = w.record(c, hz=cfg["hz"])
+    root = w.root_body(c)
     out: dict[str, Any] = dict(config=cfg, diverged=False, error=None, height=w.character_height(c),
                                body_names=w.body_names(c), joint_names=w.joint_names(c), foot_bodies=w.foot_bodies(c),
-                               shapes=w.character_shapes(c))
+                               shapes=w.character_shapes(c), root_start=w.body_positions(c)[root].copy())
+    if generated is not None:
+        out["generated"] = generated
     t0 = time.perf_counter()
     try:
         push = cfg.get("push")
@@ -77,9 +158,14 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
     out["gait_steps"] = ctl.cycle
     out["physics_steps"] = w.steps_taken
     out["seconds"] = w.time
+    out["root_end"] = w.body_positions(c)[root].copy()
     arrays = rec.as_dict()
     out["recording"] = StoredRecording({k: arrays[k] for k in KEPT}, height=out["height"])
     out["min_root_height"] = float(arrays["root_position"][:, 1].min())
+    if terrain:
+        end_root = out["root_end"]
+        out["terrain_under_root"] = w.terrain_height(end_root[0], end_root[2])
+        out["highest_stood"] = _highest_stood(w, c, arrays)
     return out
 
 

@@ -1,4 +1,5 @@
-"""`locotest report`: the study's four tables on every engine installed, as Markdown, with figures."""
+"""The report of ``locotest report``: the study's four tables on every engine installed, as Markdown, with
+figures, then the experiments beyond it (their text in this package's other modules)."""
 from __future__ import annotations
 
 import time
@@ -7,12 +8,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import build_info, engines as available_engines
-from . import experiments as ex
-from . import plotting
-from .data import original
-from .results import machine, markdown_table, stamp, write_section
-from .experiments.jobs import run_walk, walk_config
+from .. import build_info, engines as available_engines
+from .. import experiments as ex
+from .. import plotting
+from ..data import original
+from ..experiments.jobs import run_walk, walk_config
+from ..results import machine, markdown_table, stamp, write_section
+from . import beyond
+from . import proportions as proportions_text
+from . import terrain as terrain_text
 
 def study_note() -> str:
     """The LocoTest study's published figures, in a sentence (from data/original.json)."""
@@ -49,7 +53,7 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
 
     ``quick`` shortens every run (8 steps compared instead of 10, shorter walks, a coarser dt search, 1 and
     10 characters in the timing) so the whole report fits in a few minutes on two cores. The robustness
-    map and the knob sensitivity (:mod:`locotest.beyond`) follow, at their quick or full size, in their
+    map and the knob sensitivity (:mod:`locotest.report.beyond`) follow, at their quick or full size, in their
     own section of ``results``. ``sweep`` runs everything (default: local processes, ``cache``); every
     run lands in ``out/runs.parquet``.
     """
@@ -139,7 +143,6 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
     plotting.save(plotting.snapshots(walks, times=(4.0, 4.2, 4.4, 4.6, 4.8)), out / "snapshots.png")
     sections += ["## Figures (normal walk)", "", "![root paths](root_paths.png)", "", "![links](links.png)", "",
                  "![joint angles](joints.png)", "", "![gait](gait.png)", "", "![snapshots](snapshots.png)", ""]
-    from . import beyond
     size = "quick" if quick else "full"
     extra = beyond.build_section(out, size, character, engines, sweep)
     elapsed = time.perf_counter() - t_start
@@ -157,23 +160,26 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
 def terrain_section(character: str, engines, quick: bool, sweep, out: Path) -> list[str]:
     """The normal walk on slopes and stairs (locotest.experiments.terrain) as report lines, its table in
     ``terrain.csv`` and its figure in ``terrain.png``."""
-    from .experiments import terrain as tx
+    from ..experiments import terrain as tx
 
     size = tx.QUICK if quick else tx.FULL
     df = tx.terrain_outcomes(engines, character=character, sweep=sweep, **size)
     plotting.save(tx.terrain_figure(df), out / "terrain.png")
     df.to_csv(out / "terrain.csv")
-    return ["## Slopes and stairs", "", f"{tx.DESCRIPTION} Walks of {size['seconds']:g} s; {len(df)} runs, "
-            f"{df['wall_s'].sum():.0f} s of wall time in all.", "", tx.markdown(df), "", tx.summary(df), "",
+    return ["## Slopes and stairs", "", f"{terrain_text.DESCRIPTION} Walks of {size['seconds']:g} s; {len(df)} runs, "
+            f"{df['wall_s'].sum():.0f} s of wall time in all.", "", terrain_text.markdown(df), "",
+            terrain_text.summary(df), "",
             "![terrain](terrain.png)", ""]
+
+
 def proportions_section(engines, quick: bool, sweep, out: Path) -> list[str]:
     """The normal walk on generated characters (locotest.experiments.proportions), with its figure; quick: the
     height extremes and the leg extremes only (four characters), walks of 10 s."""
-    from .experiments import proportions as prop
+    from ..experiments import proportions as prop
     t0 = time.perf_counter()
     grid, seconds, last = (prop.quick_grid(), 10.0, 14) if quick else (prop.character_grid(), 20.0, 25)
     df = prop.proportions(engines, ("normal",), grid, seconds, last_step=last, sweep=sweep)
-    lines = prop.section(df, f"locotest report{' --quick' if quick else ''}", seconds, 5, last,
+    lines = proportions_text.section(df, f"locotest report{' --quick' if quick else ''}", seconds, 5, last,
                          time.perf_counter() - t0)
     plotting.save(prop.figure(df), out / "proportions.png")
     df.to_csv(out / "proportions.csv")

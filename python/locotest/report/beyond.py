@@ -13,11 +13,12 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from . import build_info
-from .experiments import knobs as kn
-from .experiments import robustness as rb
-from .experiments.runner import Sweep
-from .experiments.tidy import write_parquet
+from .. import build_info
+from ..experiments import knobs as kn
+from ..experiments import robustness as rb
+from ..experiments.runner import Sweep
+from ..experiments.tidy import write_parquet
+from ..results import machine, markdown_table, stamp, write_section
 
 SIZES = {
     # quick: a smoke-sized map and sample (three knobs), to keep `locotest report --quick` short
@@ -37,7 +38,6 @@ SECTION = "robustness-sensitivity"
 
 
 def _fmt_table(df: pd.DataFrame, spec: str = ".3g") -> str:
-    from .results import markdown_table
     return markdown_table(df, spec=spec)
 
 
@@ -114,13 +114,12 @@ def build_section(out: str | Path | None, size: str = "quick", character: str = 
                   engines: Sequence[str] | None = None, sweep: Sweep | None = None) -> dict:
     """Runs both analyses at ``size`` ('quick' or 'full'); writes the figures and the tidy runs
     (``beyond_runs.parquet``) into ``out`` when given. Returns the Markdown lines, the tables and timings."""
-    from . import engines as available_engines
-    from .plotting import save
+    from .. import engines as available_engines
+    from ..plotting import save
     if size not in SIZES:
         raise ValueError(f"size must be one of {', '.join(SIZES)}, got {size!r}")
     engines = list(engines) if engines else available_engines()
     sweep = sweep if sweep is not None else Sweep()
-    from .results import machine
     cfg = SIZES[size]
     mach = machine()
     t0 = time.perf_counter()
@@ -204,7 +203,6 @@ def estimate_seconds(section: dict, size: str = "full") -> float:
 
 def write_results(section: dict, size: str, path: str | Path, command: str) -> Path:
     """The section (no figures) as ``robustness-sensitivity`` in a results file, stamped."""
-    from .results import machine, stamp, write_section
     body = [section["lines"][0], "",
             f"Written by `{command}` ({size} size: {describe(size)}) in {section['seconds']:.0f} s "
             f"(robustness {section['robustness_seconds']:.0f} s, sensitivity {section['sensitivity_seconds']:.0f} s) "

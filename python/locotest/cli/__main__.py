@@ -1,0 +1,4 @@
+"""``python -m locotest.cli``: the ``locotest`` command."""
+from . import main
+
+main()

@@ -1,0 +1,53 @@
+"""``locotest terrain``: the normal walk on slopes up and down and on stairs, per engine."""
+from __future__ import annotations
+
+from .args import add_cluster_arguments, float_in, int_in, output_file
+from .common import MAX_SECONDS
+
+HELP = "the normal walk on slopes up and down and on stairs, per engine"
+
+
+def add_arguments(t) -> None:
+    t.add_argument("--engines", default="all", help="comma-separated engine names (default: every registered one)")
+    t.add_argument("--with-registered", dest="with_registered", action="store_true",
+                   help="also load the example plugin (ode-plugin) and register mujoco-python")
+    t.add_argument("--quick", action="store_true",
+                   help="the quick report's size: four slopes, the flat ground and the stairs twice, 10 s walks")
+    t.add_argument("--seconds", type=float_in(0, MAX_SECONDS, low_open=True), default=None, help="length of each walk (default 20, quick 10)")
+    t.add_argument("--processes", type=int_in(1, 1024), default=None, help="worker processes (default: every core)")
+    t.add_argument("--no-cache", dest="no_cache", action="store_true")
+    add_cluster_arguments(t)
+    t.add_argument("--markdown", nargs="?", type=output_file, const="docs/results.md", default=None, metavar="FILE",
+                   help="write the 'terrain' section of this results file (default docs/results.md)")
+    t.add_argument("--figure", type=output_file, default=None, metavar="PNG", help="save the figure here")
+
+
+def run(a) -> None:
+    import locotest
+    from ..experiments import terrain as tx
+    from ..experiments.jobs import register_extra_engines
+    from ..experiments.runner import Sweep
+    from ..report import terrain as text
+    from ..results import write_section
+
+    if a.with_registered:
+        register_extra_engines()
+    engines = locotest.engines() if a.engines == "all" else [e.strip() for e in a.engines.split(",") if e.strip()]
+    size = dict(tx.QUICK if a.quick else tx.FULL)
+    if a.seconds is not None:
+        size["seconds"] = a.seconds
+    sweep = Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes,
+                  scheduler=a.scheduler, workers=a.workers)
+    df = tx.terrain_outcomes(engines, sweep=sweep, **size)
+    print(text.markdown(df))
+    print()
+    print(text.summary(df))
+    if a.figure:
+        from .. import plotting
+        plotting.save(tx.terrain_figure(df), a.figure)
+    if a.markdown:
+        cmd = "locotest terrain" + (" --with-registered" if a.with_registered else "") + \
+              (" --quick" if a.quick else "") + (f" --seconds {a.seconds:g}" if a.seconds is not None else "") + \
+              " --markdown"
+        write_section("terrain", text.section(df, cmd, size["seconds"]), a.markdown)
+        print(f"results: {a.markdown} (section 'terrain')")
