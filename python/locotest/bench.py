@@ -13,6 +13,7 @@ against a stored run by ``benchmarks/targets.py``.
 from __future__ import annotations
 
 import gc
+import json
 import os
 import re
 import shutil

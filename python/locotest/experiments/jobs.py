@@ -91,6 +91,11 @@ def _highest_stood(w: World, c: int, arrays: dict) -> float:
     return stood
 
 
+def _point(p) -> tuple[float, float, float]:
+    # a position as plain floats, so that two results compare with ==
+    return tuple(float(v) for v in p)
+
+
 def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
     """Runs one walk (a :func:`walk_config`); returns its outcome and the kept recording arrays.
 
@@ -126,7 +131,7 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
     root = w.root_body(c)
     out: dict[str, Any] = dict(config=cfg, diverged=False, error=None, height=w.character_height(c),
                                body_names=w.body_names(c), joint_names=w.joint_names(c), foot_bodies=w.foot_bodies(c),
-                               shapes=w.character_shapes(c), root_start=w.body_positions(c)[root].copy())
+                               shapes=w.character_shapes(c), root_start=_point(w.body_positions(c)[root]))
     if generated is not None:
         out["generated"] = generated
     t0 = time.perf_counter()
@@ -158,7 +163,7 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
     out["gait_steps"] = ctl.cycle
     out["physics_steps"] = w.steps_taken
     out["seconds"] = w.time
-    out["root_end"] = w.body_positions(c)[root].copy()
+    out["root_end"] = _point(w.body_positions(c)[root])
     arrays = rec.as_dict()
     out["recording"] = StoredRecording({k: arrays[k] for k in KEPT}, height=out["height"])
     out["min_root_height"] = float(arrays["root_position"][:, 1].min())

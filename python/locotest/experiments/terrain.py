@@ -56,7 +56,7 @@ def walk_outcome(result: dict[str, Any]) -> dict[str, Any]:
     fwd = np.array([math.sin(heading), 0.0, math.cos(heading)])
     return dict(config=cfg, fell=result["fell"], fall_time=result["fall_time"], diverged=result["diverged"],
                 error=result["error"], seconds=result["seconds"], gait_steps=result["gait_steps"],
-                progress=float((result["root_end"] - result["root_start"]) @ fwd),
+                progress=float((np.asarray(result["root_end"]) - np.asarray(result["root_start"])) @ fwd),
                 height_under_root=result["terrain_under_root"], highest_stood=result["highest_stood"],
                 wall_seconds=result["wall_seconds"], physics_steps=result["physics_steps"])
 
