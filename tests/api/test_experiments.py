@@ -55,6 +55,38 @@ def test_walk_result_reports_a_blow_up():
     assert r["diverged"] and "diverged" in r["error"]
 
 
+def test_one_walk_job_builds_a_generated_character_as_its_file_walks(tmp_path):
+    # make_character's parameters in the job walk bit for bit as the file they write, scaled gains alike
+    import locotest
+    params = dict(height=1.4, thigh=1.15, shin=1.15)
+    spec = locotest.make_character(tmp_path / "c.json", name="proportions", **params)
+    kw = dict(seconds=1.5, gain_rule="editor")
+    generated = ex.run_walk(ex.walk_config("ode", params, "normal", **kw))
+    from_file = ex.run_walk(ex.walk_config("ode", str(tmp_path / "c.json"), "normal", **kw))
+    for k in ex.jobs.KEPT:
+        assert np.array_equal(generated["recording"][k], from_file["recording"][k]), k
+    assert generated["generated"] == dict(height=spec["height"], mass=sum(b["mass"] for b in spec["bodies"]))
+    assert "generated" not in from_file
+
+
+def test_one_walk_job_walks_on_terrain_as_a_world_built_on_it():
+    import locotest
+    from locotest import terrain as T
+    stairs = dict(steps=2, rise=0.1, run=0.3, distance=0.5)
+    r = ex.run_walk(ex.walk_config("ode", "instant", "normal", 2.5, params=dict(step_height=0.1),
+                                   terrain=dict(kind="staircase", params=stairs)))
+    w = locotest.World("ode", terrain=T.staircase(**stairs))
+    c = w.add_character("instant", controller="normal")
+    w.controller(c).step_height = 0.1
+    rec = w.record(c, hz=30.0)
+    w.run(2.5, stop_on_fall=True)
+    assert np.array_equal(r["recording"]["com_world"], rec.com_world)
+    assert r["terrain_under_root"] == w.terrain_height(r["root_end"][0], r["root_end"][2])
+    assert 0.0 <= r["highest_stood"] <= 0.2 + 1e-12
+    with pytest.raises(ValueError, match="terrain kind"):
+        ex.walk_config(terrain=dict(kind="ramp", params={}))
+
+
 def test_push_table_has_feet_and_all_links():
     t = ex.push_recovery("instant", ["ode"], sweep=ex.Sweep(cache_dir=None, processes=1, progress=False))
     assert list(t.columns[-4:]) == ["d_after_feet", "d_later_feet", "d_after_all", "d_later_all"]
