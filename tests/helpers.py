@@ -39,6 +39,12 @@ def load_tool(name: str, folder: str = "tools"):
     return module
 
 
+def mujoco_python():
+    """The example engine written in Python (examples/python_engine/mujoco_python.py), loaded once."""
+    import sys
+    return sys.modules.get("locotest_mujoco_python") or load_tool("mujoco_python", "examples/python_engine")
+
+
 def assert_walks_like(rec, ref, first=5, last=25):
     """Speed within 15 % (at least 0.05 m/s) and step duration within 5 % of the original's `ref` over steps first..last."""
     from locotest import analysis

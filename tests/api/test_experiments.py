@@ -87,6 +87,25 @@ def test_one_walk_job_walks_on_terrain_as_a_world_built_on_it():
         ex.walk_config(terrain=dict(kind="ramp", params={}))
 
 
+def test_a_walk_job_registers_its_engine_from_where_it_comes(tmp_path):
+    # a fresh worker process knows only the job: the engine written in Python registers itself from its file
+    pytest.importorskip("mujoco")
+    import locotest
+    from pathlib import Path
+    example = Path(__file__).resolve().parents[2] / "examples" / "python_engine" / "mujoco_python.py"
+    source = dict(python=str(example), register="register_mujoco_python")
+    name = "scratch-mujoco-python-job"
+    try:
+        r = ex.run_walk(ex.walk_config(name, "instant", "normal", 0.5, engine_source=source))
+        assert name in locotest.engines() and r["physics_steps"] == 1000 and not r["fell"]
+    finally:
+        locotest.unregister_engine(name)
+    for bad, what in ((dict(python=str(example)), "register"), (dict(plugin="a", python="b"), "'plugin' or 'python'"),
+                      (dict(python=str(tmp_path / "none.py"), register="f"), "no Python file")):
+        with pytest.raises(ValueError, match=what):
+            ex.jobs.load_engine_source(name, bad)
+
+
 def test_push_table_has_feet_and_all_links():
     t = ex.push_recovery("instant", ["ode"], sweep=ex.Sweep(cache_dir=None, processes=1, progress=False))
     assert list(t.columns[-4:]) == ["d_after_feet", "d_later_feet", "d_after_all", "d_later_all"]

@@ -1,7 +1,7 @@
 """The Python package in layers: no module imports one above it, imports inside functions included.
 
 Layers, bottom to top: the core and what the World is built from (``_core``, ``data``, ``terrain``,
-``character_generator``, ``registry``, the engines written in Python) -> ``recording`` -> ``world`` ->
+``character_generator``, ``registry``) -> ``recording`` -> ``world`` ->
 ``analysis``, ``scene``, ``gait`` -> ``render``, ``export``, ``viewer``, ``plotting`` -> ``experiments``,
 ``bench`` (they compute tables and figures) -> ``results`` (Markdown tables, stamps, sections) -> ``report``
 (the text of every experiment) -> ``cli`` (argparse, one module per command). The package's ``__init__`` is
@@ -14,7 +14,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = ROOT / "python" / "locotest"
 LAYERS = [
-    {"_core", "_testing", "data", "terrain", "character_generator", "registry", "python_engines"},
+    {"_core", "_testing", "data", "terrain", "character_generator", "registry"},
     {"recording"},
     {"world"},
     {"analysis", "scene", "gait"},

@@ -542,7 +542,8 @@ except KeyboardInterrupt:
 # -- shared worlds: the engine written in Python collides characters as the C++ adapters do ----------------------
 
 def test_the_python_mujoco_engine_drops_one_character_onto_another():
-    from locotest.python_engines.mujoco_python import register_mujoco_python
+    from helpers import mujoco_python
+    register_mujoco_python = mujoco_python().register_mujoco_python
     register_mujoco_python("mujoco-python-safety", replace=True)
     try:
         lows = {}

@@ -1,4 +1,4 @@
-"""An engine written in Python behind the engine interface, end to end: locotest.python_engines.mujoco_python
+"""An engine written in Python behind the engine interface, end to end: examples/python_engine/mujoco_python.py
 (MuJoCo through its Python package, not the C++ adapter) registered at run time, walking through the
 unchanged controller, and the conformance suite's torque-sign check catching a scratch engine with the sign
 turned round."""
@@ -10,13 +10,16 @@ import pytest
 
 import locotest
 from locotest import analysis
-from locotest.python_engines.mujoco_python import OPTIONS, MujocoPythonEngine, register_mujoco_python
+from helpers import mujoco_python
 
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import test_joints  # noqa: E402  (the conformance suite's checks, run here on this engine)
+
+OPTIONS, MujocoPythonEngine, register_mujoco_python = (getattr(mujoco_python(), n) for n in
+                                                     ("OPTIONS", "MujocoPythonEngine", "register_mujoco_python"))
 
 NAME = "mujoco-python"
 WRONG_SIGN = "scratch-wrong-torque-sign"

@@ -42,8 +42,8 @@ def t_engine(request):
         if name == PLUGIN:
             locotest.load_engine_plugin(example_plugin_path())  # stays loaded: a plugin cannot be unloaded
         else:
-            from locotest.python_engines.mujoco_python import register_mujoco_python
-            register_mujoco_python(PYTHON)
+            from helpers import mujoco_python
+            mujoco_python().register_mujoco_python(PYTHON)
             registered = True
     yield name
     if registered:

@@ -7,7 +7,7 @@ import pytest
 
 import locotest
 from locotest import analysis
-from locotest.python_engines.mujoco_python import register_mujoco_python
+from helpers import mujoco_python
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "conformance"))
 from test_python_engine import BOUND, LAST_BIT_CHANGES  # noqa: E402
@@ -17,7 +17,7 @@ NAME = "mujoco-python-bound"
 
 @pytest.fixture(scope="module", autouse=True)
 def registered():
-    register_mujoco_python(NAME, replace=True)
+    mujoco_python().register_mujoco_python(NAME, replace=True)
     yield
     locotest.unregister_engine(NAME)
 

@@ -1,16 +1,45 @@
 """``locotest terrain``: the normal walk on slopes up and down and on stairs, per engine."""
 from __future__ import annotations
 
+from pathlib import Path
+
 from .args import add_cluster_arguments, float_in, int_in, output_file
 from .common import MAX_SECONDS
 
 HELP = "the normal walk on slopes up and down and on stairs, per engine"
+# the engine written in Python that --with-registered registers, an example of the repository (not installed)
+PYTHON_ENGINE = Path("examples") / "python_engine" / "mujoco_python.py"
+
+
+def registered_sources() -> dict[str, dict]:
+    """The engines --with-registered adds, registered here, and where each comes from (every worker of the
+    sweep registers them from there): the example C++ plugin built with the package (ode-plugin) and, from
+    the repository root, the example engine in Python (mujoco-python), each where it is available."""
+    import hashlib
+
+    from ..experiments.jobs import load_engine_source
+    from ..registry import example_plugin_path
+
+    sources = {}
+    if example_plugin_path() is not None:
+        sources["ode-plugin"] = dict(plugin=str(example_plugin_path()))
+    if PYTHON_ENGINE.is_file():
+        # the file's hash keys the result cache: a change of the example engine reruns its walks
+        sources["mujoco-python"] = dict(python=str(PYTHON_ENGINE.resolve()), register="register_mujoco_python",
+                                        sha256=hashlib.sha256(PYTHON_ENGINE.read_bytes()).hexdigest())
+    for name, source in list(sources.items()):
+        try:
+            load_engine_source(name, source)
+        except ImportError:
+            del sources[name]  # its engine's package is not installed
+    return sources
 
 
 def add_arguments(t) -> None:
     t.add_argument("--engines", default="all", help="comma-separated engine names (default: every registered one)")
     t.add_argument("--with-registered", dest="with_registered", action="store_true",
-                   help="also load the example plugin (ode-plugin) and register mujoco-python")
+                   help="also load the example plugin (ode-plugin) and register mujoco-python (from "
+                   f"{PYTHON_ENGINE}, run from the repository root)")
     t.add_argument("--quick", action="store_true",
                    help="the quick report's size: four slopes, the flat ground and the stairs twice, 10 s walks")
     t.add_argument("--seconds", type=float_in(0, MAX_SECONDS, low_open=True), default=None, help="length of each walk (default 20, quick 10)")
@@ -25,20 +54,18 @@ def add_arguments(t) -> None:
 def run(a) -> None:
     import locotest
     from ..experiments import terrain as tx
-    from ..experiments.jobs import register_extra_engines
     from ..experiments.runner import Sweep
     from ..report import terrain as text
     from ..results import write_section
 
-    if a.with_registered:
-        register_extra_engines()
+    sources = registered_sources() if a.with_registered else {}
     engines = locotest.engines() if a.engines == "all" else [e.strip() for e in a.engines.split(",") if e.strip()]
     size = dict(tx.QUICK if a.quick else tx.FULL)
     if a.seconds is not None:
         size["seconds"] = a.seconds
     sweep = Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes,
                   scheduler=a.scheduler, workers=a.workers)
-    df = tx.terrain_outcomes(engines, sweep=sweep, **size)
+    df = tx.terrain_outcomes(engines, sweep=sweep, engine_sources=sources, **size)
     print(text.markdown(df))
     print()
     print(text.summary(df))

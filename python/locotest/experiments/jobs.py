@@ -31,13 +31,15 @@ class StoredRecording(dict):
 def walk_config(engine: str = "ode", character: str | dict = "instant", style: str = "normal", seconds: float = 20.0,
                 dt: float = 0.0005, hz: float = 30.0, options: dict | None = None, params: dict | None = None,
                 push: dict | None = None, stop_on_fall: bool = True, terrain: dict | None = None,
-                gain_scale: float | str | None = "auto", gain_rule: str | None = None) -> dict[str, Any]:
+                gain_scale: float | str | None = "auto", gain_rule: str | None = None,
+                engine_source: dict | None = None) -> dict[str, Any]:
     """A walk job (a plain, picklable dict; its whole content keys the result cache).
 
     ``character`` is a built-in name or a character file, or a dict of :func:`locotest.make_character`'s
     parameters (the character is built for the walk). ``terrain`` = {kind: 'slope' | 'staircase', params}
     builds that piece of :mod:`locotest.terrain` under the walk. ``gain_scale`` and ``gain_rule`` go to
-    ``World.add_character`` (None: its default rule). ``params`` sets controller parameters (speed,
+    ``World.add_character`` (None: its default rule). ``engine_source`` says where an engine that is not
+    built in comes from (:func:`check_engine_source`). ``params`` sets controller parameters (speed,
     step_width, step_height, ...) after start-up; ``push`` = {body, force, duration, onset_step} pushes at
     the first simulation step of that step; with ``onset_phase`` (0..1) at the first simulation step of that
     step whose phase reaches it, and with ``window`` (s) the walk ends that long after the push began (or at
@@ -48,29 +50,51 @@ def walk_config(engine: str = "ode", character: str | dict = "instant", style: s
                 seconds=float(seconds), dt=float(dt), hz=float(hz), options=dict(options or {}),
                 params=dict(params or {}), push=push, stop_on_fall=bool(stop_on_fall),
                 terrain=None if terrain is None else dict(kind=terrain["kind"], params=dict(terrain["params"])),
-                gain_scale=gain_scale, gain_rule=gain_rule)
+                gain_scale=gain_scale, gain_rule=gain_rule,
+                engine_source=None if engine_source is None else check_engine_source(engine_source))
 
 
-# engines a fresh worker process registers itself before a walk on them (see register_extra_engines)
-EXTRA_ENGINES = ("ode-plugin", "mujoco-python")
+def check_engine_source(source: dict) -> dict:
+    """A walk job's ``engine_source``: where its engine comes from when it is not built in, so that a fresh
+    worker process registers it before the walk: ``{"plugin": PATH}`` (a C++ engine plugin) or
+    ``{"python": PATH, "register": FUNCTION}`` (a Python file whose ``FUNCTION(name)`` registers the engine),
+    and any other keys (a file's hash, say) that only key the result cache."""
+    if not isinstance(source, dict) or ("plugin" in source) == ("python" in source):
+        raise ValueError(f"engine_source must be a dict with 'plugin' or 'python' (a path), got {source!r}")
+    if "python" in source and not isinstance(source.get("register"), str):
+        raise ValueError(f"engine_source: a Python file needs 'register', the name of its function, got {source!r}")
+    return dict(source)
 
 
-def register_extra_engines() -> list[str]:
-    """Loads the example C++ plugin (ode-plugin) and registers mujoco-python, where available; returns the
-    names it added. Worker processes of a sweep register them again themselves (see run_walk)."""
-    from .. import engines, load_engine_plugin
-    from ..registry import example_plugin_path
+def load_engine_source(name: str, source: dict) -> None:
+    """Registers engine ``name`` from its source (see :func:`check_engine_source`) unless it is registered.
 
-    added = []
-    if "ode-plugin" not in engines() and example_plugin_path() is not None:
-        added += load_engine_plugin(example_plugin_path())
-    if "mujoco-python" not in engines():
-        try:
-            from ..python_engines.mujoco_python import register_mujoco_python
-            added.append(register_mujoco_python())
-        except ImportError:
-            pass
-    return added
+    Raises:
+        ValueError: for a bad source, or a plugin that does not register ``name``.
+        ImportError: when the Python file cannot be imported (its engine's package is missing, say).
+    """
+    from .. import load_engine_plugin
+
+    source = check_engine_source(source)
+    if name in available_engines():
+        return
+    if "plugin" in source:
+        added = load_engine_plugin(source["plugin"])
+        if name not in added:
+            raise ValueError(f"engine plugin {source['plugin']} registers {', '.join(added) or 'nothing'}, not {name!r}")
+        return
+    import importlib.util
+
+    path = Path(source["python"])
+    if not path.is_file():
+        raise ValueError(f"engine_source: no Python file {str(path)!r} for engine {name!r}")
+    spec = importlib.util.spec_from_file_location(f"locotest_engine_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    register = getattr(module, source["register"], None)
+    if register is None:
+        raise ValueError(f"engine_source: {path} has no function {source['register']!r}")
+    register(name)
 
 
 def terrain_piece(terrain: dict) -> T.TerrainPiece:
@@ -106,8 +130,8 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
     (the terrain's height under the root at the end) and ``highest_stood`` (the highest terrain a loaded foot
     stood on).
     """
-    if cfg["engine"] in EXTRA_ENGINES and cfg["engine"] not in available_engines():
-        register_extra_engines()  # a fresh worker process
+    if cfg.get("engine_source") is not None:
+        load_engine_source(cfg["engine"], cfg["engine_source"])  # in a fresh worker process, say
     terrain = cfg.get("terrain")
     kw = dict(terrain=terrain_piece(terrain)) if terrain else {}
     add = dict(controller=cfg["style"], gain_scale=cfg.get("gain_scale", "auto"))

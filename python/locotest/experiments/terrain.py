@@ -38,14 +38,14 @@ FULL = dict(slopes=SLOPES, step_heights=STEP_HEIGHTS, seconds=20.0)
 
 def terrain_config(engine: str, kind: str, params: dict, style: str = "normal", character: str = "instant",
                    seconds: float = 20.0, step_height: float | None = None, dt: float = 0.0005,
-                   hz: float = 30.0) -> dict[str, Any]:
+                   hz: float = 30.0, engine_source: dict | None = None) -> dict[str, Any]:
     """A terrain walk job: ``kind`` 'slope' or 'staircase' of :mod:`locotest.terrain` with ``params``, the
     controller's ``step_height`` requested when given (a :func:`~locotest.experiments.jobs.walk_config`)."""
     if kind not in ("slope", "staircase"):
         raise ValueError(f"kind must be 'slope' or 'staircase', got {kind!r}")
     return walk_config(engine, character, style, seconds, dt=dt, hz=hz,
                        params={} if step_height is None else dict(step_height=step_height),
-                       terrain=dict(kind=kind, params=params))
+                       terrain=dict(kind=kind, params=params), engine_source=engine_source)
 
 
 def walk_outcome(result: dict[str, Any]) -> dict[str, Any]:
@@ -82,7 +82,7 @@ def _where(r: dict) -> str:
 def terrain_outcomes(engines: Sequence[str] | None = None, slopes: Sequence[float] = SLOPES,
                      step_heights: Sequence[float] = STEP_HEIGHTS, seconds: float = 20.0, style: str = "normal",
                      character: str = "instant", slope: dict | None = None, stairs: dict | None = None,
-                     sweep: Sweep | None = None) -> pd.DataFrame:
+                     sweep: Sweep | None = None, engine_sources: dict[str, dict] | None = None) -> pd.DataFrame:
     """The normal walk (or ``style``) on each slope and on the staircase, per engine.
 
     Args:
@@ -93,6 +93,8 @@ def terrain_outcomes(engines: Sequence[str] | None = None, slopes: Sequence[floa
         slope: the other arguments of every slope (default :data:`SLOPE`: the ramp 1 m ahead, 10 m long).
         stairs: the staircase's arguments (default :data:`STAIRS`: four steps of 0.1 m rise and 0.3 m run
             3 m ahead, the editor's scene).
+        engine_sources: per engine that is not built in, where it comes from (see
+            :func:`locotest.experiments.jobs.check_engine_source`), so that every worker registers it.
 
     Returns:
         One row per engine and terrain: ``engine``, ``terrain``, ``angle_deg`` (NaN for the stairs; 0 is the
@@ -103,12 +105,16 @@ def terrain_outcomes(engines: Sequence[str] | None = None, slopes: Sequence[floa
     engines = list(engines) if engines is not None else available_engines()
     sl = dict(SLOPE, **(slope or {}))
     st = dict(STAIRS, **(stairs or {}))
+    sources = dict(engine_sources or {})
     cfgs = []
     for e in engines:
+        src = sources.get(e)
         for a in slopes:
-            cfgs.append(terrain_config(e, "slope", dict(sl, angle_deg=float(a)), style, character, seconds))
+            cfgs.append(terrain_config(e, "slope", dict(sl, angle_deg=float(a)), style, character, seconds,
+                                       engine_source=src))
         for h in step_heights:
-            cfgs.append(terrain_config(e, "staircase", st, style, character, seconds, step_height=float(h)))
+            cfgs.append(terrain_config(e, "staircase", st, style, character, seconds, step_height=float(h),
+                                       engine_source=src))
     walks = (sweep if sweep is not None else Sweep()).run(run_walk, cfgs, "terrain walks")
     results = [walk_outcome(w) for w in walks]
     flat = {c["engine"]: r["progress"] for c, r in zip(cfgs, results)

@@ -16,7 +16,15 @@ the same order where the walk needs it (state read-out, contact forces), and the
 for bit the same; that is observed, not promised: the test holds it to the same motion within a bound on the
 study's distance (tests/conformance/test_python_engine.py).
 
-Register it with :func:`register_mujoco_python`.
+It is an example, not part of the package: load the file and register it with :func:`register_mujoco_python`
+(``locotest terrain --with-registered`` does so from the repository root; the tests through
+``tests/helpers.py``)::
+
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("mujoco_python", "examples/python_engine/mujoco_python.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.register_mujoco_python()     # World("mujoco-python") from here on
 """
 from __future__ import annotations
 
