@@ -1,10 +1,17 @@
 """The runs experiments are made of, as top-level functions of a configuration dict (picklable)."""
 from __future__ import annotations
 
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .. import SimulationDivergedError, World, analysis
+from .. import engines as available_engines
+from .. import terrain as T
+from ..character_generator import make_character
 
 # what a walk keeps of its recording: enough for every analysis, small enough to cache
 KEPT = ("time", "cycle", "phase", "stance", "com_root", "com_world", "orientations", "root_position", "heading", "grf",
@@ -21,33 +28,136 @@ class StoredRecording(dict):
             raise AttributeError(name) from e
 
 
-def walk_config(engine: str = "ode", character: str = "instant", style: str = "normal", seconds: float = 20.0,
+def walk_config(engine: str = "ode", character: str | dict = "instant", style: str = "normal", seconds: float = 20.0,
                 dt: float = 0.0005, hz: float = 30.0, options: dict | None = None, params: dict | None = None,
-                push: dict | None = None, stop_on_fall: bool = True) -> dict[str, Any]:
-    """A walk job. ``params`` sets controller parameters (speed, step_width, ...) after start-up;
-    ``push`` = {body, force, duration, onset_step} pushes at the first simulation step of that step; with
-    ``onset_phase`` (0..1) at the first simulation step of that step whose phase reaches it, and with
-    ``window`` (s) the walk ends that long after the push began (or at ``seconds``, whichever is first)."""
-    return dict(engine=engine, character=character, style=style, seconds=float(seconds), dt=float(dt),
-                hz=float(hz), options=dict(options or {}), params=dict(params or {}), push=push,
-                stop_on_fall=bool(stop_on_fall))
+                push: dict | None = None, stop_on_fall: bool = True, terrain: dict | None = None,
+                gain_scale: float | str | None = "auto", gain_rule: str | None = None,
+                engine_source: dict | None = None) -> dict[str, Any]:
+    """A walk job (a plain, picklable dict; its whole content keys the result cache).
+
+    ``character`` is a built-in name or a character file, or a dict of :func:`locotest.make_character`'s
+    parameters (the character is built for the walk). ``terrain`` = {kind: 'slope' | 'staircase', params}
+    builds that piece of :mod:`locotest.terrain` under the walk. ``gain_scale`` and ``gain_rule`` go to
+    ``World.add_character`` (None: its default rule). ``engine_source`` says where an engine that is not
+    built in comes from (:func:`check_engine_source`). ``params`` sets controller parameters (speed,
+    step_width, step_height, ...) after start-up; ``push`` = {body, force, duration, onset_step} pushes at
+    the first simulation step of that step; with ``onset_phase`` (0..1) at the first simulation step of that
+    step whose phase reaches it, and with ``window`` (s) the walk ends that long after the push began (or at
+    ``seconds``, whichever is first)."""
+    if terrain is not None and terrain.get("kind") not in ("slope", "staircase"):
+        raise ValueError(f"walk_config: terrain kind must be 'slope' or 'staircase', got {terrain.get('kind')!r}")
+    return dict(engine=engine, character=dict(character) if isinstance(character, dict) else character, style=style,
+                seconds=float(seconds), dt=float(dt), hz=float(hz), options=dict(options or {}),
+                params=dict(params or {}), push=push, stop_on_fall=bool(stop_on_fall),
+                terrain=None if terrain is None else dict(kind=terrain["kind"], params=dict(terrain["params"])),
+                gain_scale=gain_scale, gain_rule=gain_rule,
+                engine_source=None if engine_source is None else check_engine_source(engine_source))
+
+
+def check_engine_source(source: dict) -> dict:
+    """A walk job's ``engine_source``: where its engine comes from when it is not built in, so that a fresh
+    worker process registers it before the walk: ``{"plugin": PATH}`` (a C++ engine plugin) or
+    ``{"python": PATH, "register": FUNCTION}`` (a Python file whose ``FUNCTION(name)`` registers the engine),
+    and any other keys (a file's hash, say) that only key the result cache."""
+    if not isinstance(source, dict) or ("plugin" in source) == ("python" in source):
+        raise ValueError(f"engine_source must be a dict with 'plugin' or 'python' (a path), got {source!r}")
+    if "python" in source and not isinstance(source.get("register"), str):
+        raise ValueError(f"engine_source: a Python file needs 'register', the name of its function, got {source!r}")
+    return dict(source)
+
+
+def load_engine_source(name: str, source: dict) -> None:
+    """Registers engine ``name`` from its source (see :func:`check_engine_source`) unless it is registered.
+
+    Raises:
+        ValueError: for a bad source, or a plugin that does not register ``name``.
+        ImportError: when the Python file cannot be imported (its engine's package is missing, say).
+    """
+    from .. import load_engine_plugin
+
+    source = check_engine_source(source)
+    if name in available_engines():
+        return
+    if "plugin" in source:
+        added = load_engine_plugin(source["plugin"])
+        if name not in added:
+            raise ValueError(f"engine plugin {source['plugin']} registers {', '.join(added) or 'nothing'}, not {name!r}")
+        return
+    import importlib.util
+
+    path = Path(source["python"])
+    if not path.is_file():
+        raise ValueError(f"engine_source: no Python file {str(path)!r} for engine {name!r}")
+    spec = importlib.util.spec_from_file_location(f"locotest_engine_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    register = getattr(module, source["register"], None)
+    if register is None:
+        raise ValueError(f"engine_source: {path} has no function {source['register']!r}")
+    register(name)
+
+
+def terrain_piece(terrain: dict) -> T.TerrainPiece:
+    """The :mod:`locotest.terrain` piece of a walk job's ``terrain`` entry."""
+    return (T.slope if terrain["kind"] == "slope" else T.staircase)(**terrain["params"])
+
+
+def _highest_stood(w: World, c: int, arrays: dict) -> float:
+    # the highest ground a foot stood on: terrain under each foot while that foot carries weight
+    names = w.body_names(c)
+    feet = [names.index(n) for n in ("lFoot", "rFoot")]
+    com = arrays["com_world"]
+    grf = arrays["grf"]
+    stood = 0.0
+    for k, b in enumerate(feet):
+        for i in np.flatnonzero(grf[:, k, 1] > 50.0):
+            stood = max(stood, w.terrain_height(com[i, b, 0], com[i, b, 2]))
+    return stood
+
+
+def _point(p) -> tuple[float, float, float]:
+    # a position as plain floats, so that two results compare with ==
+    return tuple(float(v) for v in p)
 
 
 def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
-    """Runs one walk; returns its outcome and the kept recording arrays.
+    """Runs one walk (a :func:`walk_config`); returns its outcome and the kept recording arrays.
 
     Outcome keys: ``fell`` and ``fall_time``, ``diverged`` (and ``error``), ``gait_steps`` (stance phases
-    completed), ``physics_steps`` (steps of dt), ``seconds``, ``min_root_height``, ``wall_seconds``.
+    completed), ``physics_steps`` (steps of dt), ``seconds``, ``min_root_height``, ``wall_seconds`` (of the
+    stepping), ``root_start`` and ``root_end`` (the root's world position before and after). A generated
+    character adds ``generated`` = {height, mass} (its file's); a walk on terrain adds ``terrain_under_root``
+    (the terrain's height under the root at the end) and ``highest_stood`` (the highest terrain a loaded foot
+    stood on).
     """
-    w = World(engine=cfg["engine"], dt=cfg["dt"], **cfg["options"])
-    c = w.add_character(cfg["character"], controller=cfg["style"])
+    if cfg.get("engine_source") is not None:
+        load_engine_source(cfg["engine"], cfg["engine_source"])  # in a fresh worker process, say
+    terrain = cfg.get("terrain")
+    kw = dict(terrain=terrain_piece(terrain)) if terrain else {}
+    add = dict(controller=cfg["style"], gain_scale=cfg.get("gain_scale", "auto"))
+    if cfg.get("gain_rule") is not None:
+        add["gain_rule"] = cfg["gain_rule"]
+    generated = None
+    if isinstance(cfg["character"], dict):
+        with tempfile.TemporaryDirectory(prefix="locotest-walk-") as tmp:
+            path = Path(tmp) / "character.json"
+            spec = make_character(path, name="proportions", **cfg["character"])
+            generated = dict(height=float(spec["height"]), mass=float(sum(b["mass"] for b in spec["bodies"])))
+            w = World(engine=cfg["engine"], dt=cfg["dt"], **kw, **cfg["options"])
+            c = w.add_character(str(path), **add)
+    else:
+        w = World(engine=cfg["engine"], dt=cfg["dt"], **kw, **cfg["options"])
+        c = w.add_character(cfg["character"], **add)
     ctl = w.controller(c)
     for k, v in cfg["params"].items():
         setattr(ctl, k, v)
     rec = w.record(c, hz=cfg["hz"])
+    root = w.root_body(c)
     out: dict[str, Any] = dict(config=cfg, diverged=False, error=None, height=w.character_height(c),
                                body_names=w.body_names(c), joint_names=w.joint_names(c), foot_bodies=w.foot_bodies(c),
-                               shapes=w.character_shapes(c))
+                               shapes=w.character_shapes(c), root_start=_point(w.body_positions(c)[root]))
+    if generated is not None:
+        out["generated"] = generated
     t0 = time.perf_counter()
     try:
         push = cfg.get("push")
@@ -77,9 +187,14 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
     out["gait_steps"] = ctl.cycle
     out["physics_steps"] = w.steps_taken
     out["seconds"] = w.time
+    out["root_end"] = _point(w.body_positions(c)[root])
     arrays = rec.as_dict()
     out["recording"] = StoredRecording({k: arrays[k] for k in KEPT}, height=out["height"])
     out["min_root_height"] = float(arrays["root_position"][:, 1].min())
+    if terrain:
+        end_root = out["root_end"]
+        out["terrain_under_root"] = w.terrain_height(end_root[0], end_root[2])
+        out["highest_stood"] = _highest_stood(w, c, arrays)
     return out
 
 
