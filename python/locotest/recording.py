@@ -16,6 +16,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .recording_file import FIELDS, FORMAT, VERSION, read_recording_file
+
 _render_video: Callable | None = None
 
 
@@ -50,8 +52,7 @@ class Recording:
     shows itself as a video.
     """
 
-    _FIELDS = ("time", "com_world", "com_root", "orientations", "root_position", "root_orientation",
-               "heading", "stance", "phase", "cycle", "grf", "joint_angles")
+    _FIELDS = FIELDS
 
     def __init__(self, world: "World", core_id: int, character: int, hz: float):
         self._world = world
@@ -83,7 +84,7 @@ class Recording:
         for k in ("character", "hz", "engine", "dt", "body_names", "joint_names", "height", "character_name",
                   "model", "start_time"):
             setattr(rec, k, meta[k])
-        rec._pushes = [dict(p) for p in meta.get("pushes", [])]
+        rec._pushes = [dict(p) for p in meta["pushes"]]
         rec._core, rec._id = None, -1
         rec._cache, rec._cache_frames = None, -1
         return rec
@@ -160,10 +161,6 @@ class Recording:
         return dict(self._arrays())
 
 
-FORMAT = "locotest-recording"
-VERSION = 1
-
-
 def save_recording(rec, path) -> Path:
     """Writes a recording to ``path`` (``.npz``); returns the path written."""
     path = Path(path)
@@ -178,7 +175,7 @@ def save_recording(rec, path) -> Path:
 
 
 def load_recording(path):
-    """Reads a recording written by ``Recording.save``.
+    """Reads a recording written by ``Recording.save``, checked as docs/visualisation.md#recording-files says.
 
     Returns:
         A ``locotest.Recording`` that holds its frames itself: every analysis, video, viewer and export
@@ -186,34 +183,12 @@ def load_recording(path):
 
     Raises:
         FileNotFoundError: no such file.
-        ValueError: the file is not a locotest recording, or a field is missing or has the wrong shape.
+        ValueError: naming the file and the field: the file is not a locotest recording, is of another format
+            or version, is too large, or a field is missing, misshapen, of the wrong type or out of its range
+            (the character model included, by the checks a character file gets).
     """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no recording file {path}")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as e:
-        raise ValueError(f"{path}: not an NPZ file ({e})") from e
-    if "meta" not in data:
-        raise ValueError(f"{path}: no 'meta' entry; not a locotest recording")
-    try:
-        meta = json.loads(str(data["meta"]))
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: meta is not JSON ({e})") from e
-    if meta.get("format") != FORMAT:
-        raise ValueError(f"{path}: format is {meta.get('format')!r}, expected {FORMAT!r}")
-    if meta.get("version") != VERSION:
-        raise ValueError(f"{path}: version {meta.get('version')!r}; this locotest reads version {VERSION}")
-    missing = [k for k in Recording._FIELDS if k not in data]
-    if missing:
-        raise ValueError(f"{path}: missing field(s) {', '.join(missing)}")
-    frames, nb, nj = len(data["time"]), len(meta["body_names"]), len(meta["joint_names"])
-    shapes = dict(time=(frames,), com_world=(frames, nb, 3), com_root=(frames, nb, 3), orientations=(frames, nb, 4),
-                  root_position=(frames, 3), root_orientation=(frames, 4), heading=(frames,), stance=(frames,),
-                  phase=(frames,), cycle=(frames,), grf=(frames, 2, 3), joint_angles=(frames, nj, 3))
-    for k, shape in shapes.items():
-        if data[k].shape != shape:
-            raise ValueError(f"{path}: field {k} has shape {data[k].shape}, expected {shape}")
-    return Recording._from_arrays(data, meta)
+    arrays, meta = read_recording_file(path)
+    return Recording._from_arrays(arrays, meta)

@@ -1,7 +1,7 @@
 """The Python package in layers: no module imports one above it, imports inside functions included.
 
 Layers, bottom to top: the core and what the World is built from (``_core``, ``data``, ``terrain``,
-``character_generator``, ``registry``, the engines written in Python) -> ``recording`` -> ``world`` ->
+``character_generator``, ``registry``, the engines written in Python) -> ``recording``, ``recording_file`` -> ``world`` ->
 ``analysis``, ``scene``, ``gait`` -> ``render``, ``export``, ``viewer``, ``plotting`` -> ``experiments``,
 ``bench`` -> ``results`` -> ``report``, ``beyond`` -> ``cli``, ``cli_args``. The package's ``__init__`` is the
 façade above them all; a name imported from it counts as an import of the module that defines it. A layer
@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = ROOT / "python" / "locotest"
 LAYERS = [
     {"_core", "_testing", "data", "terrain", "character_generator", "registry", "python_engines"},
-    {"recording"},
+    {"recording", "recording_file"},
     {"world"},
     {"analysis", "scene", "gait"},
     {"render", "export", "viewer", "plotting"},
