@@ -37,7 +37,7 @@ import time
 from collections import Counter, defaultdict
 from pathlib import Path
 
-KINDS = ("character", "controller", "api")
+KINDS = ("character", "controller", "recording", "api")
 HERE = Path(__file__).resolve()
 
 # --- the mutator --------------------------------------------------------------------------------------------
@@ -192,6 +192,197 @@ def file_case(kind: str, seed: int) -> tuple[bytes, list[str], dict]:
     return text, log, use
 
 
+# --- recording files: a saved recording of the case's engine, its bytes, arrays or meta mutated -------------
+
+REC_FIELDS = ("time", "com_world", "com_root", "orientations", "root_position", "root_orientation", "heading",
+              "stance", "phase", "cycle", "grf", "joint_angles")
+_bases: dict = {}
+
+
+def _recording_base(engine: str, character: str, hz: float):
+    """(arrays, meta) of a short walk with a push, made once per worker process and reused."""
+    key = (engine, character, hz)
+    if key not in _bases:
+        import locotest
+        w = locotest.World(engine)
+        c = w.add_character(character, controller="normal")
+        rec = w.record(c, hz=hz)
+        w.run(0.4)
+        w.push(c, "torso", force=(60.0, 0.0, -40.0), duration=0.2)
+        w.run(0.8)
+        arrays = {k: getattr(rec, k) for k in REC_FIELDS}
+        meta = dict(format="locotest-recording", version=1, **rec.metadata())
+        _bases[key] = (arrays, json.loads(json.dumps(meta)))
+    arrays, meta = _bases[key]
+    return {k: v.copy() for k, v in arrays.items()}, copy.deepcopy(meta)
+
+
+def _mutate_array(arrays: dict, rng: random.Random) -> str:
+    import numpy as np
+    key = rng.choice(list(arrays))
+    a = arrays[key]
+    op = rng.randrange(14)
+    if op == 0:
+        arrays[key] = a.astype(rng.choice(["U8", "S4", "bool", "complex128", "float32", "float16", "int8",
+                                           "uint64", "int32", "float64", "V8"]))
+        return f"dtype of {key} -> {arrays[key].dtype}"
+    if op == 1:
+        arrays[key] = np.array([None, {"x": 1}], dtype=object)
+        return f"{key} -> an object array"
+    if op == 2 and a.ndim and len(a):
+        arrays[key] = rng.choice([a[:-1], a[1:], np.concatenate([a, a[-1:]]), a[None], a.reshape(-1), a.T, a[:0]])
+        return f"shape of {key} -> {arrays[key].shape}"
+    if op == 3 and a.size and a.dtype.kind == "f":
+        flat = a.reshape(-1)
+        i = rng.randrange(flat.size)
+        flat[i] = rng.choice([math.nan, math.inf, -math.inf, 1e308, -1e308, 5e-324, 1e30, 0.0, -0.0])
+        return f"{key}.flat[{i}] -> {flat[i]}"
+    if op == 4 and key in ("orientations", "root_orientation") and a.size:
+        f = rng.choice([0.0, 1 + 1e-5, 1 + 2e-4, 0.99, -1.0, 1e-300, 2.0])
+        flat = a.reshape(-1, 4)
+        flat[rng.randrange(len(flat))] *= f
+        return f"a quaternion of {key} scaled by {f}"
+    if op == 5 and key == "time" and len(a) > 1:
+        i = rng.randrange(1, len(a))
+        a[i] = rng.choice([a[i - 1], a[i - 1] - 1e-9, a[0] - 1.0, -a[i], a[i] + 1e-12])
+        return f"time[{i}] -> {a[i]}"
+    if op == 6:
+        other = rng.choice(list(arrays))
+        arrays[key], arrays[other] = arrays[other], arrays[key]
+        return f"swap {key} and {other}"
+    if op == 7:
+        del arrays[key]
+        return f"drop {key}"
+    if op == 8:
+        arrays[rng.choice(["extra", key + "_", "meta2"])] = a
+        return "an extra entry"
+    if op == 9 and a.size:
+        arrays[key] = a * rng.choice([1e300, -1.0, 1e-300, 0.0, 1e6]) if a.dtype.kind == "f" else a * 7 - 3
+        return f"scale {key}"
+    if op == 10 and a.dtype.kind in "iu" and a.size:
+        a.reshape(-1)[rng.randrange(a.size)] = rng.choice([-2, 2, 2 ** 31 - 1, -(2 ** 31), 5])
+        return f"an integer of {key}"
+    if op == 11:
+        arrays[key] = np.asfortranarray(a) if a.ndim > 1 else a[::-1].copy()
+        return f"layout or order of {key}"
+    if op == 12:
+        arrays[key] = np.zeros(rng.choice([(), (0,), (1,), (3, 0, 2), (2 ** 16,)]))
+        return f"{key} -> zeros {arrays[key].shape}"
+    arrays[key] = np.full(a.shape, rng.choice([math.nan, 1e308, 0.5]))
+    return f"{key} filled"
+
+
+def _swap_meta(meta: dict, rng: random.Random) -> str:
+    a, b = rng.sample(sorted(meta), 2)
+    meta[a], meta[b] = meta[b], meta[a]
+    return f"swap meta {a} and {b}"
+
+
+def recording_case(seed: int, engine: str) -> tuple[bytes, list[str]]:
+    """The bytes of the mutated recording file of a seed on an engine, and what was done to it."""
+    import io
+    import numpy as np
+    rng = random.Random(f"recording:{seed}")
+    arrays, meta = _recording_base(engine, rng.choice(["instant", "bipv3"]), rng.choice([30.0, 120.0]))
+    log = []
+    for _ in range(rng.choice([1, 1, 2, 3])):
+        where = rng.randrange(10)
+        if where < 4:
+            log.append("meta " + _mutate_tree(meta, rng))
+        elif where == 4:
+            log.append(_swap_meta(meta, rng))
+        elif where == 5:
+            key = rng.choice(sorted(meta))
+            meta[key] = copy.deepcopy(rng.choice(WRONG_TYPES + [{}, -5, 0, math.nan, 1e300]))
+            log.append(f"meta {key} -> {str(meta[key])[:40]}")
+        else:
+            log.append(_mutate_array(arrays, rng))
+    text = _dump(meta)
+    pick = rng.randrange(6)
+    if pick == 0:
+        meta_entry = np.array(text)  # bytes as a bytes array
+    elif pick == 1:
+        meta_entry = rng.choice([np.array([text]), np.array(meta, dtype=object), np.array(3.0)])
+        log.append("meta not a 0-d string")
+    else:
+        meta_entry = np.array(text.decode("utf-8", errors="replace"))
+    buf = io.BytesIO()
+    save = np.savez_compressed if rng.random() < 0.7 else np.savez
+    save(buf, meta=meta_entry, **arrays)
+    data = buf.getvalue()
+    textual = rng.randrange(8)
+    if textual == 0:
+        i = rng.randrange(len(data))
+        data = data[:i]
+        log.append(f"truncate at {i}")
+    elif textual == 1:
+        for _ in range(rng.choice([1, 1, 4, 30])):
+            i = rng.randrange(len(data))
+            data = data[:i] + bytes([rng.randrange(256)]) + data[i + 1:]
+        log.append("bytes flipped")
+    elif textual == 2:
+        pick = rng.randrange(3)
+        if pick == 0:
+            data = b""
+        elif pick == 1:
+            data = bytes(rng.randrange(256) for _ in range(rng.choice([1, 22, 300])))
+        else:
+            buf = io.BytesIO()
+            np.save(buf, arrays.get("time", np.zeros(3)))
+            data = buf.getvalue()
+        log.append(f"not an npz ({len(data)} bytes)")
+    return data, log
+
+
+def _consume(rec) -> None:
+    """Every consumer of a loaded recording: the exports (read back by MuJoCo), the video scene, the viewer's
+    sampler, the analysis. An analysis over more steps than the recording holds answers its own ValueError
+    ("the recording has/covers ..."); any other exception is a defect."""
+    import mujoco
+    from locotest import analysis, export, gait, render, scene
+    repr(rec)
+    mujoco.MjModel.from_xml_string(export.model_to_mjcf(rec.model))
+    export.model_to_urdf(rec.model)
+    export.recording_to_bvh(rec)
+    export.joint_positions(rec)
+    mujoco.MjModel.from_xml_string(render.scene_xml([rec.model], [scene.colour(0)], 64, 48))
+    s = scene.Sampler(rec)
+    for t in scene.instants([rec], 30.0, None, None)[:50]:
+        s.at(float(t))
+    analysis.step_start_times(rec)
+    analysis.resample_steps(rec, 0, 1, 10) if analysis.step_clock(rec)[-1] >= 1 else None
+    for f in (lambda: analysis.mean_speed(rec), lambda: analysis.mean_speed(rec, 0, 1),
+              lambda: analysis.mean_step_duration(rec, 0, 1), lambda: gait.summarize(rec),
+              lambda: analysis.gait_measures(rec), lambda: analysis.motion_distance(rec, rec, 0, 1),
+              lambda: analysis.joint_curve(rec, rec.joint_names[0], first_step=0, count=1)):
+        try:
+            f()
+        except ValueError as e:
+            if not str(e).startswith(("the recording has ", "the recording covers ")):
+                raise
+
+
+def run_recording(seed: int, engine: str, tmp: Path) -> str:
+    """'accepted', 'rejected <message>' or 'unexpected <type>: <message>' (also for a consumer's failure)."""
+    import locotest
+    data, _ = recording_case(seed, engine)
+    path = tmp / "fuzz_recording.npz"
+    path.write_bytes(data)
+    stage = "load"
+    try:
+        rec = locotest.load_recording(path)
+        stage = "use"
+        _consume(rec)
+        return "accepted"
+    except ValueError as e:
+        msg = str(e)
+        if stage == "load" and msg.startswith(str(path) + ": "):
+            return "rejected " + msg[len(str(path)):][:200]
+        return f"unexpected ValueError at {stage}: {msg[:300]}"
+    except Exception as e:  # noqa: BLE001 - every other answer to a file is a defect to report
+        return f"unexpected {type(e).__name__} at {stage}: {str(e)[:300]}"
+
+
 # --- API cases: short programs of hostile numbers -----------------------------------------------------------
 
 API_NUMBERS = [0.0, -0.0, 1.0, -1.0, 0.5, 1e-300, 1e-20, 1e16, -1e16, 1e160, 1e300, -1e300, 1e308, -1e308,
@@ -332,6 +523,8 @@ def run_one(case, tmp: Path) -> str:
         time.sleep(3600)
     if kind == "api":
         return run_api(api_program(seed, engine), engine)
+    if kind == "recording":
+        return run_recording(seed, engine, tmp)
     return run_file(kind, seed, engine, tmp)
 
 
@@ -464,7 +657,8 @@ def fuzz(cases: list, workers: int = 2, timeout: float = 60.0, progress: bool = 
     by_file = defaultdict(dict)
     for i, r in results.items():
         kind, seed, engine = cases[i]
-        if kind != "api" and r not in ("crash", "hang"):
+        # a recording case's file is of its own engine's walk: no two engines read the same file
+        if kind not in ("api", "recording") and r not in ("crash", "hang"):
             by_file[kind, seed][engine] = r.split(" ")[0]
     for (kind, seed), per in by_file.items():
         if len(set(per.values())) > 1:
@@ -498,6 +692,10 @@ def save_inputs(summary: dict, out: Path) -> None:
         name = f"{f['what']}-{kind}-{seed}-{engine}"
         if kind == "api":
             (out / f"{name}.json").write_text(json.dumps(api_program(seed, engine)))
+        elif kind == "recording":
+            data, log = recording_case(seed, engine)
+            (out / f"{name}.npz").write_bytes(data)
+            (out / f"{name}.txt").write_text(f"{f}\nmutations: {log}\n")
         else:
             text, log, use = file_case(kind, seed)
             (out / f"{name}.json").write_bytes(text)
@@ -523,7 +721,10 @@ def main(argv=None) -> int:
     import locotest
     if a.replay:
         kind, seed, engine = a.replay.split(":")
-        if kind != "api":
+        if kind == "recording":
+            data, log = recording_case(int(seed), engine)
+            print(f"mutations: {log}; {len(data)} bytes")
+        elif kind != "api":
             text, log, use = file_case(kind, int(seed))
             print(f"mutations: {log}; used as {use}; {len(text)} bytes")
         else:
