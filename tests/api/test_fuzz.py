@@ -49,3 +49,12 @@ def test_fuzz_smoke_api():
     s = fuzz.fuzz(fuzz.make_cases(8 * len(BUILT_IN), ["api"], BUILT_IN, seed0=10_000),
                   workers=2, timeout=120, progress=False)
     assert not s["failures"], _report(s)
+
+
+def test_fuzz_smoke_recordings():
+    # recording files (truncated, bytes flipped, arrays and meta mutated): refused with a ValueError naming the
+    # file, or accepted and taken by every consumer
+    s = fuzz.fuzz(fuzz.make_cases(40, ["recording"], ["ode", "mujoco"], seed0=20_000),
+                  workers=2, timeout=120, progress=False)
+    assert not s["failures"], _report(s)
+    assert s["answers"].get("rejected", 0) > 20 and s["answers"].get("accepted", 0) >= 1, s["answers"]

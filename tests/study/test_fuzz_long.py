@@ -1,4 +1,4 @@
-"""The fuzzer's long run: about 1,000 cases, a third of each kind, every seed on every built-in engine
+"""The fuzzer's long run: about 1,000 cases, a quarter of each kind, every seed on every built-in engine
 (tests/api/test_fuzz.py runs its smoke cases in `make test`)."""
 import locotest
 from helpers import load_tool
