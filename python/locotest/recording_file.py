@@ -32,6 +32,7 @@ MAX_JSON_DEPTH = 32             # arrays and objects nested in the meta JSON, as
 MAX_PUSHES = 1 << 20
 MAX_LOAD = 1e9                  # N, N m: the largest push force or torque a World takes
 MAX_DT = 0.1                    # s: the longest time step a World takes
+MAX_STEPS = 1e12                # the most steps of dt a World's run or push spans: times are below MAX_STEPS * dt
 QUAT_TOLERANCE = 1e-4           # | |q| - 1 | of a recorded orientation
 
 REQUIRED_META = ("format", "version", "engine", "dt", "hz", "character", "character_name", "body_names",
@@ -178,7 +179,10 @@ class _Reader:
         v = meta[key]
         if isinstance(v, bool) or not isinstance(v, numbers.Real):
             self.fail(f"{where}.{key}", f"expected a number, got {type(v).__name__}")
-        v = float(v)
+        try:
+            v = float(v)
+        except OverflowError:
+            self.fail(f"{where}.{key}", f"{str(v)[:40]}... is outside {'(' if lo_open else '['}{lo:g}, {hi:g}]")
         if not (lo < v if lo_open else lo <= v) or not v <= hi:
             self.fail(f"{where}.{key}", f"{v!r} is outside {'(' if lo_open else '['}{lo:g}, {hi:g}]")
         return v
@@ -250,7 +254,8 @@ class _Reader:
         def shape(s, where):
             keys = shape_keys.get(s["type"]) if isinstance(s["type"], str) else None
             if keys is None:
-                self.fail(f"{where}.type", f"unknown shape type {str(s['type'])[:40]!r}; expected capsule, box or sphere")
+                self.fail(f"{where}.type",
+                          f"unknown shape type {str(s['type'])[:40]!r}; expected capsule, box or sphere")
             obj(s, where, keys)
             return dict(type=s["type"], **{k: s[k] for k in keys})
         out_bodies = [dict(name=b["name"], mass=b["mass"], inertia=b["inertia"], position=b["position"],
@@ -268,7 +273,8 @@ class _Reader:
             obj(jt, where, ("name", "type", "parent", "child", "anchor_parent", "anchor_child"))
             keys = joint_keys.get(jt["type"]) if isinstance(jt["type"], str) else None
             if keys is None:
-                self.fail(f"{where}.type", f"unknown joint type {str(jt['type'])[:40]!r}; expected ball, hinge or universal")
+                self.fail(f"{where}.type",
+                          f"unknown joint type {str(jt['type'])[:40]!r}; expected ball, hinge or universal")
             obj(jt, where, tuple(keys.values()))
             out_joints.append(dict(name=jt["name"], type=jt["type"], parent=body_name(jt["parent"], f"{where}.parent"),
                                    child=body_name(jt["child"], f"{where}.child"), anchor_parent=jt["anchor_parent"],
@@ -303,7 +309,7 @@ class _Reader:
 
     # --- the arrays -----------------------------------------------------------------------------------------
 
-    def arrays(self, data: dict[str, np.ndarray], nb: int, nj: int) -> dict[str, np.ndarray]:
+    def arrays(self, data: dict[str, np.ndarray], nb: int, nj: int, dt: float) -> dict[str, np.ndarray]:
         missing = [k for k in FIELDS if k not in data]
         if missing:
             self.fail(None, f"missing field(s) {', '.join(missing)}")
@@ -334,6 +340,9 @@ class _Reader:
                 if not np.isfinite(out[k]).all():
                     i = int(np.argwhere(~np.isfinite(out[k]))[0][0])
                     self.fail(k, f"not finite at frame {i}")
+        if out["time"][0] < 0 or out["time"][-1] > MAX_STEPS * dt:
+            self.fail("time", f"expected times in [0, {MAX_STEPS:g} dt = {MAX_STEPS * dt:g}] s, got "
+                      f"{out['time'][0]!r} to {out['time'][-1]!r}")
         steps = np.diff(out["time"])
         if (steps <= 0).any():
             i = int(np.argmax(steps <= 0))
@@ -353,7 +362,7 @@ class _Reader:
         out["cycle"] = out["cycle"].astype(np.int32)
         return out
 
-    def pushes(self, pushes: Any, body_names: list[str]) -> list[dict]:
+    def pushes(self, pushes: Any, body_names: list[str], dt: float) -> list[dict]:
         if not isinstance(pushes, list) or len(pushes) > MAX_PUSHES:
             self.fail("meta.pushes", f"expected a list of at most {MAX_PUSHES} pushes")
         out = []
@@ -369,8 +378,8 @@ class _Reader:
                         or not all(isinstance(x, numbers.Real) and not isinstance(x, bool) and abs(x) <= MAX_LOAD
                                    for x in v)):
                     self.fail(f"{where}.{k}", f"expected three numbers of magnitude at most {MAX_LOAD:g}")
-            start = self.number(p, "start", 0.0, math.inf, where=where)
-            duration = self.number(p, "duration", 0.0, math.inf, lo_open=True, where=where)
+            start = self.number(p, "start", 0.0, MAX_STEPS * dt, where=where)
+            duration = self.number(p, "duration", 0.0, MAX_STEPS * dt, lo_open=True, where=where)
             out.append(dict(body=p["body"], force=[float(x) for x in p["force"]],
                             torque=[float(x) for x in p["torque"]], start=start, duration=duration))
         return out
@@ -394,7 +403,7 @@ def read_recording_file(path: Path) -> tuple[dict[str, np.ndarray], dict[str, An
     height = r.number(meta, "height", 0.0, math.inf, lo_open=True)
     if height != model["height"]:
         r.fail("meta.height", f"{height!r}, the model's height is {model['height']!r}")
-    start_time = r.number(meta, "start_time", 0.0, math.inf)
+    start_time = r.number(meta, "start_time", 0.0, MAX_STEPS * dt)
     character = meta["character"]
     if isinstance(character, bool) or not isinstance(character, int) or not 0 <= character < 2 ** 31:
         r.fail("meta.character", f"expected a character index (an integer >= 0), got {str(character)[:40]}")
@@ -402,10 +411,10 @@ def read_recording_file(path: Path) -> tuple[dict[str, np.ndarray], dict[str, An
     character_name = meta["character_name"]
     if not isinstance(character_name, str) or character_name != model["name"]:
         r.fail("meta.character_name", f"{str(character_name)[:80]!r}, the model's name is {model['name']!r}")
-    arrays = r.arrays(data, len(body_names), len(joint_names))
+    arrays = r.arrays(data, len(body_names), len(joint_names), dt)
     if start_time > arrays["time"][0]:
         r.fail("meta.start_time", f"{start_time!r} s, after the first frame ({arrays['time'][0]!r} s)")
-    pushes = r.pushes(meta["pushes"], body_names)
+    pushes = r.pushes(meta["pushes"], body_names, dt)
     checked = dict(character=character, hz=hz, engine=engine, dt=dt, body_names=body_names,
                    joint_names=joint_names, height=height, character_name=character_name, model=model,
                    start_time=start_time, pushes=pushes)

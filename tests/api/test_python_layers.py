@@ -1,9 +1,9 @@
 """The Python package in layers: no module imports one above it, imports inside functions included.
 
 Layers, bottom to top: the core and what the World is built from (``_core``, ``data``, ``terrain``,
-``character_generator``, ``registry``, the engines written in Python) -> ``recording``, ``recording_file`` -> ``world`` ->
-``analysis``, ``scene``, ``gait`` -> ``render``, ``export``, ``viewer``, ``plotting`` -> ``experiments``,
-``bench`` -> ``results`` -> ``report``, ``beyond`` -> ``cli``, ``cli_args``. The package's ``__init__`` is the
+``character_generator``, ``registry``, the engines written in Python) -> ``recording``, ``recording_file`` ->
+``world`` -> ``analysis``, ``scene``, ``gait`` -> ``render``, ``export``, ``viewer``, ``plotting`` ->
+``experiments``, ``bench`` -> ``results`` -> ``report``, ``beyond`` -> ``cli``, ``cli_args``. The package's ``__init__`` is the
 façade above them all; a name imported from it counts as an import of the module that defines it. A layer
 below reaches one above only through a registration (``Recording.video``: ``render`` registers itself,
 ``World.to_mjcf``: ``export``)."""

@@ -102,7 +102,7 @@ def test_meta_without_body_names(saved):
     refused(saved, "meta", "missing field(s) body_names")
 
 
-@pytest.mark.parametrize("hz", [-5, 0, float("nan"), 2000.5, "30", True, None])
+@pytest.mark.parametrize("hz", [-5, 0, float("nan"), 2000.5, 10 ** 400, "30", True, None])
 def test_hz_out_of_its_range(saved, hz):
     data, meta = parts(saved)
     meta["hz"] = hz
@@ -238,6 +238,16 @@ def test_time_running_backwards(saved):
     data["time"][5] = data["time"][4]
     write(saved, data, meta)
     refused(saved, "time", "frame 5")
+
+
+def test_times_a_world_can_reach(saved):
+    data, meta = parts(saved)
+    data["time"] = data["time"] * 1e300
+    write(saved, data, meta)
+    refused(saved, "time", "expected times in [0, 1e+12 dt = 5e+08] s")
+    data["time"] = data["time"] / 1e300 - 1.0
+    write(saved, data, meta)
+    refused(saved, "time", "expected times in [0,")
 
 
 def test_a_string_time(saved):
