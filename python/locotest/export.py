@@ -16,7 +16,8 @@ UPS = ("z", "y")
 
 
 def _f(v) -> str:
-    return " ".join(f"{float(x):.12g}" for x in np.ravel(v))
+    # the shortest text that reads back as the same double
+    return " ".join(repr(float(x)) for x in np.ravel(v))
 
 
 def hinge_chain(model: dict, joint: dict) -> list[tuple[np.ndarray, int]]:
@@ -35,10 +36,59 @@ def hinge_chain(model: dict, joint: dict) -> list[tuple[np.ndarray, int]]:
     raise ValueError(f"joint {joint['name']}: unknown type {t!r}")
 
 
-def model_to_mjcf(model: dict, path=None, up: str = "z", limits: np.ndarray | None = None) -> str:
-    """MJCF of a character model (``locotest._core.character_model``): nested bodies at their CM frames with
-    their masses and principal inertias exactly, the collision shapes, each joint as its chain of hinges
-    with the stops as ranges, a free root, and the ground plane.
+def mujoco_settings(options: dict | None = None) -> dict:
+    """The settings of the ``mujoco`` engine (``locotest.engine_options("mujoco")``), defaults filled in, the
+    given ones checked against the engine's own table.
+
+    Raises:
+        ValueError: an unknown name, or a value of the wrong kind or out of its range.
+    """
+    table = {o["name"]: o for o in _world._core.engine_options("mujoco")}
+    out = {name: o["default"] for name, o in table.items()}
+    for name, value in (options or {}).items():
+        o = table.get(name)
+        if o is None:
+            raise ValueError(f"mujoco option {name!r} is unknown; known: {', '.join(table)}")
+        if o["type"] == "word":
+            if value not in o["choices"]:
+                raise ValueError(f"mujoco option {name}: expected {o['accepts']}, got {value!r}")
+        else:
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            if ok and o["type"] == "integer":
+                ok = float(value) == int(value)
+            if ok and o["min"] is not None:
+                ok = value > o["min"] if o["min_open"] else value >= o["min"]
+            if ok and o["max"] is not None:
+                ok = value < o["max"] if o["max_open"] else value <= o["max"]
+            if not ok:
+                raise ValueError(f"mujoco option {name}: expected {o['accepts']}, got {value!r}")
+        out[name] = value
+    return out
+
+
+def contact_reference(erp: float, cfm: float, dt: float, contact_mass: float) -> tuple[float, float]:
+    """MuJoCo's (timeconst, dampratio) for ODE's contact spring of softness (erp, cfm) at dt, per unit of the
+    effective mass ``contact_mass``, as the ``mujoco`` engine sets it (docs/engines.md, "Contact softness")."""
+    k = erp / (dt * cfm) / contact_mass
+    b = (1 - erp) / cfm / contact_mass
+    tc, zeta = 2.0 / b, b / (2.0 * math.sqrt(k))
+    # below two steps MuJoCo's reference is unstable: the stiffest stable one, at most critically damped
+    if tc < 2 * dt:
+        tc, zeta = 2 * dt, min(zeta, 1.0)
+    return tc, zeta
+
+
+_INTEGRATORS = {"euler": "Euler", "implicit": "implicit", "implicitfast": "implicitfast", "rk4": "RK4"}
+_SOLVERS = {"newton": "Newton", "cg": "CG", "pgs": "PGS"}
+
+
+def model_to_mjcf(model: dict, path=None, up: str = "z", limits: np.ndarray | None = None, dt: float = 0.0005,
+                  options: dict | None = None) -> str:
+    """MJCF of a character model (``locotest._core.character_model``) in the world the ``mujoco`` engine
+    builds for it: nested bodies at their CM frames with their masses and principal inertias exactly, the
+    collision shapes, each joint as its chain of hinges with the stops as ranges, a free root, the ground
+    plane, and the engine's time step, gravity, integrator, solver and contact rules (each character geom
+    outranks the ground, so its friction, min(body, ground), and its softness decide every contact).
 
     Args:
         model: the character model dict.
@@ -46,20 +96,34 @@ def model_to_mjcf(model: dict, path=None, up: str = "z", limits: np.ndarray | No
         up: ``"z"`` (the character turned to MuJoCo's z-up convention) or ``"y"`` (locotest's frame,
             gravity along -y).
         limits: (joints, 3, 2) stops in joint coordinates (``World.joint_limits``); default: the model's own.
+        dt: the time step, s.
+        options: ``mujoco`` engine settings (``locotest.engine_options("mujoco")``: gravity, integrator,
+            solver, friction, contact_mass, ...); the ones not given take the engine's defaults.
 
     Returns:
         The XML text.
+
+    Raises:
+        ValueError: an unknown ``up``, a dt that is not positive, an unknown option or one out of its range.
     """
     if up not in UPS:
         raise ValueError(f"up must be one of {', '.join(UPS)}, got {up!r}")
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (0 < dt < math.inf):
+        raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
+    s = mujoco_settings(options)
     bodies, joints = model["bodies"], model["joints"]
     if limits is None:
         limits = _model_limits(model)
     root = ET.Element("mujoco", model=str(model["name"]))
     ET.SubElement(root, "compiler", angle="radian", autolimits="false", inertiafromgeom="false",
-                  boundmass="0", boundinertia="0", balanceinertia="false", fusestatic="false")
-    g = -9.81
-    ET.SubElement(root, "option", timestep="0.0005", gravity=_f((0, 0, g) if up == "z" else (0, g, 0)))
+                  boundmass="0", boundinertia="0", balanceinertia="false", fusestatic="false", alignfree="false")
+    g = float(s["gravity"])
+    opt = ET.SubElement(root, "option", timestep=_f(dt), gravity=_f((0, 0, g) if up == "z" else (0, g, 0)),
+                        integrator=_INTEGRATORS[s["integrator"]], solver=_SOLVERS[s["solver"]], cone=s["cone"],
+                        iterations=str(int(s["iterations"])), ls_iterations=str(int(s["ls_iterations"])),
+                        tolerance=_f(s["tolerance"]))
+    # a blow-up shows as one, as in the engine, instead of a silent reset to the first state
+    ET.SubElement(opt, "flag", autoreset="disable")
     asset = ET.SubElement(root, "asset")
     ET.SubElement(asset, "texture", name="grid", type="2d", builtin="checker", rgb1="0.85 0.86 0.88",
                   rgb2="0.75 0.76 0.78", width="200", height="200", mark="edge", markrgb="0.5 0.5 0.5")
@@ -67,11 +131,16 @@ def model_to_mjcf(model: dict, path=None, up: str = "z", limits: np.ndarray | No
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "light", directional="true", pos="0 0 5" if up == "z" else "0 5 0",
                   dir="0 0 -1" if up == "z" else "0 -1 0")
-    ground = dict(name="ground", type="plane", size="0 0 1", material="grid",
-                  friction=_f((model["ground"]["friction"], 0.005, 0.0001)))
+    # character geoms collide with the ground only (contype 1 / conaffinity 2 against 2 / 1), and at the
+    # higher priority their friction and softness are the contact's (MuJoCo would take the larger friction)
+    ground = dict(name="ground", type="plane", size="0 0 1", material="grid", contype="2", conaffinity="1",
+                  condim="3", priority="0", friction=_f((model["ground"]["friction"], 0.005, 0.0001)))
     if up == "y":
         ground["quat"] = _f((math.sqrt(0.5), -math.sqrt(0.5), 0, 0))
     ET.SubElement(world, "geom", **ground)
+    solimp = _f([s[k] for k in ("contact_dmin", "contact_dmax", "contact_width", "contact_midpoint", "contact_power")])
+    solimplimit = _f([s[k] for k in ("limit_dmin", "limit_dmax", "limit_width")])
+    solreflimit = _f((s["limit_timeconst"], s["limit_dampratio"]))
     children: dict[int, list[int]] = {}
     for j, jt in enumerate(joints):
         children.setdefault(jt["parent"], []).append(j)
@@ -82,9 +151,9 @@ def model_to_mjcf(model: dict, path=None, up: str = "z", limits: np.ndarray | No
         if quat is not None:
             attrs["quat"] = _f(quat)
         el = ET.SubElement(parent_el, "body", **attrs)
-        ET.SubElement(el, "inertial", pos="0 0 0", mass=f"{b['mass']:.12g}", diaginertia=_f(b["inertia"]))
+        ET.SubElement(el, "inertial", pos="0 0 0", mass=_f(b["mass"]), diaginertia=_f(b["inertia"]))
         if joint is None:
-            ET.SubElement(el, "freejoint", name="root")
+            ET.SubElement(el, "freejoint", name="root", align="false")
         else:
             jt = joints[joint]
             for k, (axis, coord) in enumerate(hinge_chain(model, jt)):
@@ -92,20 +161,28 @@ def model_to_mjcf(model: dict, path=None, up: str = "z", limits: np.ndarray | No
                 ja = dict(name=f"{jt['name']}/{k}" if jt["type"] != "hinge" else jt["name"], type="hinge",
                           pos=_f(jt["anchor_child"]), axis=_f(axis))
                 if not (lo <= -math.pi and hi >= math.pi):
-                    ja.update(limited="true", range=_f((lo, hi)))
+                    ja.update(limited="true", range=_f((lo, hi)), solreflimit=solreflimit, solimplimit=solimplimit)
                 else:
                     ja["limited"] = "false"
+                if s["armature"] > 0:
+                    ja["armature"] = _f(s["armature"])
                 ET.SubElement(el, "joint", **ja)
-        for n, s in enumerate(b["shapes"]):
-            ga = dict(name=f"{b['name']}/{n}", friction=_f((b["friction"], 0.005, 0.0001)), mass="0")
-            if s["type"] == "capsule":
-                ga.update(type="capsule", fromto=_f(np.r_[s["p1"], s["p2"]]), size=f"{s['radius']:.12g}")
-            elif s["type"] == "box":
-                ga.update(type="box", pos=_f(s["center"]), size=_f(np.asarray(s["size"]) * 0.5))
-            elif s["type"] == "sphere":
-                ga.update(type="sphere", pos=_f(s["center"]), size=f"{s['radius']:.12g}")
+        mu = s["friction"] if s["friction"] >= 0 else min(b["friction"], model["ground"]["friction"])
+        if s["contact_timeconst"] > 0:
+            solref = (s["contact_timeconst"], s["contact_dampratio"])
+        else:
+            solref = contact_reference(b["soft_erp"], b["soft_cfm"], dt, s["contact_mass"])
+        for n, sh in enumerate(b["shapes"]):
+            ga = dict(name=f"{b['name']}/{n}", contype="1", conaffinity="2", condim="3", priority="1",
+                      friction=_f((mu, 0.005, 0.0001)), solref=_f(solref), solimp=solimp, mass="0")
+            if sh["type"] == "capsule":
+                ga.update(type="capsule", fromto=_f(np.r_[sh["p1"], sh["p2"]]), size=_f(sh["radius"]))
+            elif sh["type"] == "box":
+                ga.update(type="box", pos=_f(sh["center"]), size=_f(np.asarray(sh["size"]) * 0.5))
+            elif sh["type"] == "sphere":
+                ga.update(type="sphere", pos=_f(sh["center"]), size=_f(sh["radius"]))
             else:
-                raise ValueError(f"body {b['name']}: unknown shape type {s['type']!r}")
+                raise ValueError(f"body {b['name']}: unknown shape type {sh['type']!r}")
             ET.SubElement(el, "geom", **ga)
         for j in children.get(i, []):
             c = joints[j]["child"]

@@ -25,7 +25,8 @@ _mjcf_writer = None
 
 
 def register_mjcf_writer(model_to_mjcf) -> None:
-    """Sets what ``World.to_mjcf`` writes with: ``model_to_mjcf(model, path, up=..., limits=...)``."""
+    """Sets what ``World.to_mjcf`` writes with: ``model_to_mjcf(model, path, up=..., limits=..., dt=...,
+    options=...)``."""
     global _mjcf_writer
     _mjcf_writer = model_to_mjcf
 
@@ -339,7 +340,10 @@ class World:
         return Recording(self, rid, character, float(hz))
 
     def to_mjcf(self, character: int, path=None, up: str = "z") -> str:
-        """The character as MJCF (bodies, inertias, shapes, joints with limits, ground) that MuJoCo loads.
+        """The character as MJCF that MuJoCo loads: bodies, inertias, shapes, joints with limits, the ground,
+        and this World's time step and gravity with the ``mujoco`` engine's solver and contact rules (on a
+        ``mujoco`` World all of its options; on another engine its ``gravity`` and ``friction``, the rest the
+        ``mujoco`` defaults).
 
         Args:
             character: the character's handle.
@@ -352,7 +356,12 @@ class World:
         if _mjcf_writer is None:
             raise RuntimeError("no MJCF writer is registered: import locotest (locotest.export registers it)")
         c = _check_int(character, "character")
-        return _mjcf_writer(self._core.character_model(c), path, up=up, limits=self.joint_limits(c))
+        options = self.options
+        if self.engine != "mujoco":
+            # the settings every built-in engine shares, with the same meaning
+            options = {k: options[k] for k in ("gravity", "friction") if k in options}
+        return _mjcf_writer(self._core.character_model(c), path, up=up, limits=self.joint_limits(c), dt=self.dt,
+                            options=options)
 
     def fallen(self, character: int) -> bool:
         """Whether the character has fallen: its root CM went below ``fall_height`` (0.35 m) above the

@@ -50,8 +50,119 @@ def test_mjcf_loads_with_the_description_masses_and_inertias(character, up, tmp_
     assert "lKnee" in limited and "rElbow" in limited
     knee = m.joint("lKnee")
     np.testing.assert_allclose(m.jnt_range[knee.id], w.joint_limits(c)[w.joint_names(c).index("lKnee"), 0])
-    # gravity points down the chosen up axis
-    assert m.opt.gravity[{"z": 2, "y": 1}[up]] == pytest.approx(-9.81)
+    # the World's gravity (every engine's default, -9.8) points down the chosen up axis, at its time step
+    assert m.opt.gravity[{"z": 2, "y": 1}[up]] == w.options["gravity"] == -9.8
+    assert m.opt.timestep == w.dt
+
+
+@pytest.mark.parametrize("engine", ["ode", "mujoco"])
+def test_mjcf_carries_the_worlds_time_step_and_gravity(engine):
+    w = locotest.World(engine, dt=0.001, gravity=-5)
+    c = w.add_character("instant")
+    for up, axis in (("z", 2), ("y", 1)):
+        m = mujoco.MjModel.from_xml_string(w.to_mjcf(c, up=up))
+        assert m.opt.timestep == 0.001
+        np.testing.assert_array_equal(m.opt.gravity, np.eye(3)[axis] * -5.0)
+
+
+def test_mjcf_contacts_take_the_character_geoms_friction_and_softness():
+    """Each character geom outranks the ground, so MuJoCo's contact takes its friction, min(body, ground) =
+    0.8 (not MuJoCo's own max, the ground's 2.5), and the softness the mujoco engine gives that body."""
+    w = locotest.World("mujoco", contact_mass=2.0)
+    c = w.add_character("instant", controller="normal")
+    w.run(0.2)
+    m = mujoco.MjModel.from_xml_string(w.to_mjcf(c, up="y"))
+    d = mujoco.MjData(m)
+    _mjcf_at(w, c, m, d)
+    mujoco.mj_forward(m, d)
+    ground = m.geom("ground").id
+    model = w.character_model(c)
+    assert m.geom_friction[ground, 0] == model["ground"]["friction"] == 2.5
+    feet = {b["name"] for b in model["bodies"] if b["is_foot"]}
+    assert d.ncon > 0
+    for k in range(d.ncon):
+        con = d.contact[k]
+        other = con.geom[1] if con.geom[0] == ground else con.geom[0]
+        assert ground in con.geom and m.body(m.geom_bodyid[other]).name in feet
+        body = model["bodies"][[b["name"] for b in model["bodies"]].index(m.body(m.geom_bodyid[other]).name)]
+        assert con.friction[0] == min(body["friction"], model["ground"]["friction"]) == 0.8
+        np.testing.assert_allclose(con.solref, export.contact_reference(body["soft_erp"], body["soft_cfm"], w.dt, 2.0),
+                                   rtol=1e-15)
+    # an engine friction overrides the rule, as it does in the engine
+    w2 = locotest.World("ode", friction=1.5)
+    m2 = mujoco.MjModel.from_xml_string(w2.to_mjcf(w2.add_character("instant")))
+    assert {float(f) for f in m2.geom_friction[m2.geom_bodyid > 0, 0]} == {1.5}
+
+
+def test_mjcf_rejects_options_the_mujoco_engine_would():
+    model = locotest._core.character_model(locotest.character_path("instant"))
+    with pytest.raises(ValueError, match="mujoco option 'wobble' is unknown"):
+        export.model_to_mjcf(model, options={"wobble": 1})
+    with pytest.raises(ValueError, match=r"mujoco option solver: expected one of: newton, cg, pgs, got 'lcp'"):
+        export.model_to_mjcf(model, options={"solver": "lcp"})
+    with pytest.raises(ValueError, match=r"mujoco option gravity: expected a finite number in \[-1000, 1000\]"):
+        export.model_to_mjcf(model, options={"gravity": -2000})
+    with pytest.raises(ValueError, match="dt must be a positive number of seconds, got 0"):
+        export.model_to_mjcf(model, dt=0)
+
+
+def _mjcf_at(w, c, m, d):
+    """Puts the world's current state of character c into the MJCF's qpos and qvel: the root CM and
+    orientation, each joint's coordinates in its hinges, and the velocities that best give every body's CM
+    velocity and angular velocity (exact when the state is reachable)."""
+    model = w.character_model(c)
+    bid = [m.body(b["name"]).id for b in model["bodies"]]
+    r = model["root"]
+    d.qpos[:3] = w.body_positions(c)[r]
+    d.qpos[3:7] = w.body_orientations(c)[r]
+    for j, jt in enumerate(model["joints"]):
+        for k, (_, coord) in enumerate(export.hinge_chain(model, jt)):
+            name = jt["name"] if jt["type"] == "hinge" else f"{jt['name']}/{k}"
+            d.qpos[m.jnt_qposadr[m.joint(name).id]] = w.joint_angles(c)[j, coord]
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    rows = []
+    for b in bid:
+        jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jacBody(m, d, jp, jr, b)
+        rows += [jp, jr]
+    v = np.concatenate([np.r_[lv, av] for lv, av in zip(w.body_linear_velocities(c), w.body_angular_velocities(c))])
+    d.qvel[:] = np.linalg.lstsq(np.vstack(rows), v, rcond=None)[0]
+    np.testing.assert_allclose(d.xipos[bid], w.body_positions(c), atol=1e-12)
+    return bid
+
+
+@pytest.mark.parametrize("ball_joint, seconds, bound", [("hinges", 0.5, 1e-9), ("ball", 0.25, 1e-3)])
+def test_mjcf_replays_a_mujoco_walk(ball_joint, seconds, bound):
+    """The exported MJCF, started where a mujoco World's walk is 0.5 s in and driven by the joint torques
+    that walk recorded, follows it: the root CM stays within ``bound`` m of the engine's after ``seconds``.
+    With ``ball_joint="hinges"`` the engine builds the joint layout the file has (three hinges per ball
+    joint) and the replay agrees to rounding; with MuJoCo ball joints (the engine's default) the same motion
+    in other coordinates drifts apart by rounding, and the open-loop torques let it grow, so that case
+    checks a shorter stretch."""
+    w = locotest.World("mujoco", ball_joint=ball_joint)
+    c = w.add_character("instant", controller="normal")
+    w.run(0.5)
+    m = mujoco.MjModel.from_xml_string(w.to_mjcf(c, up="y"))
+    d = mujoco.MjData(m)
+    bid = _mjcf_at(w, c, m, d)
+    model = w.character_model(c)
+    n = int(round(seconds / w.dt))
+    w.capture_torques(c, n)
+    w.step(n)
+    assert not w.fallen(c)
+    tau = np.asarray(w.captured_torques(c)).reshape(n, len(model["joints"]), 3)
+    parents = [bid[jt["parent"]] for jt in model["joints"]]
+    children = [bid[jt["child"]] for jt in model["joints"]]
+    for k in range(n):
+        # the engine's torque pair: +tau on the parent, -tau on the child, world frame
+        d.xfrc_applied[:] = 0
+        np.add.at(d.xfrc_applied[:, 3:], parents, tau[k])
+        np.add.at(d.xfrc_applied[:, 3:], children, -tau[k])
+        mujoco.mj_step(m, d)
+    # the root body's origin is its CM (mj_step leaves xipos at the step's start)
+    err = float(np.linalg.norm(d.qpos[:3] - w.body_positions(c)[model["root"]]))
+    assert err < bound, f"ball_joint={ball_joint}: the MJCF replay is {err:.3g} m from the walk after {seconds} s"
 
 
 def test_mjcf_kinematics_reproduce_a_recorded_pose(engine, tmp_path):
