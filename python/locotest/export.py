@@ -219,11 +219,17 @@ def _model_limits(model: dict) -> np.ndarray:
     return out
 
 
+# URDF readers refuse a moving link without mass (MuJoCo: "mass and inertia of moving bodies must be larger than
+# mjMINVAL"): the links between the hinges of one joint carry this little (the lightest built-in body is 0.16 kg)
+CHAIN_LINK_MASS = 1e-6
+CHAIN_LINK_INERTIA = 1e-9
+
+
 def model_to_urdf(model: dict, path=None, limits: np.ndarray | None = None) -> str:
     """URDF of a character model: a link per body with its mass and principal inertias, collision and
-    visual shapes; each joint as revolute joints through massless links (URDF has no ball joint), the
-    stops as limits. Link frames sit at the joint centres (the root's at its CM) and are parallel to the
-    body frames; locotest's axes, y up.
+    visual shapes; each joint as revolute joints through links between the hinges (URDF has no ball joint)
+    of ``CHAIN_LINK_MASS`` kg and ``CHAIN_LINK_INERTIA`` kg m^2 each, the stops as limits. Link frames sit at
+    the joint centres (the root's at its CM) and are parallel to the body frames; locotest's axes, y up.
 
     Returns:
         The XML text.
@@ -267,8 +273,9 @@ def model_to_urdf(model: dict, path=None, limits: np.ndarray | None = None) -> s
         inertial = ET.SubElement(el, "inertial")
         if i is None:
             ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
-            ET.SubElement(inertial, "mass", value="0")
-            ET.SubElement(inertial, "inertia", ixx="0", iyy="0", izz="0", ixy="0", ixz="0", iyz="0")
+            ET.SubElement(inertial, "mass", value=repr(CHAIN_LINK_MASS))
+            k = repr(CHAIN_LINK_INERTIA)
+            ET.SubElement(inertial, "inertia", ixx=k, iyy=k, izz=k, ixy="0", ixz="0", iyz="0")
             return
         b = bodies[i]
         shift = -at(i)

@@ -1,6 +1,6 @@
 """The character and its motion in other tools' formats: MJCF loads in MuJoCo with the description's masses,
 inertias and kinematics; a BVH parsed back and run through its own forward kinematics puts every joint
-within 1 mm of the recording; URDF loads in MuJoCo; recordings survive a file round trip."""
+within 1 mm of the recording; URDF loads in MuJoCo and yourdfpy as written; recordings survive a file round trip."""
 import json
 import re
 import xml.etree.ElementTree as ET
@@ -195,6 +195,7 @@ def test_mjcf_kinematics_reproduce_a_recorded_pose(engine, tmp_path):
 
 
 def test_urdf_loads_in_mujoco_with_the_description_masses(character, tmp_path):
+    """MuJoCo's URDF reader loads the file as written."""
     rec = walk("ode", character)[2]
     path = tmp_path / f"{character}.urdf"
     export.model_to_urdf(rec.model, path)
@@ -202,19 +203,53 @@ def test_urdf_loads_in_mujoco_with_the_description_masses(character, tmp_path):
     links = {el.get("name") for el in root.iter("link")}
     for j in root.iter("joint"):
         assert j.find("parent").get("link") in links and j.find("child").get("link") in links
-    # URDF has no ball joint, so its hinges meet in massless links, which MuJoCo moves only with a floor
-    # on mass (its own URDF extension, given here, not in the file)
-    ET.SubElement(ET.SubElement(root, "mujoco"), "compiler", boundmass="1e-12", boundinertia="1e-15",
-                  discardvisual="true")
-    m = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
-    # MuJoCo's URDF reader welds the root link to the world: its mass is not among the moving ones
+    m = mujoco.MjModel.from_xml_path(str(path))
+    # MuJoCo's URDF reader welds the root link to the world: its mass is not among the moving ones; the
+    # links between the hinges of a joint carry CHAIN_LINK_MASS each
+    chain_links = sum(len(export.hinge_chain(rec.model, jt)) - 1 for jt in rec.model["joints"])
     moving = sum(b["mass"] for i, b in enumerate(rec.model["bodies"]) if i != rec.model["root"])
-    assert m.body_subtreemass[0] - m.body_mass[0] == pytest.approx(moving, rel=1e-9)
+    assert m.body_subtreemass[0] - m.body_mass[0] == pytest.approx(moving + chain_links * export.CHAIN_LINK_MASS,
+                                                                    rel=1e-12)
     assert m.njnt == sum(len(export.hinge_chain(rec.model, jt)) for jt in rec.model["joints"])
     for b in rec.model["bodies"]:
         i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b["name"])
         if i > 0:  # MuJoCo's URDF reader folds the root link into the world
-            assert m.body_mass[i] == pytest.approx(b["mass"], rel=1e-9), b["name"]
+            assert m.body_mass[i] == pytest.approx(b["mass"], rel=1e-12), b["name"]
+
+
+def test_urdf_kinematics_in_yourdfpy_reproduce_a_recorded_pose(character, tmp_path):
+    """yourdfpy loads the file as written, finds it valid with every body's mass, and its forward kinematics,
+    given a recorded frame's joint coordinates, puts every body CM where the recording has it (relative to
+    the root, which a URDF cannot move)."""
+    import yourdfpy
+    rec = walk("ode", character)[2]
+    model = rec.model
+    path = tmp_path / f"{character}.urdf"
+    export.model_to_urdf(model, path)
+    u = yourdfpy.URDF.load(str(path), build_scene_graph=True, load_meshes=False)
+    assert u.validate() and u.base_link == model["bodies"][model["root"]]["name"]
+    for b in model["bodies"]:
+        assert u.link_map[b["name"]].inertial.mass == pytest.approx(b["mass"], rel=1e-12)
+    parent_joint = {jt["child"]: j for j, jt in enumerate(model["joints"])}
+    r = model["root"]
+    worst = 0.0
+    for f in (0, len(rec) // 2, len(rec) - 1):
+        cfg = {}
+        for j, jt in enumerate(model["joints"]):
+            chain = export.hinge_chain(model, jt)
+            for k, (_, coord) in enumerate(chain):
+                cfg[jt["name"] if len(chain) == 1 else f"{jt['name']}_{k}"] = rec.joint_angles[f, j, coord]
+        assert set(cfg) == set(u.actuated_joint_names)
+        u.update_cfg(cfg)
+        R_root = quat_to_matrix(rec.orientations[f, r][None])[0]
+        for i, b in enumerate(model["bodies"]):
+            T = u.get_transform(b["name"], u.base_link)
+            # the link frame sits at the body's joint centre, parallel to the body frame
+            cm = np.zeros(3) if i == r else -np.asarray(model["joints"][parent_joint[i]]["anchor_child"], float)
+            got = rec.com_world[f, r] + R_root @ (T[:3, :3] @ cm + T[:3, 3])
+            worst = max(worst, float(np.linalg.norm(got - rec.com_world[f, i])))
+    # what is left is ode's own joint separation along the chain, as for the MJCF (2 mm there)
+    assert worst < 2e-3, f"URDF body CMs {worst * 1e3:.3f} mm from the recording"
 
 
 # -- BVH, read back by a parser and forward kinematics of its own ----------------------------------------
