@@ -71,19 +71,22 @@ _BOX_SCALE = {"pelvis": 3.0, "lowerBack": 1.0, "torso": 1.0, "Foot": 3.0, "Toes"
 _INSTANT_HEIGHT_H = _FOOT_HEIGHT + _LEG + _TRUNK + _NECK_TO_HEAD + min(_HEAD_SEMI_AXES)
 INSTANT_HEIGHT = _INSTANT_HEIGHT_H * HEAD_UNIT   # 1.762506 m
 
-#: allowed ranges of the parameters, inclusive: name -> (low, high, unit or meaning)
+#: allowed ranges of the parameters, inclusive: name -> (low, high, unit or meaning). Each end, with the other
+#: parameters at their defaults, builds a character that loads and stands (tests/api/test_character_generator.py);
+#: combinations are checked when the character is built (its masses, inertias and sizes against the character
+#: file's limits, its root above the fall height)
 BOUNDS: dict[str, tuple[float, float, str]] = {
-    "height": (0.5, 3.0, "m"),
+    "height": (1.2, 3.0, "m"),
     "thigh": (0.5, 2.0, "x instant's thigh"),
     "shin": (0.5, 2.0, "x instant's shin"),
     "upper_arm": (0.5, 2.0, "x instant's upper arm"),
     "forearm": (0.5, 2.0, "x instant's forearm"),
     "trunk": (0.5, 2.0, "x instant's trunk (hip to neck)"),
-    "hip_width": (0.5, 2.0, "x instant's hip spacing and pelvis width"),
+    "hip_width": (0.75, 2.0, "x instant's hip spacing and pelvis width"),
     "foot_length": (0.5, 2.0, "x instant's foot and toe length"),
-    "foot_width": (0.5, 2.0, "x instant's foot width"),
+    "foot_width": (0.5, 1.45, "x instant's foot width"),
     "density": (100.0, 3000.0, "kg/m^3"),
-    "mass": (5.0, 500.0, "kg"),
+    "mass": (6.0, 165.0, "kg"),
 }
 
 _JOINT_LIMITS = {
@@ -98,6 +101,17 @@ _BALL_STOP = {"limit_cfm": 0.1, "limit_erp": 0.2}
 _GROUND = {"friction": 2.5, "restitution": 0.35, "contact_cfm": 1e-05, "contact_erp": 0.2}
 _CONTACT = {"friction": 0.8, "restitution": 0.35, "contact_cfm": 1e-05, "contact_erp": 0.2}
 _FOOT_CONTACT = dict(_CONTACT, contact_cfm=0.0005)
+
+# what a character file may hold (CharacterLimits in cpp/locotest/core/character_model.h) and the World's fall
+# height (World::fall_height): a built character is checked against them before anything is written
+FILE_MASS = (1e-3, 1e5)        # kg
+FILE_INERTIA = (1e-8, 1e5)     # kg m^2, each principal moment
+FILE_SIZE = (1e-3, 100.0)      # m, radii and box lengths
+FALL_HEIGHT = 0.35             # m, a root CM below it is a fall
+# the parameters a body's figures follow besides height and density (or mass)
+_BODY_PARAMETERS = {"pelvis": ("hip_width", "trunk"), "lowerBack": ("trunk",), "torso": ("trunk",), "head": (),
+                    "UpperArm": ("upper_arm",), "LowerArm": ("forearm",), "UpperLeg": ("thigh",),
+                    "LowerLeg": ("shin",), "Foot": ("foot_length", "foot_width"), "Toes": ("foot_length", "foot_width")}
 
 
 def _check(name: str, value: Any) -> float:
@@ -305,11 +319,41 @@ def _spec(p: dict[str, float]) -> dict:
     if not lo <= density <= hi:
         raise ValueError(f"mass = {p['mass']:g} kg needs a density of {density:.4g} kg/m^3 at these proportions; "
                          f"allowed: {lo * volume:.4g} to {hi * volume:.4g} kg here (densities {lo:g} to {hi:g})")
-    bodies = [_body(b, density) for b in geometry]
+    bodies = _rounded([_body(b, density) for b in geometry])
+    _check_buildable(p, bodies)
     return _rounded(dict(format="locotest-character", version=1, root="pelvis",
                          root_position=list(bodies[0]["position"]), height=height,
                          quirks={"ball_swing2_high_from_swing1": True, "universal_axes_reversed": True},
                          ground=dict(_GROUND), bodies=bodies, joints=joints))
+
+
+def _check_buildable(p: dict[str, float], bodies: list[dict]) -> None:
+    """Raises ValueError, naming the parameters, if the figure's masses, inertias or sizes are outside what a
+    character file may hold, or its root starts at or below the fall height."""
+    scale = ["height", "mass" if "mass" in p else "density"]
+
+    def given(names) -> str:
+        return ", ".join(f"{k} = {p[k]:g}" for k in names)
+
+    for i, b in enumerate(bodies):
+        own = _BODY_PARAMETERS[b["name"] if b["name"] in _BODY_PARAMETERS else b["name"][1:]]
+        figures = [("mass", b["mass"], FILE_MASS, "kg", scale + list(own))]
+        figures += [(f"inertia[{k}]", v, FILE_INERTIA, "kg m^2", scale + list(own)) for k, v in enumerate(b["inertia"])]
+        for sh in b["shapes"]:
+            sizes = sh["size"] if sh["type"] == "box" else [sh["radius"]]
+            figures += [("a shape size", v, FILE_SIZE, "m", ["height"] + list(own)) for v in sizes]
+        for what, v, (lo, hi), unit, names in figures:
+            if not lo <= v <= hi:
+                side = "below" if v < lo else "above"
+                raise ValueError(f"{given(names)} give body {b['name']!r} {what} {v:.3g} {unit}, {side} the "
+                                 f"{lo if v < lo else hi:g} {unit} a character file allows (bodies[{i}].{what.split()[-1]}); "
+                                 f"change {' or '.join(names)}")
+    root = bodies[0]["position"][1]
+    if root <= FALL_HEIGHT:
+        names = ["height", "thigh", "shin", "trunk"]
+        raise ValueError(f"{given(names)} put the root (pelvis) {root:.3g} m above the ground at the start, not "
+                         f"above the fall height {FALL_HEIGHT:g} m: the character would start fallen; raise "
+                         f"height, thigh or shin, or lower trunk")
 
 
 def _instant_mass() -> float:

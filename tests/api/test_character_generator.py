@@ -88,13 +88,14 @@ def test_the_limb_inertias_keep_the_editors_floor():
     (dict(shin=-1), r"shin = -1 is out of range"),
     (dict(upper_arm=3.0), r"upper_arm = 3\.0 is out of range; allowed: 0\.5 to 2"),
     (dict(density=-900), r"density = -900 is out of range; allowed: 100 to 3000 \(kg/m\^3\)"),
-    (dict(mass=0), r"mass = 0 is out of range; allowed: 5 to 500 \(kg\)"),
-    (dict(height=10.0), r"height = 10\.0 is out of range; allowed: 0\.5 to 3 \(m\)"),
+    (dict(mass=0), r"mass = 0 is out of range; allowed: 6 to 165 \(kg\)"),
+    (dict(height=10.0), r"height = 10\.0 is out of range; allowed: 1\.2 to 3 \(m\)"),
+    (dict(height=0.6), r"height = 0\.6 is out of range; allowed: 1\.2 to 3 \(m\)"),
     (dict(height=float("nan")), r"height = nan is out of range"),
-    (dict(foot_width=1.6), r"foot_width = 1\.6 makes the feet wider than the hips are apart.*below 1\.467"),
-    (dict(hip_width=0.6), r"foot_width = 1 makes the feet wider.*hip_width = 0\.6.*below 0\.88"),
+    (dict(foot_width=1.4, hip_width=0.9), r"foot_width = 1\.4 makes the feet wider than the hips are apart.*below 1\.32"),
+    (dict(foot_width=1.2, hip_width=0.8), r"foot_width = 1\.2 makes the feet wider.*hip_width = 0\.8.*below 1\.173"),
     (dict(density=900, mass=50), r"give density or mass, not both"),
-    (dict(height=0.6, mass=400), r"mass = 400 kg needs a density of .* kg/m\^3 at these proportions; allowed: "
+    (dict(height=1.2, mass=150), r"mass = 150 kg needs a density of .* kg/m\^3 at these proportions; allowed: "
                                  r"\d.* to \d.* kg here \(densities 100 to 3000\)"),
 ])
 def test_out_of_bounds_parameters_name_the_parameter_and_its_range(kwargs, match):
@@ -207,3 +208,43 @@ def test_the_cli_names_a_bad_parameter(tmp_path):
                         "--shin", "0"], capture_output=True, text=True)
     # argparse refuses it (exit 2) and names the option and its range
     assert r.returncode == 2 and "--shin" in r.stderr and "[0.5, 2]" in r.stderr, r.stderr
+
+
+def _range_ends():
+    for name, (lo, hi, _) in cg.BOUNDS.items():
+        for v in (lo, hi):
+            yield name, v
+
+
+@pytest.mark.parametrize("name, value", list(_range_ends()))
+def test_each_range_end_builds_a_character_that_loads_and_stands(name, value, tmp_path):
+    """Every end of every advertised range, the other parameters at their defaults, writes a file the World
+    loads, whose root starts above the fall height, and which stands through the first second of the normal
+    walk on ode (whether it walks on is in docs/character_format.md, with the command that shows it)."""
+    path = tmp_path / "c.json"
+    locotest.make_character(path, **{name: value})
+    w = locotest.World("ode")
+    c = w.add_character(str(path), controller="normal")
+    assert w.body_positions(c)[w.character_model(c)["root"]][1] > w.fall_height == cg.FALL_HEIGHT
+    w.run(1.0)
+    assert not w.fallen(c), f"{name} = {value:g}: fell at {w.fall_time(c):.3f} s"
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    # the combination that once wrote a file the loader refused (bodies[12].mass 0.000624)
+    (dict(height=0.5, density=100, foot_length=0.5),
+     r"height = 0\.5, density = 100, foot_length = 0\.5, foot_width = 1 give body 'lFoot' mass 0\.000\d+ kg, "
+     r"below the 0\.001 kg a character file allows \(bodies\[12\]\.mass\); change height or density or foot_length"),
+    # a root that starts below the fall height: a character that starts fallen and diverged at once
+    (dict(height=0.6), r"height = 0\.6, thigh = 1, shin = 1, trunk = 1 put the root \(pelvis\) 0\.336 m above the "
+                       r"ground at the start, not above the fall height 0\.35 m"),
+])
+def test_a_character_that_cannot_be_built_is_refused_before_anything_is_written(kwargs, match, tmp_path,
+                                                                               monkeypatch):
+    """Within BOUNDS no combination reaches these checks (the ranges were chosen so); widened, as they once
+    were, the build checks the figures themselves and writes nothing."""
+    monkeypatch.setitem(cg.BOUNDS, "height", (0.5, 3.0, "m"))
+    path = tmp_path / "c.json"
+    with pytest.raises(ValueError, match=match):
+        locotest.make_character(path, **kwargs)
+    assert not path.exists()
