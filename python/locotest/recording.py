@@ -3,7 +3,7 @@
 
 The file is an NPZ (``numpy.savez_compressed``): one array per recorded field, under the
 field's name, and ``meta`` a 0-d string array holding JSON (format name and version, engine, dt, rate,
-names, the character model, the pushes). It loads with ``allow_pickle=False``.
+names, the character model, the pushes, the terrain, the gravity). It loads with ``allow_pickle=False``.
 
 This layer sits just above the core and below the World: it imports neither the World nor the renderer. A
 video of a recording is made by the renderer the package registers at import (``register_video_renderer``).
@@ -15,6 +15,12 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+
+from . import terrain as _terrain
+
+# every engine's default gravity (the "gravity" option of the C++ engines' option tables, and of the Python
+# engines'): vertical, m/s^2
+DEFAULT_GRAVITY = -9.8
 
 _render_video: Callable | None = None
 
@@ -32,6 +38,12 @@ def _video_renderer() -> Callable:
     return _render_video
 
 
+def _gravity(options: dict) -> list[float]:
+    """The gravity vector (y up) of a world with these engine options (the default where it has none)."""
+    g = options.get("gravity", DEFAULT_GRAVITY)
+    return [0.0, float(g), 0.0]
+
+
 class Recording:
     """A character's motion sampled at a fixed rate while the world steps.
 
@@ -46,7 +58,8 @@ class Recording:
 
     Beside the frames it carries what a video, the viewer or an export needs: ``engine``, ``dt``, ``hz``,
     ``character_name``, ``model`` (the character as loaded: bodies with masses, inertias and shapes, joints),
-    ``pushes``. ``save(path)`` writes it to a file that ``locotest.load_recording`` reads back; in Jupyter it
+    ``pushes``, ``terrain`` (a :class:`locotest.terrain.Terrain`; None for a file that did not keep it) and
+    ``gravity`` (m/s^2, world frame, y up; None likewise). ``save(path)`` writes it to a file that ``locotest.load_recording`` reads back; in Jupyter it
     shows itself as a video.
     """
 
@@ -71,6 +84,9 @@ class Recording:
         # what a renderer or an exporter needs: the shapes, joints and masses as the world loaded them
         self.model = world._core.character_model(character)
         self.start_time = world.time
+        # the ground it walked on and the gravity it fell under, as the world simulated them
+        self.terrain = world.terrain
+        self.gravity = _gravity(world.options)
         self._cache: dict[str, np.ndarray] | None = None
         self._cache_frames = -1
 
@@ -84,6 +100,13 @@ class Recording:
                   "model", "start_time"):
             setattr(rec, k, meta[k])
         rec._pushes = [dict(p) for p in meta.get("pushes", [])]
+        # optional: a file written before they were kept has neither (None: not known; drawn as flat ground)
+        rec.terrain = None if meta.get("terrain") is None else _terrain.Terrain.from_dict(meta["terrain"])
+        g = meta.get("gravity")
+        if g is not None and not (isinstance(g, list) and len(g) == 3 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) for x in g)):
+            raise ValueError(f"gravity: expected 3 finite numbers (m/s^2), got {g!r}")
+        rec.gravity = None if g is None else [float(x) for x in g]
         rec._core, rec._id = None, -1
         rec._cache, rec._cache_frames = None, -1
         return rec
@@ -112,12 +135,15 @@ class Recording:
         return self._core.recording_pushes(self._id)
 
     def metadata(self) -> dict[str, Any]:
-        """What the frames do not say: engine, dt, rate, names, the character model and the pushes (JSON-able)."""
+        """What the frames do not say: engine, dt, rate, names, the character model, the pushes, the terrain
+        (``Terrain.to_dict``) and the gravity vector (m/s^2, y up) (JSON-able; terrain and gravity are None
+        for a file that did not keep them)."""
         pushes = [{k: v for k, v in p.items() if k != "character"} for p in self.pushes]
         return dict(character=self.character, hz=float(self.hz), engine=self.engine, dt=float(self.dt),
                     body_names=list(self.body_names), joint_names=list(self.joint_names), height=float(self.height),
                     character_name=self.character_name, model=self.model, start_time=float(self.start_time),
-                    pushes=pushes)
+                    pushes=pushes, terrain=None if self.terrain is None else self.terrain.to_dict(),
+                    gravity=None if self.gravity is None else [float(g) for g in self.gravity])
 
     def save(self, path) -> "Path":
         """Writes the frames and the metadata to an NPZ file (docs/visualisation.md#recording-files).
@@ -216,4 +242,7 @@ def load_recording(path):
     for k, shape in shapes.items():
         if data[k].shape != shape:
             raise ValueError(f"{path}: field {k} has shape {data[k].shape}, expected {shape}")
-    return Recording._from_arrays(data, meta)
+    try:
+        return Recording._from_arrays(data, meta)
+    except ValueError as e:  # a malformed terrain or gravity: the message names the field
+        raise ValueError(f"{path}: {e}") from e

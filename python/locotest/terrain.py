@@ -82,6 +82,81 @@ class Terrain:
     def __bool__(self) -> bool:
         return bool(self.boxes or self.planes or self.ground_height != 0.0)
 
+    def to_dict(self) -> dict:
+        """A JSON-able description of the pieces (what a recording file keeps; :meth:`from_dict` reads it)."""
+        return dict(pieces=[_piece_dict(p) for p in self.pieces])
+
+    @classmethod
+    def from_dict(cls, data, where: str = "terrain") -> "Terrain":
+        """The terrain :meth:`to_dict` described: each piece's boxes and planes as they were, not rebuilt from
+        its params.
+
+        Raises:
+            ValueError: a field is missing or malformed (the message names it, after `where`).
+        """
+        if not isinstance(data, dict) or not isinstance(data.get("pieces"), list):
+            raise ValueError(f"{where}: expected an object with a list 'pieces', got {_short(data)}")
+        return cls([_piece_from(d, f"{where}.pieces[{i}]") for i, d in enumerate(data["pieces"])])
+
+
+def _floats(values) -> list:
+    return [float(x) for x in values]
+
+
+def _piece_dict(p: TerrainPiece) -> dict:
+    params = {k: (_floats(v) if isinstance(v, (list, tuple, np.ndarray)) else
+                  v if isinstance(v, (bool, int, str)) or v is None else float(v)) for k, v in p.params.items()}
+    return dict(kind=p.kind, params=params, ground_height=float(p.ground_height),
+                boxes=[dict(center=_floats(c), orientation=_floats(q), size=_floats(s)) for c, q, s in p.boxes],
+                planes=[dict(normal=_floats(n), point=_floats(q)) for n, q in p.planes])
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _numbers(d: dict, key: str, n: int, where: str) -> tuple:
+    v = d.get(key) if isinstance(d, dict) else None
+    if (not isinstance(v, list) or len(v) != n
+            or not all(isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
+        raise ValueError(f"{where}.{key}: expected {n} finite numbers, got {_short(v)}")
+    return tuple(float(x) for x in v)
+
+
+def _piece_from(d, where: str) -> TerrainPiece:
+    if not isinstance(d, dict):
+        raise ValueError(f"{where}: expected an object, got {_short(d)}")
+    kind, params, gh = d.get("kind"), d.get("params", {}), d.get("ground_height", 0.0)
+    if kind not in ("slope", "staircase", "box", "plane", "flat"):
+        raise ValueError(f"{where}.kind: expected slope, staircase, box, plane or flat, got {_short(kind)}")
+    if not isinstance(params, dict):
+        raise ValueError(f"{where}.params: expected an object, got {_short(params)}")
+    if isinstance(gh, bool) or not isinstance(gh, numbers.Real) or not math.isfinite(gh):
+        raise ValueError(f"{where}.ground_height: expected a finite number, got {_short(gh)}")
+    boxes, planes = d.get("boxes", []), d.get("planes", [])
+    for key, v in (("boxes", boxes), ("planes", planes)):
+        if not isinstance(v, list):
+            raise ValueError(f"{where}.{key}: expected a list, got {_short(v)}")
+    out_boxes = []
+    for i, b in enumerate(boxes):
+        w = f"{where}.boxes[{i}]"
+        c, q, s = _numbers(b, "center", 3, w), _numbers(b, "orientation", 4, w), _numbers(b, "size", 3, w)
+        if min(s) <= 0:
+            raise ValueError(f"{w}.size: every full length must be > 0, got {list(s)}")
+        if abs(math.sqrt(sum(x * x for x in q)) - 1.0) > 1e-6:
+            raise ValueError(f"{w}.orientation: expected a unit quaternion (w, x, y, z), got {list(q)}")
+        out_boxes.append((c, q, s))
+    out_planes = []
+    for i, p in enumerate(planes):
+        w = f"{where}.planes[{i}]"
+        n, at = _numbers(p, "normal", 3, w), _numbers(p, "point", 3, w)
+        if abs(math.sqrt(sum(x * x for x in n)) - 1.0) > 1e-6:
+            raise ValueError(f"{w}.normal: expected a unit vector, got {list(n)}")
+        out_planes.append((n, at))
+    return TerrainPiece(kind, dict(params), boxes=tuple(out_boxes), planes=tuple(out_planes),
+                        ground_height=float(gh))
+
 
 def _number(value, name: str, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
