@@ -1,5 +1,5 @@
-"""Videos of recordings: MuJoCo's renderer draws the collision shapes, shaded, on a ground grid, with a
-camera that tracks the pelvis; ffmpeg (imageio-ffmpeg) encodes H.264 MP4 or GIF (docs/visualisation.md).
+"""Videos of recordings: MuJoCo's renderer draws the collision shapes, shaded, on a ground grid and the
+terrain each recording walked on, with a camera that tracks the pelvis; ffmpeg (imageio-ffmpeg) encodes H.264 MP4 or GIF (docs/visualisation.md).
 
 It renders headless through EGL on Mesa's software rasteriser (``MUJOCO_GL=egl``, the default set here) or
 OSMesa (``MUJOCO_GL=osmesa``); the Debian packages are in tools/bootstrap.sh.
@@ -17,7 +17,8 @@ from typing import Iterator, Sequence
 import numpy as np
 
 from . import recording as _recording
-from .scene import Sampler, check_recordings, colour, instants, quat_to_z_up, to_z_up
+from .scene import (TERRAIN_RGB, Sampler, check_recordings, colour, distinct_terrains, ground_height, instants,
+                    quat_from_to, quat_to_z_up, terrain_of, to_z_up)
 
 VIEWS = ("side", "front", "free")
 LAYOUTS = ("side", "overlay")
@@ -46,10 +47,26 @@ def _fmt(v) -> str:
     return " ".join(f"{float(x):.9g}" for x in np.ravel(v))
 
 
+def _terrain_xml(terrains: Sequence, rgba: str) -> list[str]:
+    """Static geoms of terrain pieces, z up: each box with its pose and full size, each half-space as a plane."""
+    out = []
+    for t in terrains:
+        for c, q, size in t.boxes:
+            half = np.abs(to_z_up(np.asarray(size, float) * 0.5))
+            out.append(f'<geom type="box" pos="{_fmt(to_z_up(c))}" quat="{_fmt(quat_to_z_up(np.asarray(q, float)))}" '
+                       f'size="{_fmt(half)}" rgba="{rgba}"/>')
+        for n, p in t.planes:
+            quat = quat_from_to([0.0, 0.0, 1.0], to_z_up(n))
+            out.append(f'<geom type="plane" pos="{_fmt(to_z_up(p))}" quat="{_fmt(quat)}" size="200 200 0.1" '
+                       f'rgba="{rgba}"/>')
+    return out
+
+
 def scene_xml(models: Sequence[dict], colours: Sequence[tuple], width: int, height: int,
-              shadows: bool = True, samples: int = 0) -> str:
-    """MJCF of a picture: the ground grid, a light, and each character's bodies as mocap bodies (z up)
-    named ``c{i}/{body}`` carrying the character's collision shapes in its CM frame."""
+              shadows: bool = True, samples: int = 0, terrains: Sequence = (), ground: float = 0.0) -> str:
+    """MJCF of a picture: the ground grid at height ``ground``, the terrain pieces, a light, and each
+    character's bodies as mocap bodies (z up) named ``c{i}/{body}`` carrying the character's collision shapes
+    in its CM frame."""
     parts = [
         '<mujoco model="locotest-scene">',
         f'<visual><global offwidth="{width}" offheight="{height}"/>'
@@ -62,7 +79,9 @@ def scene_xml(models: Sequence[dict], colours: Sequence[tuple], width: int, heig
         'width="64" height="64"/>'
         '<material name="grid" texture="grid" texrepeat="1 1" texuniform="true" reflectance="0"/></asset>',
         '<worldbody><light directional="true" pos="0 0 6" dir="-0.3 -0.5 -1" diffuse="0.9 0.9 0.9" '
-        'ambient="0.15 0.15 0.15" specular="0.2 0.2 0.2" castshadow="true"/><geom name="ground" type="plane" size="200 200 0.1" material="grid"/>',
+        'ambient="0.15 0.15 0.15" specular="0.2 0.2 0.2" castshadow="true"/>'
+        f'<geom name="ground" type="plane" pos="0 0 {float(ground):.9g}" size="200 200 0.1" material="grid"/>',
+        *_terrain_xml(terrains, _fmt((*TERRAIN_RGB, 1.0))),
     ]
     for i, (model, rgb) in enumerate(zip(models, colours)):
         rgba = _fmt((*rgb, 1.0))
@@ -107,8 +126,10 @@ class _Panel:
         mj = _mujoco()
         self.mj = mj
         self.samplers = samplers
+        self.terrains = [terrain_of(r) for r in recs]
         self.model = mj.MjModel.from_xml_string(scene_xml([r.model for r in recs], colours, width, height,
-                                                          shadows, samples))
+                                                          shadows, samples, terrains=distinct_terrains(recs),
+                                                          ground=ground_height(recs)))
         self.data = mj.MjData(self.model)
         self.renderer = mj.Renderer(self.model, height, width, max_geom=2000)
         self.mocap = []
@@ -139,7 +160,10 @@ class _Panel:
         mj.mj_kinematics(self.model, self.data)
         roots = np.array([to_z_up(f.positions[r]) for f, r in zip(frames, self.roots)])
         look = roots.mean(axis=0)
-        self.cam.lookat[:] = (look[0], look[1], self.look_height)
+        # level with the ground under the characters: on a staircase or a slope the camera climbs with them
+        under = np.mean([t.height_at(f.positions[r][0], f.positions[r][2])
+                         for t, f, r in zip(self.terrains, frames, self.roots)])
+        self.cam.lookat[:] = (look[0], look[1], self.look_height + under)
         self.renderer.update_scene(self.data, camera=self.cam)
         scn = self.renderer.scene
         for k, f in enumerate(frames):
@@ -150,7 +174,7 @@ class _Panel:
                     force = f.grf[side]
                     if np.linalg.norm(force) > 1.0:
                         base = f.positions[body] + (0.14 if side == 0 else -0.14) * left
-                        base[1] = 0.0
+                        base[1] = self.terrains[k].height_at(base[0], base[2])
                         self._arrow(scn, to_z_up(base), to_z_up(base + grf_scale * force), (0.1, 0.75, 0.2, 1), 0.025)
             if pushes:
                 names = self.samplers[k].names

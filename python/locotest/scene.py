@@ -118,3 +118,44 @@ def instants(recordings: Sequence, fps: float, start: float | None, end: float |
         raise ValueError(f"end ({t1}) must not be before start ({t0})")
     n = max(1, int(np.floor((t1 - t0) * fps + 1e-9)) + (0 if end is not None else 1))
     return t0 + np.arange(n) / fps
+
+
+# the terrain's colour in every picture (RGB 0-1): sandstone, apart from every recording's hue and the grey ground
+TERRAIN_RGB = (0.76, 0.66, 0.50)
+
+
+def terrain_of(rec):
+    """The terrain a recording walked on (flat ground for a file that did not keep it)."""
+    from .terrain import Terrain
+    t = getattr(rec, "terrain", None)
+    return Terrain() if t is None else t
+
+
+def distinct_terrains(recordings: Sequence) -> list:
+    """The recordings' terrains, each one once (recordings of one world share theirs), flat ground left out."""
+    out, seen = [], []
+    for r in recordings:
+        t = terrain_of(r)
+        key = t.to_dict()
+        if (t.boxes or t.planes) and key not in seen:
+            seen.append(key)
+            out.append(t)
+    return out
+
+
+def ground_height(recordings: Sequence) -> float:
+    """Where the ground plane of a picture of these recordings lies (the lowest of theirs), m."""
+    return min(terrain_of(r).ground_height for r in recordings)
+
+
+def quat_from_to(a, b) -> np.ndarray:
+    """The shortest rotation (w, x, y, z) taking direction a onto direction b."""
+    a = np.asarray(a, float) / np.linalg.norm(a)
+    b = np.asarray(b, float) / np.linalg.norm(b)
+    c = float(np.dot(a, b))
+    if c < -1 + 1e-12:
+        # opposite: half a turn about any axis normal to a
+        axis = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+        return np.r_[0.0, axis / np.linalg.norm(axis)]
+    q = np.r_[1.0 + c, np.cross(a, b)]
+    return q / np.linalg.norm(q)

@@ -12,7 +12,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .scene import Sampler, check_recordings, colour
+from .scene import TERRAIN_RGB, Sampler, check_recordings, colour, ground_height, quat_from_to, terrain_of
 
 LAYOUTS = ("side", "overlay")
 
@@ -95,12 +95,17 @@ class Viewer:
         sc = self.server.scene
         sc.set_up_direction("+y")
         sc.add_grid("/ground", width=60.0, height=60.0, plane="xz", cell_size=0.5, section_size=2.5,
-                    position=(0.0, 0.0, 20.0), plane_color=(235, 236, 238), plane_opacity=1.0, shadow_opacity=0.2)
+                    position=(0.0, ground_height(self.recordings), 20.0), plane_color=(235, 236, 238),
+                    plane_opacity=1.0, shadow_opacity=0.2)
         self.roots, self.frames, self.arrows, self.paths = [], [], [], []
+        self.terrains = [terrain_of(r) for r in self.recordings]
+        # each recording's terrain moves with it in the side-by-side layout; overlaid, one of equal ones shows
+        self.terrain_nodes = []
         for i, (rec, smp) in enumerate(zip(self.recordings, self.samplers)):
             rgb = _rgb255(colour(i))
             root = sc.add_frame(f"/rec{i}", show_axes=False)
             self.roots.append(root)
+            self.terrain_nodes.append(self._add_terrain(f"/rec{i}/terrain", self.terrains[i]))
             bodies = []
             for k, b in enumerate(rec.model["bodies"]):
                 fr = sc.add_frame(f"/rec{i}/{b['name']}", show_axes=False)
@@ -118,7 +123,7 @@ class Viewer:
             self.frames.append(bodies)
             root_idx = rec.model["root"]
             path = np.asarray(rec.com_world, float)[:, root_idx].copy()
-            path[:, 1] = 0.01
+            path[:, 1] = [self.terrains[i].height_at(x, z) + 0.01 for x, z in path[:, [0, 2]]]
             seg = np.stack([path[:-1], path[1:]], axis=1) if len(path) > 1 else np.zeros((1, 2, 3))
             self.paths.append(sc.add_line_segments(f"/rec{i}/com_path", seg.astype(np.float32), rgb, thickness=0.035,
                                                    visible=False))
@@ -128,6 +133,22 @@ class Viewer:
                                               visible=False) for side in range(2)])
             root_name = rec.model["bodies"][rec.model["root"]]["name"]
             sc.add_label(f"/rec{i}/{root_name}/label", self.labels[i], position=(0.0, 1.0, 0.0))
+
+    def _add_terrain(self, name: str, terrain) -> list:
+        """The terrain's pieces under `name`: each box with its pose and full size; each half-space as a slab
+        60 m square whose top face is its plane."""
+        sc = self.server.scene
+        rgb = _rgb255(TERRAIN_RGB)
+        nodes = []
+        for k, (c, q, size) in enumerate(terrain.boxes):
+            nodes.append(sc.add_box(f"{name}/box{k}", color=rgb, dimensions=tuple(float(x) for x in size),
+                                    position=tuple(float(x) for x in c), wxyz=tuple(float(x) for x in q)))
+        for k, (n, p) in enumerate(terrain.planes):
+            n = np.asarray(n, float)
+            nodes.append(sc.add_box(f"{name}/plane{k}", color=rgb, dimensions=(60.0, 2.0, 60.0),
+                                    position=tuple(np.asarray(p, float) - 1.0 * n),
+                                    wxyz=tuple(quat_from_to([0.0, 1.0, 0.0], n))))
+        return nodes
 
     def _offsets(self, layout: str) -> np.ndarray:
         n = len(self.recordings)
@@ -171,7 +192,9 @@ class Viewer:
         off = self._offsets(self.layout.value)
         roots = [s.at(t).positions[r.model["root"]] + o for s, r, o in zip(self.samplers, self.recordings, off)]
         c = np.mean(roots, axis=0)
-        c[1] = 0.8
+        # level with the ground under the pelvis: on a staircase or a slope the camera climbs along
+        under = [t.height_at(p[0] - o[0], p[2] - o[2]) for t, p, o in zip(self.terrains, roots, off)]
+        c[1] = 0.8 + float(np.mean(under))
         return c
 
     def _aim(self, client, target: np.ndarray):
@@ -200,13 +223,19 @@ class Viewer:
 
     def _apply(self):
         t = self._time
-        off = self._offsets(self.layout.value)
+        layout = self.layout.value
+        off = self._offsets(layout)
         grf_on, path_on = self.show_grf.value, self.show_path.value
         lines = [f"**t = {t:.2f} s**"]
         with self.server.atomic():
             for i, (smp, rec) in enumerate(zip(self.samplers, self.recordings)):
                 f = smp.at(t)
                 self.roots[i].position = tuple(off[i])
+                shown = layout != "overlay" or all(
+                    self.terrains[j].to_dict() != self.terrains[i].to_dict() for j in range(i))
+                for node in self.terrain_nodes[i]:
+                    if node.visible != shown:
+                        node.visible = shown
                 for k, fr in enumerate(self.frames[i]):
                     fr.position = tuple(f.positions[k])
                     fr.wxyz = tuple(f.orientations[k])
@@ -219,7 +248,7 @@ class Viewer:
                     on = grf_on and feet and float(np.linalg.norm(f.grf[side])) > 1.0
                     if on:
                         base = f.positions[smp.names.index(name)] + (0.14 if side == 0 else -0.14) * left
-                        base[1] = 0.0
+                        base[1] = self.terrains[i].height_at(base[0], base[2])
                         arrow.points = np.array([[base, base + 0.0015 * f.grf[side]]], np.float32)
                     arrow.visible = on
                 lines.append(f"{self.labels[i]}: step {f.cycle}")
