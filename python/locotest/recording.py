@@ -59,8 +59,8 @@ class Recording:
     Beside the frames it carries what a video, the viewer or an export needs: ``engine``, ``dt``, ``hz``,
     ``character_name``, ``model`` (the character as loaded: bodies with masses, inertias and shapes, joints),
     ``pushes``, ``terrain`` (a :class:`locotest.terrain.Terrain`; None for a file that did not keep it) and
-    ``gravity`` (m/s^2, world frame, y up; None likewise). ``save(path)`` writes it to a file that ``locotest.load_recording`` reads back; in Jupyter it
-    shows itself as a video.
+    ``gravity`` (m/s^2, world frame, y up; None likewise). ``save(path)`` writes it to a file that
+    ``locotest.load_recording`` reads back; in Jupyter it shows itself as a video.
     """
 
     _FIELDS = ("time", "com_world", "com_root", "orientations", "root_position", "root_orientation",

@@ -1,5 +1,6 @@
 """Videos of recordings: MuJoCo's renderer draws the collision shapes, shaded, on a ground grid and the
-terrain each recording walked on, with a camera that tracks the pelvis; ffmpeg (imageio-ffmpeg) encodes H.264 MP4 or GIF (docs/visualisation.md).
+terrain each recording walked on, with a camera that tracks the pelvis; ffmpeg (imageio-ffmpeg) encodes H.264
+MP4 or GIF (docs/visualisation.md).
 
 It renders headless through EGL on Mesa's software rasteriser (``MUJOCO_GL=egl``, the default set here) or
 OSMesa (``MUJOCO_GL=osmesa``); the Debian packages are in tools/bootstrap.sh.

@@ -69,7 +69,8 @@ def test_a_file_without_terrain_or_gravity_loads(tmp_path):
     (lambda m: m["terrain"]["pieces"][0]["boxes"][1].update(size=[1, 0, 1]), r"terrain.pieces\[0\].boxes\[1\].size"),
     (lambda m: m["terrain"]["pieces"][1]["planes"][0].update(normal=[0, 2, 0]),
      r"terrain.pieces\[1\].planes\[0\].normal"),
-    (lambda m: m["terrain"]["pieces"][2]["boxes"][0].update(center=[0, "a", 0]), r"terrain.pieces\[2\].boxes\[0\].center"),
+    (lambda m: m["terrain"]["pieces"][2]["boxes"][0].update(center=[0, "a", 0]),
+     r"terrain.pieces\[2\].boxes\[0\].center"),
     (lambda m: m["terrain"]["pieces"][0].update(kind="lava"), r"terrain.pieces\[0\].kind"),
     (lambda m: m.update(gravity=[0, "down", 0]), "gravity: expected 3 finite numbers"),
 ])

@@ -172,3 +172,57 @@ def test_locotest_video_writes_what_it_says(tmp_path, capsys):
           "--start", "0", "--end", "1", "--quiet", "--grf"])
     assert "video: " in capsys.readouterr().out
     assert imageio_ffmpeg.count_frames_and_secs(str(out))[0] == 10
+
+
+# -- terrain -----------------------------------------------------------------------------------------------
+
+@lru_cache(maxsize=None)
+def stairs_walk():
+    """The last 0.3 s of the approach to a staircase 1 m ahead (a short recording: the Jupyter view renders all
+    of it)."""
+    from locotest import terrain
+    w = locotest.World("ode", terrain=terrain.staircase(distance=1.0))
+    c = w.add_character("instant", controller="normal")
+    w.run(1.2)
+    rec = w.record(c, hz=30)
+    w.run(0.3)
+    return rec
+
+
+def terrain_mask(img):
+    """Pixels of the terrain's hue (sandstone: close to it, nearer than the grey ground or any recording's)."""
+    from locotest.scene import TERRAIN_RGB
+    img = img.astype(float)
+    want = np.asarray(TERRAIN_RGB) / sum(TERRAIN_RGB)
+    got = img / np.maximum(img.sum(axis=-1, keepdims=True), 1)
+    return (np.abs(got - want).sum(axis=-1) < 0.05) & (img.max(axis=-1) > 60)
+
+
+def test_a_staircase_walk_shows_the_steps_where_they_are(tmp_path):
+    rec = stairs_walk()
+    back = locotest.load_recording(rec.save(tmp_path / "stairs.npz"))
+    flat = locotest.load_recording(tmp_path / "stairs.npz")
+    flat.terrain = None  # the same poses over flat ground: what a file without its terrain would show
+    kw = dict(width=320, height=240, fps=10, start=1.3, end=1.4)
+    frames = {}
+    for name, r in (("live", rec), ("loaded", back), ("flat", flat)):
+        render.render_video(r, tmp_path / f"{name}.mp4", **kw)
+        frames[name] = read_back(tmp_path / f"{name}.mp4")[0][0]
+    steps = terrain_mask(frames["live"])
+    assert steps.mean() > 0.03, f"the steps are missing ({steps.mean():.4f} of the frame in their colour)"
+    assert terrain_mask(frames["flat"]).mean() < 0.002
+    # ahead of the character (the side view walks left to right) and below the horizon
+    ys, xs = np.nonzero(steps)
+    _, cx = np.nonzero(colour_mask(frames["live"], colour(0)))
+    assert np.median(xs) > np.median(cx) and np.median(ys) > 0.5 * steps.shape[0]
+    # the region differs from the flat-ground render of the same poses, and a loaded file draws it the same
+    diff = np.abs(frames["live"].astype(int) - frames["flat"].astype(int)).max(axis=-1)
+    assert np.mean(diff[steps] > 30) > 0.9
+    assert np.mean(terrain_mask(frames["loaded"]) == steps) > 0.995
+    # Jupyter's inline video of it as well
+    import base64
+    import re
+    html = rec._repr_mimebundle_()["text/html"]
+    (tmp_path / "inline.mp4").write_bytes(base64.b64decode(re.search(r"base64,([^\"]+)", html).group(1)))
+    inline = read_back(tmp_path / "inline.mp4")[0]
+    assert terrain_mask(inline[-1]).mean() > 0.03
