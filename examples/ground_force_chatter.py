@@ -1,0 +1,138 @@
+"""How much a stance foot's ground force chatters from one physics step to the next, per engine, and what is left
+of it over a few steps and over a 30 Hz frame's interval. Writes the `ground-force-chatter` section of
+docs/results.md (docs/engines.md#bullet says how the chatter arises).
+
+    .venv/bin/python examples/ground_force_chatter.py                       # ode, ode-quick, bullet; half a minute
+    .venv/bin/python examples/ground_force_chatter.py --engines bullet --options friction_anchor=true
+    .venv/bin/python examples/ground_force_chatter.py --results ''          # print only
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import locotest
+from locotest.results import machine, stamp, write_section
+
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results.md"
+# a foot carries weight above this vertical force (N)
+LOADED = 100.0
+FRAME_HZ = 30.0
+
+
+def sideways(rec) -> np.ndarray:
+    """(frames, 2) N: each foot's ground force along the character's left-right axis (the heading frame's x)."""
+    h = np.asarray(rec.heading, float)
+    g = np.asarray(rec.grf, float)
+    # heading 0 faces +z; its sideways axis is +x, turned about +y with the heading
+    return g[:, :, 0] * np.cos(h)[:, None] - g[:, :, 2] * np.sin(h)[:, None]
+
+
+def window_mean(x: np.ndarray, n: int) -> np.ndarray:
+    """Means of x over consecutive windows of n samples along axis 0 (the tail that does not fill one is left out)."""
+    k = len(x) // n
+    return x[:k * n].reshape(k, n, *x.shape[1:]).mean(axis=1)
+
+
+def chatter(rec, cycle_steps: int = 3) -> dict[str, float]:
+    """The chatter of a recording made every physics step: over the samples where a foot carries weight, the share
+    of consecutive steps whose sideways force changes sign, the median |sideways| / vertical force per step, over
+    windows of `cycle_steps` steps and over a 1/30 s frame's interval, and how far a loaded foot ends up sideways
+    from where it was loaded, per second of stance (m/s)."""
+    dt = float(rec.dt)
+    side = sideways(rec)
+    up = np.asarray(rec.grf, float)[:, :, 1]
+    on = up > LOADED
+    both = on[1:] & on[:-1]
+    flips = (np.sign(side[1:]) != np.sign(side[:-1]))[both]
+
+    def ratio(s, u):
+        loaded = u > LOADED
+        return float(np.median(np.abs(s[loaded]) / u[loaded])) if loaded.any() else math.nan
+
+    frame = max(1, int(round(1.0 / (FRAME_HZ * dt))))
+    # stance creep: how far a loaded foot ends up sideways from where it was loaded, per second of stance
+    feet = [rec.body_names.index(n) for n in ("lFoot", "rFoot")]
+    pos = np.asarray(rec.com_world, float)[:, feet]
+    h = np.asarray(rec.heading, float)[:, None]
+    lateral = pos[:, :, 0] * np.cos(h) - pos[:, :, 2] * np.sin(h)
+    moved, loaded_time = 0.0, 0.0
+    for f in range(2):
+        idx = np.flatnonzero(on[:, f])
+        for run in np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1):
+            if len(run) > 1:
+                moved += abs(lateral[run[-1], f] - lateral[run[0], f])
+                loaded_time += (len(run) - 1) * dt
+    creep = moved / loaded_time if loaded_time > 0 else math.nan
+    return dict(flips=float(flips.mean()) if flips.size else math.nan, per_step=ratio(side, up),
+                cycle=ratio(window_mean(side, cycle_steps), window_mean(up, cycle_steps)),
+                frame=ratio(window_mean(side, frame), window_mean(up, frame)), creep=float(creep))
+
+
+def measure(engine: str, character: str = "instant", style: str = "normal", settle: float = 3.0,
+            seconds: float = 4.0, **options) -> dict[str, float]:
+    """Walks `settle` s, then records every physics step for `seconds` s and returns ``chatter`` of it."""
+    w = locotest.World(engine, **options)
+    c = w.add_character(character, controller=style)
+    w.run(settle)
+    rec = w.record(c, hz=1.0 / w.dt)
+    w.run(seconds)
+    out = chatter(rec)
+    out["fell"] = w.fallen(c)
+    return out
+
+
+def parse_options(items: list[str]) -> dict:
+    out = {}
+    for it in items:
+        k, sep, v = it.partition("=")
+        if not sep:
+            raise SystemExit(f"--options: expected name=value, got {it!r}")
+        low = v.lower()
+        out[k] = True if low == "true" else False if low == "false" else float(v)
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--engines", default="ode,ode-quick,bullet", help="engines, comma-separated")
+    p.add_argument("--characters", default="instant,bipv3")
+    p.add_argument("--style", default="normal")
+    p.add_argument("--options", nargs="*", default=[], help="engine options name=value (every engine gets them)")
+    p.add_argument("--results", default=str(RESULTS), help="results file ('' to print only)")
+    a = p.parse_args(argv)
+    options = parse_options(a.options)
+    engines = [e for e in a.engines.split(",") if e]
+    missing = [e for e in engines if e not in locotest.engines()]
+    if missing:
+        p.error(f"engine not in this build: {', '.join(missing)}")
+    lines = ["| character | engine | sign flips per step | \\|sideways\\| / vertical, per step | over 3 steps "
+             "| over a 1/30 s frame | loaded foot's sideways creep (mm/s) |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for ch in a.characters.split(","):
+        for e in engines:
+            r = measure(e, ch, a.style, **options)
+            fell = " (falls)" if r["fell"] else ""
+            lines.append(f"| {ch} | {e}{fell} | {r['flips']:.2f} | {r['per_step']:.3f} | {r['cycle']:.3f} "
+                         f"| {r['frame']:.3f} | {1000 * r['creep']:.1f} |")
+    print("\n".join(lines))
+    if a.results:
+        command = "python examples/ground_force_chatter.py " + " ".join(argv if argv is not None else sys.argv[1:])
+        body = ["## Ground-force chatter per physics step", "", stamp(locotest.build_info(), machine()), "", f"Written by `{command.strip()}`.", "",
+                f"The {a.style} style, 3 s walked, then every physics step (dt 0.5 ms) recorded for 4 s; only steps "
+                f"where a foot carries more than {LOADED:.0f} N count. Sideways is the character's left-right axis. "
+                "A sign flip: the foot's sideways force changes sign from one step to the next. The ratios are "
+                "medians over the loaded samples, of single steps, of means over 3 steps and of means over a "
+                "1/30 s frame's interval (what a 30 Hz recording samples one step of). The last column is the "
+                "loaded foot's sideways creep: how far it ends up sideways from where it was loaded, per second of stance."
+                + (f" Options: {', '.join(a.options)}." if a.options else ""), "", "\n".join(lines)]
+        print(f"results: {write_section('ground-force-chatter', chr(10).join(body), a.results)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
