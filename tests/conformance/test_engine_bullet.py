@@ -49,3 +49,38 @@ def test_hard_stops_end_where_ode_ends(joint, axis, expected):
 
 
 # the nine styles on this engine are tested with every other engine in tests/study/test_walking.py
+
+
+def _sideways_per_step(engine):
+    """Every physics step of half a second of instant's normal walk, after 1.5 s: the feet's sideways (x) and
+    vertical ground forces, and where a foot carries weight."""
+    w = locotest.World(engine=engine, dt=DT)
+    c = w.add_character("instant", controller="normal")
+    w.run(1.5)
+    rec = w.record(c, hz=1.0 / DT)
+    w.run(0.5)
+    g = np.asarray(rec.grf)
+    return g[:, :, 0], g[:, :, 1], g[:, :, 1] > 100.0
+
+
+def _median_ratio(side, up):
+    loaded = up > 100.0
+    return float(np.median(np.abs(side[loaded]) / up[loaded]))
+
+
+# docs/engines.md#bullet (ground forces per step): a loaded foot's sideways force swings within a cycle of a few
+# physics steps, far more on Bullet than on ODE, while its mean over a 30 Hz frame's interval stays small
+def test_sideways_ground_force_chatters_per_step_and_averages_out():
+    side, up, on = _sideways_per_step("bullet")
+    both = on[1:] & on[:-1]
+    flips = np.mean((np.sign(side[1:]) != np.sign(side[:-1]))[both])
+    assert flips > 0.4, f"the sideways force changed sign on only {flips:.2f} of the steps"
+    per_step = _median_ratio(side, up)
+    frame = int(round(1 / (30 * DT)))
+    k = len(side) // frame
+    mean = lambda x: x[:k * frame].reshape(k, frame, 2).mean(axis=1)
+    over_frame = _median_ratio(mean(side), mean(up))
+    assert over_frame < 0.4 * per_step, f"per step {per_step:.3f}, over a frame {over_frame:.3f}"
+    ode_side, ode_up, _ = _sideways_per_step("ode")
+    ode_per_step = _median_ratio(ode_side, ode_up)
+    assert per_step > 2 * ode_per_step, f"bullet {per_step:.3f} against ode {ode_per_step:.3f} per step"
