@@ -137,6 +137,10 @@ class World:
         """
     def character_height(self, character: typing.SupportsInt | typing.SupportsIndex) -> float:
         ...
+    def character_model(self, character: typing.SupportsInt | typing.SupportsIndex) -> dict:
+        """
+        The character's model as loaded, as the dict locotest._core.character_model gives.
+        """
     def character_name(self, character: typing.SupportsInt | typing.SupportsIndex) -> str:
         ...
     def character_shapes(self, character: typing.SupportsInt | typing.SupportsIndex) -> list:
@@ -189,6 +193,10 @@ class World:
         """
     def push(self, character: typing.SupportsInt | typing.SupportsIndex, body: typing.SupportsInt | typing.SupportsIndex, force: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], torque: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], duration: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+    def pushes(self) -> list:
+        """
+        The pushes since the start or the last reset: dicts of character, body (name), force, torque, start, duration.
+        """
     def record(self, character: typing.SupportsInt | typing.SupportsIndex, hz: typing.SupportsFloat | typing.SupportsIndex) -> int:
         ...
     def recording_arrays(self, recording: typing.SupportsInt | typing.SupportsIndex) -> dict:
@@ -199,16 +207,28 @@ class World:
         """
         Frames recorded so far (also while another thread steps the world).
         """
+    def recording_pushes(self, recording: typing.SupportsInt | typing.SupportsIndex) -> list:
+        """
+        The pushes on the recorded character while it was recorded, those under way at its start included (also while another thread steps the world).
+        """
     def release_pose(self, character: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     def replay_torques(self, character: typing.SupportsInt | typing.SupportsIndex, torques: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         """
         Applies these (steps, joints, 3) torques, one row per step, instead of the character's own.
         """
+    def reset(self) -> None:
+        """
+        Back to time 0 with the same characters, start poses and controllers (World::reset).
+        """
     def run(self, seconds: typing.SupportsFloat | typing.SupportsIndex, stop_on_fall: bool = False) -> int:
         ...
     def set_controller(self, character: typing.SupportsInt | typing.SupportsIndex, path: str) -> None:
         ...
+    def set_controller_text(self, character: typing.SupportsInt | typing.SupportsIndex, text: str, source: str) -> None:
+        """
+        Gives the character a controller parsed from JSON text; `source` names it in error messages.
+        """
     def set_joint_torques(self, character: typing.SupportsInt | typing.SupportsIndex, torques: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None) -> None:
         ...
     def set_state(self, character: typing.SupportsInt | typing.SupportsIndex, states: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
