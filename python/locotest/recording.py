@@ -102,10 +102,7 @@ class Recording:
         rec._pushes = [dict(p) for p in meta["pushes"]]
         # optional: a file written before they were kept has neither (None: not known; drawn as flat ground)
         rec.terrain = None if meta.get("terrain") is None else _terrain.Terrain.from_dict(meta["terrain"])
-        g = meta.get("gravity")
-        if g is not None and not (isinstance(g, list) and len(g) == 3 and all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) for x in g)):
-            raise ValueError(f"gravity: expected 3 finite numbers (m/s^2), got {g!r}")
+        g = meta.get("gravity")  # checked by the reader: 3 finite numbers
         rec.gravity = None if g is None else [float(x) for x in g]
         rec._core, rec._id = None, -1
         rec._cache, rec._cache_frames = None, -1
@@ -216,7 +213,4 @@ def load_recording(path):
     if not path.is_file():
         raise FileNotFoundError(f"no recording file {path}")
     arrays, meta = read_recording_file(path)
-    try:
-        return Recording._from_arrays(arrays, meta)
-    except ValueError as e:  # a malformed terrain or gravity: the message names the field
-        raise ValueError(f"{path}: {e}") from e
+    return Recording._from_arrays(arrays, meta)

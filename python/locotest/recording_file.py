@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from .terrain import Terrain
+
 FORMAT = "locotest-recording"
 VERSION = 1
 # the recorded arrays, in the order Recording lists them
@@ -418,5 +420,15 @@ def read_recording_file(path: Path) -> tuple[dict[str, np.ndarray], dict[str, An
     checked = dict(character=character, hz=hz, engine=engine, dt=dt, body_names=body_names,
                    joint_names=joint_names, height=height, character_name=character_name, model=model,
                    start_time=start_time, pushes=pushes)
-    checked.update({k: meta[k] for k in OPTIONAL_META if k in meta})
+    if meta.get("terrain") is not None:
+        try:
+            checked["terrain"] = Terrain.from_dict(meta["terrain"], where="meta.terrain").to_dict()
+        except ValueError as e:
+            r.fail(None, str(e))
+    gravity = meta.get("gravity")
+    if gravity is not None:
+        if not (isinstance(gravity, list) and len(gravity) == 3 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in gravity)):
+            r.fail("meta.gravity", f"expected 3 finite numbers (m/s^2), got {str(gravity)[:60]}")
+        checked["gravity"] = [float(x) for x in gravity]
     return arrays, checked

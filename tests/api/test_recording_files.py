@@ -144,9 +144,16 @@ def test_meta_nested_too_deep_or_too_long(saved, monkeypatch):
 
 def test_meta_unknown_fields_are_refused_and_terrain_and_gravity_tolerated(saved):
     data, meta = parts(saved)
-    write(saved, data, {**meta, "terrain": {"boxes": []}, "gravity": [0.0, -9.81, 0.0]})
+    stairs = locotest.terrain.Terrain([locotest.terrain.staircase()])
+    write(saved, data, {**meta, "terrain": stairs.to_dict(), "gravity": [0.0, -9.81, 0.0]})
     rec = locotest.load_recording(saved)
     assert len(rec) == len(_base())
+    assert rec.terrain.to_dict() == stairs.to_dict() and rec.gravity == [0.0, -9.81, 0.0]
+    write(saved, data, {**meta, "terrain": {"boxes": []}})
+    refused(saved, "meta.terrain", "pieces")
+    for g in ([0.0, 1e300, "x"], [0.0, -9.8], "down", [True, 0.0, 0.0]):
+        write(saved, data, {**meta, "gravity": g})
+        refused(saved, "meta.gravity")
     write(saved, data, {**meta, "colour": "red"})
     refused(saved, "meta.colour", "unknown field")
 

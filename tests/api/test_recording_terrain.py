@@ -65,14 +65,14 @@ def test_a_file_without_terrain_or_gravity_loads(tmp_path):
 
 
 @pytest.mark.parametrize("edit, field", [
-    (lambda m: m["terrain"].update(pieces="x"), "terrain: expected an object with a list 'pieces'"),
-    (lambda m: m["terrain"]["pieces"][0]["boxes"][1].update(size=[1, 0, 1]), r"terrain.pieces\[0\].boxes\[1\].size"),
+    (lambda m: m["terrain"].update(pieces="x"), "meta.terrain: expected an object with a list 'pieces'"),
+    (lambda m: m["terrain"]["pieces"][0]["boxes"][1].update(size=[1, 0, 1]), r"meta.terrain.pieces\[0\].boxes\[1\].size"),
     (lambda m: m["terrain"]["pieces"][1]["planes"][0].update(normal=[0, 2, 0]),
-     r"terrain.pieces\[1\].planes\[0\].normal"),
+     r"meta.terrain.pieces\[1\].planes\[0\].normal"),
     (lambda m: m["terrain"]["pieces"][2]["boxes"][0].update(center=[0, "a", 0]),
-     r"terrain.pieces\[2\].boxes\[0\].center"),
-    (lambda m: m["terrain"]["pieces"][0].update(kind="lava"), r"terrain.pieces\[0\].kind"),
-    (lambda m: m.update(gravity=[0, "down", 0]), "gravity: expected 3 finite numbers"),
+     r"meta.terrain.pieces\[2\].boxes\[0\].center"),
+    (lambda m: m["terrain"]["pieces"][0].update(kind="lava"), r"meta.terrain.pieces\[0\].kind"),
+    (lambda m: m.update(gravity=[0, "down", 0]), "meta.gravity: expected 3 finite numbers"),
 ])
 def test_a_malformed_terrain_names_the_file_and_field(tmp_path, edit, field):
     _, rec = stairs_walk()
