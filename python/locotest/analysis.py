@@ -72,6 +72,32 @@ def resample_steps(rec, first: int, count: int, frames_per_step: int, field: str
     return out.reshape((len(grid),) + data.shape[1:])
 
 
+# the step duration of the shipped styles' walks (s), to estimate a length where a recording has too few steps
+TYPICAL_STEP_DURATION = 0.6
+
+
+def _seconds_a_step(rec) -> float:
+    """A recording's own mean step duration (s), from its step clock; the typical one where it took none."""
+    t = np.asarray(rec.time, float)
+    clock = step_clock(rec)
+    if len(t) >= 2 and clock[-1] - clock[0] >= 1.0:
+        return float((t[-1] - t[0]) / (clock[-1] - clock[0]))
+    return TYPICAL_STEP_DURATION
+
+
+def _too_short(function: str, which: str, rec, wanted: str, last_step: float, change: str) -> ValueError:
+    """The error of a measure whose recording ends before the steps it reads: what it covers, what it needs,
+    about how many seconds that is, and the arguments that change it."""
+    t = np.asarray(rec.time, float)
+    clock = step_clock(rec)
+    covers = f"gait steps {clock[0]:.2f} to {clock[-1]:.2f}" if len(clock) else "no frames"
+    span = f" ({t[-1] - t[0]:.1f} s)" if len(t) >= 2 else ""
+    dur = _seconds_a_step(rec)
+    need = float(t[0] if len(t) else 0.0) + last_step * dur - (float(clock[0]) * dur if len(clock) else 0.0)
+    return ValueError(f"{function}: the {which} covers {covers}{span}, not {wanted}: that needs about {need:.1f} s "
+                      f"of walk at {dur:.2f} s a step; record longer, or {change}")
+
+
 def link_distance(a: np.ndarray, b: np.ndarray, height: float) -> float:
     """The study's distance of two aligned motions: sum over frames k and links i of |p_k^i - q_k^i|,
     divided by (frames x links x height).
@@ -97,11 +123,30 @@ def motion_distance(rec, reference, first_step: int = 5, steps: int = 10, hz: fl
     ``steps`` steps from step ``first_step``, time-aligned step by step (each step resampled at ``hz``
     times the reference's mean step duration), normalised by the character height.
 
+    The defaults read gait steps 5 to 14 (ten steps from step 5, counted from 0): both recordings must reach
+    step 15, about 9 s of the shipped styles' walks.
+
     Args:
         rec, reference: recordings of the same character (``com_root`` arrays).
+        first_step, steps: the compared gait steps, ``first_step`` .. ``first_step + steps - 1`` (from 0).
         bodies: indices of the links to compare (default all), e.g. the feet only.
         height: the normalising height (default the recording's character height).
+
+    Raises:
+        ValueError: a recording that does not cover the compared steps (the message says about how long a
+            walk they need, and that ``first_step=`` and ``steps=`` change it), or no height.
     """
+    if isinstance(first_step, bool) or not isinstance(first_step, (int, np.integer)) or first_step < 0:
+        raise ValueError(f"motion_distance: first_step must be a whole number >= 0, got {first_step!r}")
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+        raise ValueError(f"motion_distance: steps must be a whole number >= 1, got {steps!r}")
+    last = first_step + steps
+    for which, r in (("recording", rec), ("reference", reference)):
+        clock = step_clock(r)
+        if len(clock) < 2 or clock[-1] < last or clock[0] > first_step:
+            raise _too_short("motion_distance", which, r, f"gait steps {first_step} to {last - 1} "
+                             f"(first_step={first_step}, steps={steps}; the clock must reach {last})", last,
+                             "lower first_step= or steps=")
     starts = step_start_times(reference)
     durations = np.diff(starts)
     sel = durations[max(0, first_step - 1): first_step - 1 + steps]
@@ -122,24 +167,48 @@ def motion_distance(rec, reference, first_step: int = 5, steps: int = 10, hz: fl
 SPEED_STEPS = (5, 25)
 
 
+def _step_span(function: str, rec, first_step: int, last_step: int) -> tuple[float, float]:
+    """The start times of gait steps first_step and last_step (step 0 starts at the first frame of a recording
+    made from the walk's start); a recording with fewer steps is a ValueError that says how long it must be."""
+    for name, v in (("first_step", first_step), ("last_step", last_step)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
+            raise ValueError(f"{function}: {name} must be a whole number >= 0, got {v!r}")
+    if not last_step > first_step:
+        raise ValueError(f"{function}: last_step must be above first_step, got first_step={first_step}, "
+                         f"last_step={last_step}")
+    times = step_start_times(rec)  # times[k-1] is the start of step k
+    if len(times) < last_step:
+        raise _too_short(function, "recording", rec, f"the start of gait step {last_step} (it has {len(times)} "
+                         f"completed steps; steps {first_step}-{last_step}: first_step={first_step}, "
+                         f"last_step={last_step})", last_step + 0.05, "pass a smaller last_step= (and first_step=)")
+
+    def start(k):
+        if k >= 1:
+            return float(times[k - 1])
+        if step_clock(rec)[0] > 0:
+            raise ValueError(f"{function}: first_step=0 needs a recording from the walk's start (its clock starts "
+                             f"at {step_clock(rec)[0]:.2f}); pass first_step >= 1")
+        return float(np.asarray(rec.time)[0])
+    return start(first_step), start(last_step)
+
+
 def mean_speed(rec, first_step: int = SPEED_STEPS[0], last_step: int = SPEED_STEPS[1]) -> float:
     """Mean forward speed (m/s): root displacement along +z from the start of gait step ``first_step`` to
     the start of gait step ``last_step``, divided by the time between them (the measure of the original's
-    outcomes; the project's one "mean speed")."""
-    times = step_start_times(rec)  # times[k-1] is the start of step k
-    if len(times) < last_step:
-        raise ValueError(f"the recording has {len(times)} completed steps, fewer than {last_step}")
-    t0, t1 = times[first_step - 1], times[last_step - 1]
+    outcomes; the project's one "mean speed").
+
+    The defaults need the start of step 25: about 15 s of the shipped styles' walks. A shorter recording is a
+    ValueError that says so and that ``last_step=`` (and ``first_step=``) change it."""
+    t0, t1 = _step_span("mean_speed", rec, first_step, last_step)
     z = np.interp([t0, t1], rec.time, rec.root_position[:, 2])
     return float((z[1] - z[0]) / (t1 - t0))
 
 
 def mean_step_duration(rec, first_step: int = SPEED_STEPS[0], last_step: int = SPEED_STEPS[1]) -> float:
-    """Mean duration (s) of steps first_step .. last_step - 1."""
-    times = step_start_times(rec)
-    if len(times) < last_step:
-        raise ValueError(f"the recording has {len(times)} completed steps, fewer than {last_step}")
-    return float((times[last_step - 1] - times[first_step - 1]) / (last_step - first_step))
+    """Mean duration (s) of steps first_step .. last_step - 1 (the defaults need about 15 s of walk, as
+    :func:`mean_speed`)."""
+    t0, t1 = _step_span("mean_step_duration", rec, first_step, last_step)
+    return float((t1 - t0) / (last_step - first_step))
 
 
 def steps_distance(rec, steps_a: tuple[int, int], steps_b: tuple[int, int], hz: float = 30.0,

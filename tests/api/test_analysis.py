@@ -57,7 +57,7 @@ def test_link_distance_rejects_mismatched_shapes():
 
 def test_uncovered_steps_are_an_error():
     a = synthetic(steps=8)
-    with pytest.raises(ValueError, match="covers steps"):
+    with pytest.raises(ValueError, match="covers gait steps .* needs about .* s of walk"):
         analysis.motion_distance(a, a)
 
 
