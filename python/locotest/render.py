@@ -8,6 +8,7 @@ OSMesa (``MUJOCO_GL=osmesa``); the Debian packages are in tools/bootstrap.sh.
 from __future__ import annotations
 
 import base64
+import itertools
 import math
 import os
 import subprocess
@@ -205,6 +206,50 @@ def _grid(n: int) -> tuple[int, int]:
     return cols, math.ceil(n / cols)
 
 
+def check_options(*, layout: str = "side", view: str = "side", width: int = 640, height: int = 480,
+                  fps: float = 30.0, start: float | None = None, end: float | None = None, samples: int = 0,
+                  azimuth: float | None = None, elevation: float = -12.0, distance: float | None = None,
+                  grf_scale: float = 0.0015, push_scale: float = 0.004, path=None, **_others) -> None:
+    """Checks a picture's settings without its recordings (those ``render_frames`` and ``render_video``
+    take; others are left to them), so that a caller can refuse them before it walks: a ValueError naming
+    the setting. ``path`` is the file ``render_video`` would write (.mp4 or .gif, in a folder that exists)."""
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, got {layout!r}")
+    if view not in VIEWS:
+        raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
+    for name, v in (("width", width), ("height", height)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 16 or v > 4096 or v % 2:
+            raise ValueError(f"{name} must be an even number of pixels in 16..4096, got {v!r}")
+    if not _number(fps) or not 0 < fps <= 1000:
+        raise ValueError(f"fps must be a number > 0 and at most 1000, got {fps!r}")
+    for name, v in (("start", start), ("end", end)):
+        if v is not None and not _number(v):
+            raise ValueError(f"{name} must be a finite time (s) or None, got {v!r}")
+    if start is not None and end is not None and not end >= start:
+        raise ValueError(f"end ({end}) must not be before start ({start})")
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 0 <= samples <= 16:
+        raise ValueError(f"samples must be a whole number in 0..16, got {samples!r}")
+    for name, v in (("azimuth", azimuth), ("distance", distance)):
+        if v is not None and not (_number(v) and (name != "distance" or v > 0)):
+            raise ValueError(f"{name} must be a finite number{' > 0' if name == 'distance' else ''} or None, "
+                             f"got {v!r}")
+    if not _number(elevation):
+        raise ValueError(f"elevation must be a finite number (deg), got {elevation!r}")
+    for name, v in (("grf_scale", grf_scale), ("push_scale", push_scale)):
+        if not (_number(v) and v >= 0):
+            raise ValueError(f"{name} must be a finite number >= 0 (m per N), got {v!r}")
+    if path is not None:
+        path = Path(path)
+        if path.suffix.lower() not in (".mp4", ".gif"):
+            raise ValueError(f"path must end in .mp4 or .gif, got {str(path)!r}")
+        if not path.parent.is_dir():
+            raise ValueError(f"path: folder {path.parent} does not exist")
+
+
+def _number(v) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating)) and bool(np.isfinite(v))
+
+
 def render_frames(recordings, *, layout: str = "side", view: str = "side", width: int = 640, height: int = 480,
                   fps: float = 30.0, start: float | None = None, end: float | None = None, grf: bool = False,
                   pushes: bool = True, labels: Sequence[str] | None = None, azimuth: float | None = None,
@@ -227,24 +272,29 @@ def render_frames(recordings, *, layout: str = "side", view: str = "side", width
         labels: one caption per recording (default its engine's name).
         samples: multisampling (0 is fastest on a software rasteriser; 4 is smoother).
 
-    Yields:
-        (height, width, 3) uint8 RGB frames.
+    Returns:
+        An iterator of (height, width, 3) uint8 RGB frames. Every setting is checked at the call, before a
+        frame is drawn (:func:`check_options`).
 
     Raises:
         ValueError: an unknown layout or view, a bad size, fps or span, a recording without frames.
     """
     recs = check_recordings(recordings)
-    if layout not in LAYOUTS:
-        raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, got {layout!r}")
-    if view not in VIEWS:
-        raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
-    for name, v in (("width", width), ("height", height)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < 16 or v > 4096 or v % 2:
-            raise ValueError(f"{name} must be an even number of pixels in 16..4096, got {v!r}")
+    check_options(layout=layout, view=view, width=width, height=height, fps=fps, start=start, end=end,
+                  samples=samples, azimuth=azimuth, elevation=elevation, distance=distance, grf_scale=grf_scale,
+                  push_scale=push_scale)
     if labels is not None and len(labels) != len(recs):
         raise ValueError(f"labels: got {len(labels)} for {len(recs)} recordings")
     labels = [r.engine for r in recs] if labels is None else [str(x) for x in labels]
     times = instants(recs, fps, start, end)
+    return _frames(recs, times, labels, layout=layout, view=view, width=width, height=height, grf=grf,
+                   pushes=pushes, azimuth=azimuth, elevation=elevation, distance=distance, shadows=shadows,
+                   samples=samples, grf_scale=grf_scale, push_scale=push_scale, overlay_text=overlay_text)
+
+
+def _frames(recs, times, labels, *, layout, view, width, height, grf, pushes, azimuth, elevation, distance, shadows,
+            samples, grf_scale, push_scale, overlay_text) -> Iterator[np.ndarray]:
+    # the frames of render_frames, which has checked their settings
     samplers = [Sampler(r) for r in recs]
     colours = [colour(i) for i in range(len(recs))]
     kw = dict(view=view, azimuth=azimuth, elevation=elevation, distance=distance, shadows=shadows, samples=samples)
@@ -329,13 +379,16 @@ def _ffmpeg() -> str:
 def _write_mp4(frames: Iterator[np.ndarray], path: Path, width: int, height: int, fps: float) -> int:
     import imageio_ffmpeg
     _ffmpeg()
+    frames = iter(frames)
+    # the first frame is drawn before ffmpeg starts: a picture that fails at once opens no file
+    first = next(frames)
     w = imageio_ffmpeg.write_frames(str(path), (width, height), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
                                     quality=None, macro_block_size=2, ffmpeg_log_level="error",
                                     output_params=["-crf", "20", "-preset", "fast", "-movflags", "+faststart"])
     w.send(None)
     n = 0
     try:
-        for f in frames:
+        for f in itertools.chain([first], frames):
             w.send(np.ascontiguousarray(f))
             n += 1
     finally:
@@ -349,16 +402,20 @@ def _write_gif(frames: Iterator[np.ndarray], path: Path, width: int, height: int
            "-r", f"{fps:g}", "-i", "-", "-filter_complex",
            "[0:v]split[a][b];[a]palettegen=max_colors=128:stats_mode=diff[p];"
            "[b][p]paletteuse=dither=bayer:bayer_scale=4:diff_mode=rectangle", "-loop", "0", str(path)]
+    frames = iter(frames)
+    first = next(frames)  # drawn before ffmpeg starts, as for an MP4
     proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
-    n = 0
+    n, drawn = 0, False
     try:
-        for f in frames:
+        for f in itertools.chain([first], frames):
             proc.stdin.write(np.ascontiguousarray(f).tobytes())
             n += 1
+        drawn = True
     finally:
         proc.stdin.close()
         err = proc.stderr.read().decode(errors="replace")
-        if proc.wait() != 0:
+        # ffmpeg's complaint about a picture that failed part way would hide why it failed
+        if proc.wait() != 0 and drawn:
             raise RuntimeError(f"ffmpeg could not write {path}: {err.strip()}")
     return n
 
@@ -378,32 +435,35 @@ def render_video(recordings, path=None, *, fps: float = 30.0, width: int = 640, 
     Returns:
         A ``Video`` (path, frames, width, height, fps, duration).
     """
-    if path is not None:
-        path = Path(path)
-        if path.suffix.lower() not in (".mp4", ".gif"):
-            raise ValueError(f"path must end in .mp4 or .gif, got {str(path)!r}")
-        if not path.parent.is_dir():
-            raise ValueError(f"path: folder {path.parent} does not exist")
+    # every setting is checked here, before a frame is drawn or a file opened
+    check_options(path=path, width=width, height=height, fps=fps, **kwargs)
     recs = check_recordings(recordings)
     frames = render_frames(recs, fps=fps, width=width, height=height, **kwargs)
     if progress:
         from tqdm.auto import tqdm
         n = len(instants(recs, fps, kwargs.get("start"), kwargs.get("end")))
         frames = tqdm(frames, total=n, unit="frame", desc="render")
-    target = path
-    tmp = None
+    tmp = tempfile.TemporaryDirectory() if path is None else None
     if path is None:
-        tmp = tempfile.TemporaryDirectory()
         target = Path(tmp.name) / "video.mp4"
+    else:
+        path = Path(path)
+        # written beside its place and moved there once whole: a render that fails leaves neither a partial
+        # file nor a changed old one
+        target = path.with_name(f".{path.stem}.{os.getpid()}.partial{path.suffix}")
     try:
         if target.suffix.lower() == ".gif":
             n = _write_gif(frames, target, width, height, fps)
         else:
             n = _write_mp4(frames, target, width, height, fps)
         data = target.read_bytes() if tmp is not None else None
+        if path is not None:
+            os.replace(target, path)
     finally:
         if tmp is not None:
             tmp.cleanup()
+        elif target.exists():
+            target.unlink()
     return Video(path if path is not None else Path("video.mp4"), n, width, height, fps, data=data)
 
 
