@@ -20,7 +20,14 @@ Two analyses share those walks' definitions:
   ``n (k + 2)`` walks for k knobs, uniform on each range in the knob's own scale, integers rounded), first
   order ``S1`` and total ``ST`` indices with 95 % bootstrap intervals. A fallen walk has no distance: it
   enters the distance's analysis with the largest distance of the sample's walks that did not fall (falling
-  is as far as a walk gets); its speed is the one it reached.
+  is as far as a walk gets); its speed is the one it reached (0 for a walk that fell before ``speed_from``).
+
+A measure that cannot be computed is NaN, never 0: a distance of walks too short for the compared gait steps
+(the default ``first_step=4, steps=6`` needs gait step 10, about 6 s of walk), and the Sobol indices of an
+output that is NaN for a walk that did not fall. The reason is in ``attrs["not_computed"]`` (per engine and
+output) of every returned frame; tables show NaN as "–", and :func:`tornado_figure` leaves a gap and writes
+the reason in the panel. An output that is the same for every walk (no walk fell, say) has indices 0: no knob
+moves it.
 """
 from __future__ import annotations
 
@@ -36,6 +43,8 @@ from .jobs import run_walk, walk_config
 from .runner import Sweep
 
 OUTPUTS = ("distance", "speed", "fell")
+# the start of the reached speed (s): sensitivity's default speed_from; a walk must last a second beyond it
+SPEED_FROM = 2.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,12 +165,20 @@ def walk_outputs(result: dict, reference: dict, first_step: int, steps: int, spe
     return dict(distance=d, speed=reached_speed(result, speed_from), fell=float(fell))
 
 
-def _fill(y: np.ndarray, name: str) -> np.ndarray:
+def _fill(y: np.ndarray, name: str, fell: np.ndarray | None = None) -> np.ndarray:
+    """The output as Sobol's analysis takes it: a fallen walk's missing distance is the largest distance of
+    the walks that did not fall, its missing speed 0 (it reached none). Without ``fell`` every NaN counts as
+    a fall. What stays NaN (a walk that did not fall, yet has no value) leaves the indices NaN."""
     y = np.asarray(y, dtype=float).copy()
     bad = ~np.isfinite(y)
+    if fell is not None:
+        bad &= np.asarray(fell, dtype=float) > 0
     if bad.any():
-        finite = y[~bad]
-        y[bad] = finite.max() if name == "distance" and finite.size else 0.0
+        finite = y[np.isfinite(y)]
+        if name == "distance":
+            y[bad] = finite.max() if finite.size else np.nan
+        else:
+            y[bad] = 0.0
     return y
 
 
@@ -182,8 +199,15 @@ def sobol_analysis(knobs: Sequence[Knob], y: dict[str, np.ndarray], seed: int = 
     from SALib.analyze import sobol
     problem = dict(num_vars=len(knobs), names=[k.name for k in knobs], bounds=[[0.0, 1.0]] * len(knobs))
     rows = {k.name: dict(knob=k.name) for k in knobs}
+    fell = y.get("fell")
     for name, values in y.items():
-        values = _fill(values, name)
+        values = _fill(values, name, fell if name != "fell" else None)
+        if not np.isfinite(values).all():
+            # an output some walk could not give (not a fall): its indices cannot be computed
+            for k in knobs:
+                rows[k.name].update({f"S1_{name}": np.nan, f"S1_{name}_conf": np.nan, f"ST_{name}": np.nan,
+                                     f"ST_{name}_conf": np.nan})
+            continue
         if np.ptp(values) == 0:
             for k in knobs:
                 rows[k.name].update({f"S1_{name}": 0.0, f"S1_{name}_conf": 0.0, f"ST_{name}": 0.0,
@@ -208,7 +232,7 @@ def sobol_samples(knobs: Sequence[Knob], n: int, seed: int = 0) -> np.ndarray:
 
 def sensitivity(character: str = "instant", engines: Sequence[str] | None = None, style: str = "normal",
                 seconds: float = 8.0, n: int = 16, seed: int = 0, first_step: int = 4, steps: int = 6,
-                speed_from: float = 2.0, knobs: dict[str, Sequence[Knob]] | None = None,
+                speed_from: float = SPEED_FROM, knobs: dict[str, Sequence[Knob]] | None = None,
                 model: Callable[[dict], dict] | None = None, sweep: Sweep | None = None) -> dict[str, pd.DataFrame]:
     """OAT and Sobol analyses of each engine's knobs (see the module).
 
@@ -223,10 +247,13 @@ def sensitivity(character: str = "instant", engines: Sequence[str] | None = None
         ``oat``: one row per engine and knob (range, the outputs at the default, low and high ends, the
         speed's elasticity); ``sobol``: one row per engine and knob (S1, ST and intervals per output);
         ``ranking``: both joined, sorted within each engine by the distance's total index (or the first
-        output's); ``samples``: every Sobol run (knob values and outputs).
+        output's; where that is NaN for every knob, by the next output's: ``attrs["ranked_by"]`` says by which,
+        per engine); ``samples``: every Sobol run (knob values and outputs). ``attrs["not_computed"]``:
+        per engine, the outputs that could not be computed and why (e.g. walks too short for the compared
+        steps); their values and indices are NaN.
 
     Raises:
-        ValueError: for n not a power of 2 or under 2, or a walk too short for the compared steps.
+        ValueError: for n not a power of 2 or under 2, or seconds under ``speed_from + 1``.
     """
     if not isinstance(n, (int, np.integer)) or n < 2 or n & (n - 1):
         raise ValueError(f"sensitivity: n must be a power of 2 >= 2, got {n!r}")
@@ -252,10 +279,12 @@ def sensitivity(character: str = "instant", engines: Sequence[str] | None = None
         results = sweep.run(run_walk, jobs, "knob walks")
         refs = {e: r for (e, kind, _, _), r in zip(plan, results) if kind == "default"}
         outs = [walk_outputs(r, refs[e], first_step, steps, speed_from) for (e, _, _, _), r in zip(plan, results)]
+        not_computed = {e: _why_no_distance(ref, first_step, steps) for e, ref in refs.items()}
     else:
         # a model sees every knob: the defaults, then the values the run sets
         jobs = [dict(engine=e, values=dict({k.name: k.default for k in knobs[e]}, **vals)) for e, _, _, vals in plan]
         outs = sweep.run(model, jobs, "knob model")
+        not_computed = {e: {} for e in engines}
     names = list(outs[0].keys()) if outs else list(OUTPUTS)
 
     oat_rows, sobol_rows, samples = [], [], []
@@ -280,18 +309,46 @@ def sensitivity(character: str = "instant", engines: Sequence[str] | None = None
         s = sobol_analysis(ks, y, seed)
         s.insert(0, "engine", e)
         sobol_rows.append(s)
+        for m in names:
+            if f"ST_{m}" in s and s[f"ST_{m}"].isna().all() and m not in not_computed[e]:
+                missing = int(sum(1 for _, o in sob if not np.isfinite(o[m]) and not o.get("fell")))
+                not_computed[e][m] = (f"{missing} of {len(sob)} Sobol walks that did not fall have no {m}"
+                                      if missing else f"no Sobol walk has a {m}")
     oat = pd.DataFrame(oat_rows)
     sob = pd.concat(sobol_rows, ignore_index=True) if sobol_rows else pd.DataFrame()
-    key = f"ST_{'distance' if 'distance' in names else names[0]}"
+    order = ["distance"] + [m for m in names if m != "distance"] if "distance" in names else list(names)
     ranking = oat.merge(sob, on=["engine", "knob"], how="left")
-    ranking["rank"] = ranking.groupby("engine")[key].rank(ascending=False, method="first").astype(int)
-    ranking = ranking.sort_values(["engine", "rank"], key=lambda c: c.map({e: i for i, e in enumerate(engines)})
-                                  if c.name == "engine" else c).reset_index(drop=True)
+    ranked_by, parts = {}, []
+    for e in engines:
+        g = ranking[ranking["engine"] == e]
+        # the first output whose total index was computed for some knob ranks the knobs (NaN ones last)
+        key = next((f"ST_{m}" for m in order if f"ST_{m}" in g and g[f"ST_{m}"].notna().any()), f"ST_{order[0]}")
+        ranked_by[e] = key
+        g = g.assign(rank=g[key].rank(ascending=False, method="first", na_option="bottom").astype(int)
+                     if key in g else np.arange(1, len(g) + 1))
+        parts.append(g.sort_values("rank"))
+    ranking = pd.concat(parts, ignore_index=True) if parts else ranking.assign(rank=pd.Series(dtype=int))
     out = dict(oat=oat, sobol=sob, ranking=ranking, samples=pd.DataFrame(samples))
     for df in out.values():
         df.attrs.update(n=int(n), seed=int(seed), seconds=float(seconds), first_step=first_step, steps=steps,
-                        speed_from=speed_from, character=character, style=style)
+                        speed_from=speed_from, character=character, style=style,
+                        not_computed={e: dict(v) for e, v in not_computed.items()}, ranked_by=dict(ranked_by))
     return out
+
+
+def _why_no_distance(reference: dict, first_step: int, steps: int) -> dict[str, str]:
+    """{"distance": why} when the engine's default walk cannot give the distance (it fell, or it is too short
+    for the compared steps), else {}."""
+    if reference["fell"]:
+        return dict(distance=f"the default walk fell (at {reference.get('fall_time') or float('nan'):.2f} s), "
+                    "so no walk has a distance to it")
+    try:
+        analysis.motion_distance(reference["recording"], reference["recording"], first_step=first_step,
+                                 steps=steps, height=reference["height"])
+    except ValueError as e:
+        why = str(e).split(": ", 1)[-1]
+        return dict(distance=why.replace("the recording", "the default walk", 1))
+    return {}
 
 
 def ranking_table(ranking: pd.DataFrame, engine: str) -> pd.DataFrame:
@@ -309,23 +366,33 @@ def ranking_table(ranking: pd.DataFrame, engine: str) -> pd.DataFrame:
     return g[cols].reset_index(drop=True)
 
 
-def tornado_figure(oat: pd.DataFrame, engine: str, outputs: Sequence[str] = ("distance", "speed")):
+def tornado_figure(oat: pd.DataFrame, engine: str, outputs: Sequence[str] = ("distance", "speed"),
+                   not_computed: dict[str, str] | None = None):
     """One engine's tornado charts: per output, each knob's change from the default walk at the low (left
     colour) and the high end (right colour) of its range, the largest change on top; a cross marks an end
-    whose walk fell."""
+    whose walk fell. An end without a value (NaN) is a gap with a dash, never a bar of 0; a panel with no
+    value at all says why (``not_computed``: output -> reason, default ``oat.attrs["not_computed"][engine]``)."""
     from ..plotting import _plt
     plt = _plt()
+    if not_computed is None:
+        not_computed = dict(oat.attrs.get("not_computed", {}).get(engine, {}))
     g = oat[oat["engine"] == engine]
     fig, axes = plt.subplots(1, len(outputs), figsize=(5.2 * len(outputs), 0.45 * len(g) + 1.6), squeeze=False)
     for ax, m in zip(axes[0], outputs):
         lo = (g[f"{m}_low"] - g[f"{m}_default"]).to_numpy(dtype=float)
         hi = (g[f"{m}_high"] - g[f"{m}_default"]).to_numpy(dtype=float)
-        size = np.nanmax(np.abs(np.vstack([lo, hi])), axis=0, initial=0.0)
+        size = np.nanmax(np.abs(np.vstack([lo, hi])), axis=0, initial=0.0) if len(g) else np.zeros(0)
         order = np.argsort(np.nan_to_num(size, nan=-1.0))
         names = g["knob"].to_numpy()[order]
         y = np.arange(len(order))
-        ax.barh(y - 0.18, np.nan_to_num(lo[order]), height=0.36, color="C0", label="low end")
-        ax.barh(y + 0.18, np.nan_to_num(hi[order]), height=0.36, color="C3", label="high end")
+        empty = not (np.isfinite(lo).any() or np.isfinite(hi).any())
+        for values, dy, colour, label in ((lo, -0.18, "C0", "low end"), (hi, 0.18, "C3", "high end")):
+            v = values[order]
+            known = np.isfinite(v)
+            ax.barh(y[known] + dy, v[known], height=0.36, color=colour, label=label)
+            for yy in ([] if empty else y[~known] + dy):
+                # no value: a gap, marked, not a bar of 0
+                ax.text(0, yy, "–", ha="center", va="center", color=colour, fontsize=9)
         for yy, i in zip(y, order):
             if "fell_low" in g and g["fell_low"].iloc[i]:
                 ax.plot(0, yy - 0.18, "kx")
@@ -335,7 +402,14 @@ def tornado_figure(oat: pd.DataFrame, engine: str, outputs: Sequence[str] = ("di
         ax.set_yticks(y)
         ax.set_yticklabels(names)
         ax.set_xlabel(f"{m}: change from the default walk")
-        ax.legend(fontsize=8, loc="lower right")
-    fig.suptitle(f"{engine}: one knob at a time, ends of its range (x: the walk fell)")
+        if empty:
+            import textwrap
+            ax.set_xticks([])
+            why = not_computed.get(m, "no walk gave a value")
+            ax.text(0.5, 0.5, textwrap.fill(f"{m} not computed: {why}", 48), transform=ax.transAxes, ha="center",
+                    va="center", fontsize=8, color="0.25", bbox=dict(boxstyle="round", fc="white", ec="0.7"))
+        else:
+            ax.legend(fontsize=8, loc="lower right")
+    fig.suptitle(f"{engine}: one knob at a time, ends of its range (x: the walk fell; –: no value)")
     fig.tight_layout()
     return fig

@@ -75,9 +75,13 @@ def sensitivity_text(sens: dict[str, pd.DataFrame], cfg: dict, seconds: float, e
              "are the one-at-a-time walks at the ends of the range; "
              "the speed's elasticity is d ln(speed)/d ln(knob) between them (linear knobs: at the default). "
              f"Computed in {seconds:.0f} s.", ""]
+    not_computed = sens["ranking"].attrs.get("not_computed", {})
     for e in engines:
         t = kn.ranking_table(sens["ranking"], e)
         lines += [f"**{e}**", "", _fmt_table(t), ""]
+        # a measure that could not be computed is "–" in the table, and here is why
+        for m, why in not_computed.get(e, {}).items():
+            lines += [f"`{m}` not computed (–): {why}", ""]
     return lines
 
 
@@ -101,7 +105,8 @@ def closing_note(summary: pd.DataFrame, sens: dict[str, pd.DataFrame], engines: 
         if len(g) and "ST_distance" in g:
             k = g.iloc[0]
             sp = g.sort_values("ST_speed", ascending=False).iloc[0] if "ST_speed" in g else None
-            text = f"{e}: {k['knob']} (ST {k['ST_distance']:.2f} on the distance"
+            text = (f"{e}: {k['knob']} (ST {k['ST_distance']:.2f} on the distance" if pd.notna(k["ST_distance"])
+                    else f"{e}: – (the distance was not computed")
             if sp is not None:
                 text += f"; {sp['knob']} on the speed, ST {sp['ST_speed']:.2f}"
             top.append(text + ")")
