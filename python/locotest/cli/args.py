@@ -77,6 +77,16 @@ def non_negative_int(s: str) -> int:
     return v
 
 
+def power_of_two(low: int, high: int) -> Callable[[str], int]:
+    """A power of 2 in [low, high]."""
+    def parse(s: str) -> int:
+        v = _int(s)
+        if not low <= v <= high or v & (v - 1):
+            raise ArgumentTypeError(f"expected a power of 2 in [{low}, {high}], got {s}")
+        return v
+    return _named(parse, f"power of 2 in [{low}, {high}]")
+
+
 def float_in(low: float, high: float, low_open: bool = False, high_open: bool = False) -> Callable[[str], float]:
     """A finite number in [low, high]; an open end leaves that bound out (float_in(0, 0.1, low_open=True): (0, 0.1])."""
     interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
@@ -110,6 +120,21 @@ def int_list(low: int, high: int, allow_all: bool = False) -> Callable[[str], li
             raise ArgumentTypeError(f"expected comma-separated whole numbers in [{low}, {high}], got {s!r}")
         return [p if (allow_all and p == "all") else one(p) for p in parts]
     return _named(parse, "list of whole numbers")
+
+
+def float_list(low: float, high: float) -> Callable[[str], list]:
+    """Comma-separated finite numbers, each in [low, high]."""
+    one = float_in(low, high)
+
+    def parse(s: str) -> list:
+        parts = [p.strip() for p in s.split(",")]
+        if not parts or any(not p for p in parts):
+            raise ArgumentTypeError(f"expected comma-separated numbers in [{low:g}, {high:g}], got {s!r}")
+        try:
+            return [one(p) for p in parts]
+        except ArgumentTypeError as e:
+            raise ArgumentTypeError(f"{e} (in {s!r})") from None
+    return _named(parse, "list of numbers")
 
 
 def engine_name(s: str) -> str:
@@ -180,6 +205,23 @@ def output_file(s: str) -> str:
     return s
 
 
+def output_folder(s: str) -> str:
+    """A folder to write into (made when missing), or '' for none: not an existing file."""
+    if s and Path(s).expanduser().exists() and not Path(s).expanduser().is_dir():
+        raise ArgumentTypeError(f"expected a folder, got the file {s!r}")
+    return s
+
+
+def even_int_in(low: int, high: int) -> Callable[[str], int]:
+    """An even whole number in [low, high] (a video's size: H.264 takes even sizes only)."""
+    def parse(s: str) -> int:
+        v = _int(s)
+        if not low <= v <= high or v % 2:
+            raise ArgumentTypeError(f"expected an even whole number in [{low}, {high}], got {s}")
+        return v
+    return _named(parse, f"even whole number in [{low}, {high}]")
+
+
 def input_file(s: str) -> str:
     """A file that exists."""
     if not Path(s).expanduser().is_file():
@@ -187,11 +229,32 @@ def input_file(s: str) -> str:
     return s
 
 
+def scheduler_address(s: str) -> str:
+    """A Dask scheduler's address: [PROTOCOL://]HOST:PORT (tcp://host:8786, tls://host:8786, host:8786); that
+    one answers there is checked by connecting, before the run."""
+    import re
+    m = re.fullmatch(r"(?:([a-z][a-z0-9+.-]*)://)?(\[[0-9a-fA-F:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})", s.strip())
+    if not m or not 1 <= int(m.group(3)) <= 65535:
+        raise ArgumentTypeError(f"expected an address such as tcp://host:8786, got {s!r}")
+    if m.group(1) not in (None, "tcp", "tls", "inproc", "ucx", "ws", "wss"):
+        raise ArgumentTypeError(f"unknown protocol {m.group(1)!r} in {s!r}; expected tcp://, tls://, ws://, wss:// "
+                                "or ucx://")
+    return s.strip()
+
+
+# seconds the command waits for a --scheduler to answer: it connects before any work, and a scheduler that does
+# not answer in that time is a usage error
+CONNECT_TIMEOUT = 2.0
+
+
 def add_cluster_arguments(p) -> None:
     """--scheduler ADDRESS / --workers N: where a sweep runs (a running Dask scheduler, or a LocalCluster of N
     processes here); neither: the local process pool."""
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--scheduler", default=None, metavar="ADDRESS",
+    g.add_argument("--scheduler", type=scheduler_address, default=None, metavar="ADDRESS",
                    help="run the sweep on this Dask scheduler (e.g. tcp://host:8786; workers from `dask worker`)")
     g.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="run the sweep on a Dask LocalCluster of N worker processes on this machine")
+    p.add_argument("--connect-timeout", dest="connect_timeout", type=float_in(0, 3600, low_open=True),
+                   default=CONNECT_TIMEOUT, metavar="SECONDS",
+                   help=f"how long to wait for --scheduler to answer, before any work (default {CONNECT_TIMEOUT:g} s)")

@@ -43,7 +43,7 @@ def add_arguments(b) -> None:
 
 def run(a) -> dict:
     """Measures as the options say (or reads --from), prints the rows, writes --json and --markdown."""
-    from .. import bench, build_info
+    from .. import _core, bench, build_info
     from .. import engines as available_engines
     from ..report.bench import write_results
     from ..results import machine

@@ -36,10 +36,27 @@ def cluster_arguments(p):
 
 
 def make_sweep(a):
-    """The sweep the options ask for (processes, Dask scheduler or workers, the cache or none)."""
+    """The sweep the options ask for (processes, Dask scheduler or workers, the cache or none): the one
+    :func:`locotest.cli.main` connected before the run (``a.sweep``), else a new one."""
+    if getattr(a, "sweep", None) is not None:
+        return a.sweep
     from ..experiments import Sweep
-    return Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes,
-                 scheduler=getattr(a, "scheduler", None), workers=getattr(a, "workers", None))
+    return Sweep(cache_dir=None if getattr(a, "no_cache", False) else "default", processes=a.processes,
+                 scheduler=getattr(a, "scheduler", None), workers=getattr(a, "workers", None),
+                 connect_timeout=getattr(a, "connect_timeout", None))
+
+
+def connect_scheduler(p, a) -> None:
+    """--scheduler: connects now, before any work, and keeps the connection for the run (``a.sweep``); a
+    scheduler that does not answer within --connect-timeout is a usage error."""
+    if not getattr(a, "scheduler", None):
+        return
+    try:
+        a.sweep = make_sweep(a).connect()
+    except ConnectionError as e:
+        why = str(e).removeprefix("Sweep: ")
+        p.error(f"argument --scheduler: {why}; --connect-timeout waits longer, and without --scheduler the command "
+                "runs on local processes")
 
 
 def save_runs(sweep, a, folder=None):
@@ -66,7 +83,10 @@ def analysis_out(a):
     """The --out folder, made (None for '')."""
     out = Path(a.out) if a.out else None
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ValueError(f"--out: cannot make the folder {str(out)!r}: {e.strerror or e}") from None
     return out
 
 

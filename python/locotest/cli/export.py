@@ -17,16 +17,30 @@ def add_arguments(e) -> None:
     e.add_argument("--scale", type=float_in(0, 1e6, low_open=True), default=1.0, help="BVH: length unit per metre (100 for centimetres)")
 
 
+def _out(a) -> Path:
+    return Path(a.out) if a.out else Path(f"{Path(a.character).stem}.{ {'mjcf': 'xml'}.get(a.format, a.format) }")
+
+
+def check(p, a) -> None:
+    # refused before any walk: a BVH of more than one recording, more than one character to export
+    from .common import engines_arg
+    count = len(a.recordings) if a.recordings else len(engines_arg(a.engines))
+    if a.format == "bvh" and count != 1:
+        what = "recording files" if a.recordings else "engines in --engines"
+        p.error(f"argument --format: bvh takes one recording, got {count} {what}")
+    if a.format != "bvh" and len(a.recordings) > 1:
+        p.error(f"argument --format: {a.format} exports one character, got {len(a.recordings)} recording files")
+    out = _out(a)
+    if not out.parent.is_dir():
+        p.error(f"argument --out: no folder {str(out.parent)!r} to write {str(out)!r} into")
+
+
 def run(a) -> None:
     import locotest
     from .. import export
-    out = Path(a.out) if a.out else Path(f"{Path(a.character).stem}.{ {'mjcf': 'xml'}.get(a.format, a.format) }")
-    if not out.parent.is_dir():
-        raise SystemExit(f"locotest export: folder {out.parent} does not exist")
+    out = _out(a)
     if a.format == "bvh":
         recs = walk_recordings(a)
-        if len(recs) != 1:
-            raise SystemExit(f"locotest export: bvh takes one recording, got {len(recs)}")
         export.recording_to_bvh(recs[0], out, scale=a.scale)
     elif a.recordings:
         rec = locotest.load_recording(a.recordings[0])

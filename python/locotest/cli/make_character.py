@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .args import float_in
+from .args import float_in, output_file
 
 NAME = "make-character"
 HELP = "write a character file of other proportions (the original editor's construction; the defaults give instant)"
@@ -21,7 +21,7 @@ PARAMETERS = {
 
 def add_arguments(m) -> None:
     from ..character_generator import BOUNDS
-    m.add_argument("path", help="the character file to write (JSON)")
+    m.add_argument("path", type=output_file, help="the character file to write (JSON)")
     m.add_argument("--name", default=None, help="the character's name (default: the file's stem)")
     for k, text in PARAMETERS.items():
         lo, hi, _ = BOUNDS[k]
@@ -32,8 +32,6 @@ def add_arguments(m) -> None:
 def run(a) -> None:
     from ..character_generator import make_character
     params = {k: getattr(a, k) for k in PARAMETERS if getattr(a, k) is not None}
-    try:
-        d = make_character(a.path, name=a.name or Path(a.path).stem, **params)
-    except (ValueError, TypeError) as e:
-        raise SystemExit(f"locotest make-character: {e}")
+    # a parameter it cannot build is its ValueError: "locotest make-character: error: ...", exit status 2
+    d = make_character(a.path, name=a.name or Path(a.path).stem, **params)
     print(f"{a.path}: {d['description']}")

@@ -3,7 +3,10 @@ from __future__ import annotations
 
 import time
 
-from .args import add_cluster_arguments, float_in, int_in, output_file
+import argparse
+
+from .args import add_cluster_arguments, engine_list, float_in, float_list, int_in, output_file, style_list
+from .common import engines_arg, make_sweep
 
 HELP = ("styles on generated characters over heights and leg lengths, per engine (the 'proportions' section of "
         "docs/results.md with --markdown)")
@@ -11,12 +14,15 @@ HELP = ("styles on generated characters over heights and leg lengths, per engine
 
 def add_arguments(p) -> None:
     from ..experiments.proportions import HEIGHTS, LEGS
-    p.add_argument("--engines", default="all", help="comma-separated engine names (default: every engine)")
-    p.add_argument("--styles", default="normal", help="comma-separated styles (default: normal)")
-    p.add_argument("--heights", default=",".join(f"{v:g}" for v in HEIGHTS), help="height factors")
-    p.add_argument("--legs", default=",".join(f"{v:g}" for v in LEGS), help="leg ratios")
+    p.add_argument("--engines", type=engine_list, default="all",
+                   help="comma-separated engine names (default: every engine)")
+    p.add_argument("--styles", type=style_list, default="normal", help="comma-separated styles (default: normal)")
+    p.add_argument("--heights", type=float_list(0.01, 100), default=",".join(f"{v:g}" for v in HEIGHTS),
+                   help="height factors (x instant's height)")
+    p.add_argument("--legs", type=float_list(0.01, 100), default=",".join(f"{v:g}" for v in LEGS),
+                   help="leg ratios (x instant's thigh and shin)")
     p.add_argument("--seconds", type=float_in(0, 86400, low_open=True), default=20.0)
-    p.add_argument("--gain-scale", dest="gain_scale", default="auto",
+    p.add_argument("--gain-scale", dest="gain_scale", type=gain_scale_arg, default="auto",
                    help="auto (the mass ratio, default), none, or a factor")
     p.add_argument("--gain-rule", dest="gain_rule", default="proportional", choices=("proportional", "editor"))
     p.add_argument("--processes", type=int_in(1, 1024), default=None)
@@ -27,40 +33,52 @@ def add_arguments(p) -> None:
                    help="write the 'proportions' section of this results file (e.g. docs/results.md)")
 
 
+def gain_scale_arg(s: str):
+    """auto, none, or a factor > 0."""
+    if s in ("auto", "none"):
+        return s
+    try:
+        v = float(s)
+    except ValueError:
+        v = float("nan")
+    if not (0 < v < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected auto, none or a number > 0, got {s!r}")
+    return v
+
+
+def check(p, a) -> None:
+    # every character of the grid is built (in memory) before any walk: a height or leg ratio that
+    # make_character refuses is a usage error naming the option, not a failed walk
+    from ..character_generator import make_character
+    from ..experiments.proportions import character_grid
+    for ch in character_grid(a.heights, a.legs):
+        try:
+            make_character(name="check", **ch["params"])
+        except (ValueError, TypeError) as e:
+            p.error(f"argument --heights/--legs: height factor {ch['height_factor']:g} with leg ratio "
+                    f"{ch['leg']:g} builds no character: {e}")
+
+
 def run(a) -> None:
     """Runs the experiment as the options say, prints its Markdown, writes the figure and the section."""
     from .. import build_info
-    from .. import engines as available_engines
     from ..experiments.proportions import character_grid, figure, proportions
-    from ..experiments.runner import Sweep
     from ..report.proportions import section
     from ..results import machine, stamp, write_section
 
     command = "locotest " + " ".join(getattr(a, "argv", None) or ["proportions"])
-    engines = available_engines() if a.engines == "all" else [e.strip() for e in a.engines.split(",")]
-    unknown = [e for e in engines if e not in available_engines()]
-    if unknown:
-        raise SystemExit(f"unknown engine(s) {', '.join(unknown)}; available: {', '.join(available_engines())}")
-    try:
-        grid = character_grid([float(v) for v in a.heights.split(",")], [float(v) for v in a.legs.split(",")])
-    except ValueError as e:
-        raise SystemExit(f"--heights and --legs are comma-separated numbers: {e}")
+    engines = engines_arg(a.engines)
+
+    def numbers(v):  # a list from the command line, the comma-separated text from a script
+        return [float(x) for x in v.split(",")] if isinstance(v, str) else [float(x) for x in v]
+    grid = character_grid(numbers(a.heights), numbers(a.legs))
+    styles = [s.strip() for s in a.styles.split(",")] if isinstance(a.styles, str) else list(a.styles)
     last = max(6, min(25, int(a.seconds / 0.6) - 3))
-    if a.gain_scale in ("auto", "none"):
-        gain_scale = None if a.gain_scale == "none" else "auto"
-    else:
-        try:
-            gain_scale = float(a.gain_scale)
-        except ValueError:
-            raise SystemExit(f"--gain-scale must be auto, none or a number, got {a.gain_scale!r}")
-    sweep = Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes,
-                  scheduler=getattr(a, "scheduler", None), workers=getattr(a, "workers", None))
+    gain_scale = None if a.gain_scale == "none" else "auto" if a.gain_scale == "auto" else float(a.gain_scale)
     t0 = time.perf_counter()
-    try:
-        df = proportions(engines, [s.strip() for s in a.styles.split(",")], grid, a.seconds,
+    with make_sweep(a) as sweep:
+        df = proportions(engines, styles, grid, a.seconds,
                          gain_scale=gain_scale, gain_rule=a.gain_rule, last_step=last, sweep=sweep)
-    except ValueError as e:
-        raise SystemExit(f"locotest proportions: {e}")
     elapsed = time.perf_counter() - t0
     lines = section(df, command, a.seconds, 5, last, elapsed, gain_scale=gain_scale, gain_rule=a.gain_rule)
     print("\n".join(lines))

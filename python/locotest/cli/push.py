@@ -24,6 +24,11 @@ def body_names(character: str) -> list[str]:
 
 
 def check(p, a) -> None:
+    check_body(p, a)
+
+
+def check_body(p, a) -> None:
+    """--body names a body of --character (a usage error otherwise)."""
     try:
         names = body_names(a.character)
     except ValueError as e:

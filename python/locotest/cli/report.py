@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .args import output_folder
 from .common import add_sweep_arguments, engines_arg, make_sweep, save_runs
 
 HELP = "all four tables as Markdown, with figures, into a folder"
@@ -10,7 +11,7 @@ HELP = "all four tables as Markdown, with figures, into a folder"
 
 def add_arguments(r) -> None:
     add_sweep_arguments(r)
-    r.add_argument("--out", default="report")
+    r.add_argument("--out", type=output_folder, default="report", help="folder for the report")
     r.add_argument("--quick", action="store_true", help="short runs: the whole report in a few minutes")
     r.add_argument("--results", default="docs/results.md", metavar="FILE",
                    help="also write the tables into the 'report' section of this results file, when its folder "

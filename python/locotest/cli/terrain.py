@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .args import add_cluster_arguments, float_in, int_in, output_file
-from .common import MAX_SECONDS
+from .common import MAX_SECONDS, make_sweep
 
 HELP = "the normal walk on slopes up and down and on stairs, per engine"
 # the engine written in Python that --with-registered registers, an example of the repository (not installed)
@@ -51,21 +51,40 @@ def add_arguments(t) -> None:
     t.add_argument("--figure", type=output_file, default=None, metavar="PNG", help="save the figure here")
 
 
-def run(a) -> None:
+def _engines(a) -> list[str]:
     import locotest
+    if a.engines in ("all", ""):
+        return locotest.engines()
+    return [e.strip() for e in a.engines.split(",") if e.strip()]
+
+
+def check(p, a) -> None:
+    # the engine names are known only once --with-registered has registered its engines: checked here, before
+    # any walk, rather than by the argument's type
+    import locotest
+    a.sources = registered_sources() if a.with_registered else {}
+    engines = _engines(a)
+    unknown = [e for e in engines if e not in locotest.engines()]
+    if unknown or not engines:
+        hint = "" if a.with_registered else " (ode-plugin and mujoco-python need --with-registered)"
+        p.error(f"argument --engines: unknown engine(s) {', '.join(unknown) or repr(a.engines)}; available: "
+                f"{', '.join(locotest.engines())} or all{hint}")
+
+
+def run(a) -> None:
     from ..experiments import terrain as tx
-    from ..experiments.runner import Sweep
     from ..report import terrain as text
     from ..results import write_section
 
-    sources = registered_sources() if a.with_registered else {}
-    engines = locotest.engines() if a.engines == "all" else [e.strip() for e in a.engines.split(",") if e.strip()]
+    sources = getattr(a, "sources", None)
+    if sources is None:
+        sources = registered_sources() if a.with_registered else {}
+    engines = _engines(a)
     size = dict(tx.QUICK if a.quick else tx.FULL)
     if a.seconds is not None:
         size["seconds"] = a.seconds
-    sweep = Sweep(cache_dir=None if a.no_cache else "default", processes=a.processes,
-                  scheduler=a.scheduler, workers=a.workers)
-    df = tx.terrain_outcomes(engines, sweep=sweep, engine_sources=sources, **size)
+    with make_sweep(a) as sweep:
+        df = tx.terrain_outcomes(engines, sweep=sweep, engine_sources=sources, **size)
     print(text.markdown(df))
     print()
     print(text.summary(df))

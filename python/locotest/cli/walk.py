@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .args import character_name, engine_name, float_in, style_or_none
+from .args import character_name, engine_name, float_in, output_folder, style_or_none
 from .common import MAX_SECONDS
 
 HELP = "walk one style on one engine, print a summary and save a plot"
@@ -23,7 +23,7 @@ def add_arguments(w) -> None:
     w.add_argument("--cycle-duration", dest="cycle_duration", type=float_in(0.01, 100), default=None,
                    help="step duration (s)")
     w.add_argument("--heading", type=float_in(-1000, 1000), default=None, help="requested heading (rad)")
-    w.add_argument("--out", default="out", help="folder for the plot and the video ('' for none)")
+    w.add_argument("--out", type=output_folder, default="out", help="folder for the plot and the video ('' for none)")
     w.add_argument("--video-seconds", dest="video_seconds", type=float_in(0, 3600), default=6.0,
                    help="length of the MP4 written beside the plot (s; 0 for none)")
     w.add_argument("--quiet", action="store_true")
@@ -32,6 +32,8 @@ def add_arguments(w) -> None:
 def run(a) -> None:
     import locotest
     from .. import gait
+    from .common import analysis_out
+    out = analysis_out(a)  # made before the walk, not after it
     w = locotest.World(engine=a.engine, dt=a.dt)
     c = w.add_character(a.character, controller=None if a.style == "none" else a.style)
     ctl = w.controller(c) if a.style != "none" else None
@@ -43,12 +45,12 @@ def run(a) -> None:
     rec = w.record(c, hz=30)
     res = w.run(a.seconds, progress=not a.quiet)
     s = gait.summarize(rec, ctl, fall_time=res.fell.get(c), physics_steps=res.physics_steps)
-    print(gait.format_summary(s, engine=a.engine, style=a.style, character=a.character))
-    if a.out:
-        out = Path(a.out)
-        out.mkdir(parents=True, exist_ok=True)
-        path = out / f"walk_{Path(a.character).stem}_{a.style}_{a.engine}.png"
-        gait.plot_walk(rec, s, path, title=f"{a.character} / {a.style} on {a.engine}")
+    # the character's own name (a file's "name"), not the file's: "tall", not "tall.json"
+    name = rec.character_name
+    print(gait.format_summary(s, engine=a.engine, style=a.style, character=name))
+    if out is not None:
+        path = out / f"walk_{Path(a.character).stem}_{Path(a.style).stem}_{a.engine}.png"
+        gait.plot_walk(rec, s, path, title=f"{name} / {Path(a.style).stem} on {a.engine}")
         print(f"plot: {path}")
         if a.video_seconds > 0:
             _video(rec, path.with_suffix(".mp4"), a.video_seconds, progress=not a.quiet)

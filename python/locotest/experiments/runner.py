@@ -134,12 +134,26 @@ def _run_checked(fn: Callable, job: dict, expected: dict[str, Any]) -> Any:
     return fn(job)
 
 
-def _pool_for(workers: int | None, scheduler: str | None, client):
+def _pool_for(workers: int | None, scheduler: str | None, client, connect_timeout: float | None = None):
     if client is not None:
         return client, None
     from distributed import Client, LocalCluster
     if scheduler:
-        return Client(scheduler), None
+        kw = {} if connect_timeout is None else dict(timeout=connect_timeout)
+        try:
+            return Client(scheduler, **kw), None
+        except TypeError as e:
+            if not scheduler.startswith("tls://"):
+                raise
+            # distributed's words for a TLS address without the client's certificates
+            raise ConnectionError(f"Sweep: {scheduler!r} is a TLS address, but Dask has no TLS configuration for "
+                                  "this client: set distributed.comm.tls.ca-file, .client.cert and .client.key (e.g. "
+                                  f"DASK_DISTRIBUTED__COMM__TLS__CA_FILE=ca.pem in the environment) ({e})") from None
+        except (OSError, TimeoutError, ValueError) as e:
+            within = f" within {connect_timeout:g} s" if connect_timeout is not None else ""
+            # distributed's own words (e.g. "Timed out trying to connect to ...") end the message
+            raise ConnectionError(f"Sweep: no Dask scheduler answered at {scheduler!r}{within}: is `dask scheduler` "
+                                  f"running there, and is the address right? ({e})") from None
     cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True, dashboard_address=None)
     return Client(cluster), cluster
 
@@ -154,13 +168,18 @@ class Sweep:
             with Dask.
         progress: show a tqdm bar (on the client, whatever the back end).
         client: a ``distributed.Client`` to run on (the sweep leaves it open).
-        scheduler: the address of a running Dask scheduler (``tcp://host:8786``); the sweep connects.
+        scheduler: the address of a running Dask scheduler (``tcp://host:8786``); the sweep connects on first use
+            (or at ``connect()``).
+        connect_timeout: seconds to wait for that scheduler to answer (default Dask's,
+            ``distributed.comm.timeouts.connect``, 30 s); the command line waits 2 s.
         workers: start a Dask ``LocalCluster`` of this many single-threaded worker processes here.
         retries: times Dask runs a job again after it raised (a worker that dies is handled by the scheduler
             itself: its runs go to another worker).
 
     Raises:
-        ValueError: for more than one of client, scheduler and workers, or a workers count under 1.
+        ValueError: for more than one of client, scheduler and workers, a workers count under 1, or a
+            connect_timeout that is not a number > 0.
+        ConnectionError: (from ``connect()`` or the first run) when no scheduler answers at ``scheduler``.
 
     ``tables`` holds the tidy table of every ``run`` call (one row per run), by its description; ``tidy()``
     joins them and ``save_tables(folder)`` writes them as Parquet. Use the sweep as a context manager (or
@@ -169,7 +188,7 @@ class Sweep:
 
     def __init__(self, cache_dir: str | os.PathLike | None = "default", processes: int | None = None,
                  progress: bool = True, client=None, scheduler: str | None = None, workers: int | None = None,
-                 retries: int = 0):
+                 retries: int = 0, connect_timeout: float | None = None):
         self.cache_dir = default_cache_dir() if cache_dir == "default" else (Path(cache_dir) if cache_dir else None)
         self.processes = processes or os.cpu_count() or 1
         self.progress = progress
@@ -180,7 +199,12 @@ class Sweep:
             raise ValueError(f"Sweep: workers must be an integer >= 1, got {workers!r}")
         if scheduler is not None and not (isinstance(scheduler, str) and scheduler.strip()):
             raise ValueError(f"Sweep: scheduler must be an address such as 'tcp://host:8786', got {scheduler!r}")
+        if connect_timeout is not None and not (isinstance(connect_timeout, (int, float))
+                                                and not isinstance(connect_timeout, bool) and connect_timeout > 0
+                                                and connect_timeout < float("inf")):
+            raise ValueError(f"Sweep: connect_timeout must be a number of seconds > 0, got {connect_timeout!r}")
         self._client_arg, self._scheduler, self._workers = client, scheduler, workers
+        self.connect_timeout = connect_timeout
         self._client = self._cluster = None
         self.retries = int(retries)
         self.tables: dict[str, Any] = {}
@@ -200,8 +224,15 @@ class Sweep:
         if self.backend != "dask":
             return None
         if self._client is None:
-            self._client, self._cluster = _pool_for(self._workers, self._scheduler, self._client_arg)
+            self._client, self._cluster = _pool_for(self._workers, self._scheduler, self._client_arg,
+                                                    self.connect_timeout)
         return self._client
+
+    def connect(self) -> "Sweep":
+        """Opens the back end now (connects to the scheduler, starts the LocalCluster), so that an unreachable
+        scheduler is an error before any work rather than at the first run; returns the sweep."""
+        self.client
+        return self
 
     def close(self) -> None:
         """Closes the client and cluster this sweep opened (a client given to it stays open)."""
