@@ -3,7 +3,7 @@ of it over a few steps and over a 30 Hz frame's interval. Writes the `ground-for
 docs/results.md (docs/engines.md#bullet says how the chatter arises).
 
     .venv/bin/python examples/ground_force_chatter.py                       # ode, ode-quick, bullet; half a minute
-    .venv/bin/python examples/ground_force_chatter.py --engines bullet --options friction_anchor=true
+    .venv/bin/python examples/ground_force_chatter.py --engines bullet --options two_friction_directions=false
     .venv/bin/python examples/ground_force_chatter.py --results ''          # print only
 """
 from __future__ import annotations
