@@ -72,6 +72,7 @@ void expose_recording(py::module_& m) {
                d["phase"] = frames_of(r.phase, frames, 1, {f});
                d["cycle"] = frames_of(r.cycle, frames, 1, {f});
                d["grf"] = frames_of(r.grf, frames, 6, {f, 2, 3});
+               d["grf_mean"] = frames_of(r.grf_mean, frames, 6, {f, 2, 3});
                d["joint_angles"] = frames_of(r.joint_angles, frames, j * 3, {f, nj, 3});
              });
              return d;

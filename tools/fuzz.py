@@ -195,7 +195,7 @@ def file_case(kind: str, seed: int) -> tuple[bytes, list[str], dict]:
 # --- recording files: a saved recording of the case's engine, its bytes, arrays or meta mutated -------------
 
 REC_FIELDS = ("time", "com_world", "com_root", "orientations", "root_position", "root_orientation", "heading",
-              "stance", "phase", "cycle", "grf", "joint_angles")
+              "stance", "phase", "cycle", "grf", "joint_angles", "grf_mean")
 _bases: dict = {}
 
 

@@ -27,9 +27,25 @@ void Recording::reserve(size_t extra) {
   phase.reserve(f);
   cycle.reserve(f);
   grf.reserve(f * 6);
+  grf_mean.reserve(f * 6);
   joint_angles.reserve(f * n_joints * 3);
   capacity_frames = f;
   open.store(true);
+}
+
+void foot_forces(const CharacterData& s, Vec3 out[2]) {
+  out[0] = out[1] = Vec3::Zero();
+  for (const Contact& ct : s.engine->contacts(s.engine_id)) {
+    // toes count with their foot
+    const int side = ct.body >= 0 ? s.foot_side[size_t(ct.body)] : -1;
+    if (side >= 0) out[side] += ct.force;
+  }
+}
+
+void add_step(Recording& r, const Vec3 f[2]) {
+  r.grf_sum[0] += f[0];
+  r.grf_sum[1] += f[1];
+  ++r.grf_steps;
 }
 
 void sample(Recording& r, const CharacterData& s, const WalkController* controller, double time) {
@@ -62,14 +78,17 @@ void sample(Recording& r, const CharacterData& s, const WalkController* controll
     r.phase.push_back(0.0);
     r.cycle.push_back(0);
   }
-  Vec3 f[2] = {Vec3::Zero(), Vec3::Zero()};
-  for (const Contact& ct : s.engine->contacts(s.engine_id)) {
-    // toes count with their foot
-    const int side = ct.body >= 0 ? s.foot_side[size_t(ct.body)] : -1;
-    if (side >= 0) f[side] += ct.force;
-  }
+  Vec3 f[2];
+  foot_forces(s, f);
   for (int side = 0; side < 2; ++side)
     for (int k = 0; k < 3; ++k) r.grf.push_back(f[side][k]);
+  // over one step the mean is that step's force, bit for bit (the sum starts from +0 and f is never -0)
+  for (int side = 0; side < 2; ++side) {
+    const Vec3 mean = r.grf_steps > 0 ? Vec3(r.grf_sum[side] / double(r.grf_steps)) : f[side];
+    for (int k = 0; k < 3; ++k) r.grf_mean.push_back(mean[k]);
+    r.grf_sum[side] = Vec3::Zero();
+  }
+  r.grf_steps = 0;
   for (size_t j = 0; j < s.model.joints.size(); ++j) {
     const Joint& jt = s.model.joints[j];
     const Vec3 a = joint_coordinates(s.model, int(j), s.state[jt.parent].orientation, s.state[jt.child].orientation);

@@ -40,7 +40,10 @@ struct Recording {
   std::vector<int> stance;            // (frames,) 0 left, 1 right, -1 no controller
   std::vector<double> phase;          // (frames,)
   std::vector<int> cycle;             // (frames,)
-  std::vector<double> grf;            // (frames, 2, 3): ground force on left foot+toes, right foot+toes
+  std::vector<double> grf;            // (frames, 2, 3): ground force on left foot+toes, right foot+toes, of the
+                                      // frame's physics step
+  std::vector<double> grf_mean;       // (frames, 2, 3): the same, averaged over the physics steps since the
+                                      // previous frame (this frame's included; the first frame: its own step's)
   std::vector<double> joint_angles;   // (frames, joints, 3): joint coordinates (joint_coordinates.h)
   size_t n_joints = 0;
   /// the pushes on the character while recorded, those under way when it started included; written and read
@@ -51,6 +54,9 @@ struct Recording {
   /// recording to snapshot readers and waits until none is inside; called by the World's owner thread only.
   void reserve(size_t extra);
   size_t capacity_frames = 0;  ///< frames every buffer holds without reallocating
+  /// the feet's ground forces summed over the physics steps since the last frame, and how many (add_step)
+  Vec3 grf_sum[2] = {Vec3::Zero(), Vec3::Zero()};
+  long grf_steps = 0;
 
   // Reading from any thread at any time (World::read_recording), with no lock on the stepping path: the owner
   // thread stores `published` after each complete frame; a reader enters (`readers`), checks that the buffers
@@ -64,7 +70,16 @@ struct Recording {
   Recording& operator=(const Recording&) = delete;
 };
 
-/// Appends one frame of character `ch` at `time` to r and moves r's next sampling time on by 1 / hz.
+/// Each foot's ground force (toes included) in character `ch`'s last physics step, summed over its contacts:
+/// out[0] left, out[1] right (N, world frame).
+void foot_forces(const CharacterData& ch, Vec3 out[2]);
+
+/// Adds one physics step's foot forces (foot_forces) to r's sum over the steps since its last frame; called by
+/// the World after every step while r records, before `sample`. Allocates nothing.
+void add_step(Recording& r, const Vec3 f[2]);
+
+/// Appends one frame of character `ch` at `time` to r (its grf_mean from the steps add_step summed since the
+/// last frame, which it then clears) and moves r's next sampling time on by 1 / hz.
 /// @param controller the character's controller (stance, phase, cycle), or nullptr
 void sample(Recording& r, const CharacterData& ch, const WalkController* controller, double time);
 

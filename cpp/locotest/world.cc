@@ -395,9 +395,16 @@ void World::after_step(CharacterSlot& slot, int index, long step) {
       if (s.foot_side[size_t(ct.body)] < 0) fell = true;
     if (fell) s.fall_time = t;
   }
+  Vec3 feet[2];
+  bool recorded = false;
   for (int r : s.recordings) {
+    if (!recording_active_[size_t(r)]) continue;
     Recording& rec = *recordings_[size_t(r)];
-    if (!recording_active_[size_t(r)] || t < rec.next_time - 1e-9 * dt_) continue;
+    // every step counts towards the next frame's mean ground force, sampled or not
+    if (!recorded) foot_forces(s, feet);
+    recorded = true;
+    add_step(rec, feet);
+    if (t < rec.next_time - 1e-9 * dt_) continue;
     // more frames than reserved (cannot happen for hz <= 1/dt): reserve moves the buffers with no reader inside
     if (rec.frames() >= rec.capacity_frames) rec.reserve(64);
     sample(rec, s, controller, t);

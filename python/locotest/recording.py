@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .recording_file import FIELDS, FORMAT, VERSION, read_recording_file
+from .recording_file import FIELDS, FORMAT, OPTIONAL_FIELDS, VERSION, read_recording_file
 from . import terrain as _terrain
 
 # every engine's default gravity (the "gravity" option of the C++ engines' option tables, and of the Python
@@ -55,7 +55,10 @@ class Recording:
     (frames, bodies, 4) wxyz; ``root_position`` (frames, 3); ``root_orientation`` (frames, 4);
     ``heading`` (frames,) rad; ``stance`` (frames,) 0 left / 1 right / -1 no controller; ``phase``
     (frames,); ``cycle`` (frames,) completed steps; ``grf`` (frames, 2, 3) N, ground force on the left
-    and right foot (toes included); ``joint_angles`` (frames, joints, 3) rad, as ``World.joint_angles``.
+    and right foot (toes included) in the frame's physics step; ``grf_mean`` (frames, 2, 3) N, the same force
+    averaged over the physics steps since the previous frame, the frame's own included (the first frame: its own
+    step's; at ``hz = 1 / dt`` it is ``grf``, bit for bit; None for a file that does not hold it);
+    ``joint_angles`` (frames, joints, 3) rad, as ``World.joint_angles``.
 
     Beside the frames it carries what a video, the viewer or an export needs: ``engine``, ``dt``, ``hz``,
     ``character_name``, ``model`` (the character as loaded: bodies with masses, inertias and shapes, joints),
@@ -65,6 +68,7 @@ class Recording:
     """
 
     _FIELDS = FIELDS
+    _OPTIONAL_FIELDS = OPTIONAL_FIELDS
 
     def __init__(self, world: "World", core_id: int, character: int, hz: float):
         self._world = world
@@ -95,7 +99,8 @@ class Recording:
         """A recording that holds its frames itself (``locotest.load_recording``)."""
         rec = cls.__new__(cls)
         rec._world = None
-        rec._frozen = {k: np.asarray(arrays[k]) for k in Recording._FIELDS}
+        rec._frozen = {k: np.asarray(arrays[k]) for k in Recording._FIELDS + Recording._OPTIONAL_FIELDS
+                       if k in arrays}
         for k in ("character", "hz", "engine", "dt", "body_names", "joint_names", "height", "character_name",
                   "model", "start_time"):
             setattr(rec, k, meta[k])
@@ -124,6 +129,8 @@ class Recording:
     def __getattr__(self, name: str) -> np.ndarray:
         if name in Recording._FIELDS:
             return self._arrays()[name]
+        if name in Recording._OPTIONAL_FIELDS:
+            return self._arrays().get(name)
         raise AttributeError(name)
 
     @property
@@ -195,6 +202,9 @@ def save_recording(rec, path) -> Path:
         raise ValueError(f"path: folder {path.parent} does not exist")
     meta = dict(format=FORMAT, version=VERSION, **rec.metadata())
     arrays = {k: np.asarray(getattr(rec, k)) for k in Recording._FIELDS}
+    # an optional field is written where the recording has it (one loaded from an older file may not)
+    arrays.update({k: np.asarray(getattr(rec, k)) for k in Recording._OPTIONAL_FIELDS
+                   if getattr(rec, k, None) is not None})
     np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
     return path
 

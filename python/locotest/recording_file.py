@@ -24,6 +24,8 @@ VERSION = 1
 FIELDS = ("time", "com_world", "com_root", "orientations", "root_position", "root_orientation",
           "heading", "stance", "phase", "cycle", "grf", "joint_angles")
 INT_FIELDS = ("stance", "cycle")
+# written by the versions that record them, read when present (a file written before has none)
+OPTIONAL_FIELDS = ("grf_mean",)
 
 MAX_FILE_BYTES = 1 << 30        # the file on disk
 MAX_ARRAY_BYTES = 2 << 30       # every entry uncompressed, together
@@ -64,7 +66,7 @@ class _Reader:
             self.fail(None, f"not an NPZ file ({type(e).__name__}: {e})")
         with zf:
             infos = zf.infolist()
-            if len(infos) > 4 * (len(FIELDS) + 1):
+            if len(infos) > 4 * (len(FIELDS) + len(OPTIONAL_FIELDS) + 1):
                 self.fail(None, f"not a locotest recording: {len(infos)} zip entries")
             names = [i.filename for i in infos]
             for n in names:
@@ -75,10 +77,10 @@ class _Reader:
             keys = [n[:-4] for n in names]
             if "meta" not in keys:
                 self.fail(None, "no 'meta' entry; not a locotest recording")
-            unknown = [k for k in keys if k != "meta" and k not in FIELDS]
+            unknown = [k for k in keys if k != "meta" and k not in FIELDS + OPTIONAL_FIELDS]
             if unknown:
                 self.fail(unknown[0][:80], "unknown entry (a recording holds meta and "
-                          + ", ".join(FIELDS) + ")")
+                          + ", ".join(FIELDS) + ", and may hold " + ", ".join(OPTIONAL_FIELDS) + ")")
             declared = sum(i.file_size for i in infos)
             if declared > MAX_ARRAY_BYTES:
                 self.fail(None, f"its entries hold {declared} bytes uncompressed, more than the "
@@ -322,9 +324,11 @@ class _Reader:
         shapes = dict(time=(frames,), com_world=(frames, nb, 3), com_root=(frames, nb, 3),
                       orientations=(frames, nb, 4), root_position=(frames, 3), root_orientation=(frames, 4),
                       heading=(frames,), stance=(frames,), phase=(frames,), cycle=(frames,), grf=(frames, 2, 3),
-                      joint_angles=(frames, nj, 3))
+                      joint_angles=(frames, nj, 3), grf_mean=(frames, 2, 3))
         out = {}
         for k, shape in shapes.items():
+            if k not in data:  # an optional field the file does not hold
+                continue
             a = data[k]
             if k in INT_FIELDS:
                 if a.dtype.kind not in "iu":

@@ -147,8 +147,10 @@ def test_stepping_on_terrain_allocates_nothing(counts):
 
 
 def test_a_recording_grows_once_per_call_not_per_frame(counts):
-    # 20,000 steps record 300 frames; the buffers (12 arrays) are reserved once, before the loop
-    assert counts["recording"] <= 12
+    # 20,000 steps record 300 frames; the buffers (one per array, grf_mean's included) are reserved once, before
+    # the loop, and each step's ground force is summed into fixed members
+    from locotest.recording_file import FIELDS, OPTIONAL_FIELDS
+    assert counts["recording"] <= len(FIELDS) + len(OPTIONAL_FIELDS) == 13
 
 
 def test_pushes_allocate_nothing(counts):

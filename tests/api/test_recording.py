@@ -19,3 +19,37 @@ def test_recording_arrays():
     assert np.abs(rec.com_root[:, 0]).max() < 1e-12
     # standing on the ground, the feet carry the weight on average
     assert np.mean(rec.grf[:, :, 1].sum(axis=1)) == pytest.approx(70.4 * 9.8, rel=0.15)
+
+
+def _dense_and_30hz(engine="ode", seconds=0.6):
+    """A recording every physics step and one at 30 Hz of the same walk, both started after 0.5 s."""
+    w = locotest.World(engine)
+    c = w.add_character("instant", controller="normal")
+    w.run(0.5)
+    dense = w.record(c, hz=1.0 / w.dt)
+    sparse = w.record(c, hz=30.0)
+    w.run(seconds)
+    return dense, sparse
+
+
+def test_grf_mean_is_the_mean_over_the_steps_since_the_previous_frame():
+    dense, sparse = _dense_and_30hz()
+    g, m = np.asarray(sparse.grf), np.asarray(sparse.grf_mean)
+    assert m.shape == g.shape == (len(sparse), 2, 3)
+    step = {float(t): k for k, t in enumerate(dense.time)}
+    at = [step[float(t)] for t in sparse.time]
+    # grf is the frame's own step, as before; grf_mean the mean of the steps after the previous frame up to it
+    np.testing.assert_array_equal(g, dense.grf[at])
+    np.testing.assert_array_equal(m[0], g[0])
+    for i in range(1, len(sparse)):
+        steps = dense.grf[at[i - 1] + 1:at[i] + 1]
+        assert len(steps) in (66, 67)
+        np.testing.assert_allclose(m[i], steps.mean(axis=0), rtol=1e-12, atol=1e-9, err_msg=f"frame {i}")
+    # the per-step force swings about that mean: the frame's one step is not it
+    assert np.abs(g[1:] - m[1:])[:, :, 1].max() > 50.0
+
+
+def test_grf_mean_of_a_recording_every_step_is_its_grf_bit_for_bit():
+    dense, _ = _dense_and_30hz(seconds=0.2)
+    assert np.asarray(dense.grf_mean).tobytes() == np.asarray(dense.grf).tobytes()
+

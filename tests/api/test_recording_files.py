@@ -378,3 +378,31 @@ def test_locotest_export_answers_a_bad_file_with_exit_status_2(saved, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert str(saved) in err and "meta.model" in err and "Traceback" not in err
+
+
+# -- grf_mean: written by the versions that record it; a file without it (an older one) loads -------------
+
+def test_grf_mean_round_trips_and_is_checked(saved):
+    rec = locotest.load_recording(saved)
+    np.testing.assert_array_equal(rec.grf_mean, _base().grf_mean)
+    data, meta = parts(saved)
+    data["grf_mean"][4, 1, 2] = np.inf
+    write(saved, data, meta)
+    refused(saved, "grf_mean", "not finite at frame 4")
+    data["grf_mean"] = np.zeros((3, 2, 3))
+    write(saved, data, meta)
+    refused(saved, "grf_mean", "has shape (3, 2, 3)")
+
+
+def test_a_file_without_grf_mean_loads_and_draws_its_grf(saved, tmp_path):
+    data, meta = parts(saved)
+    del data["grf_mean"]
+    write(saved, data, meta)
+    rec = locotest.load_recording(saved)
+    assert rec.grf_mean is None
+    # drawn as before: the frames' grf, interpolated between them
+    t = 0.5 * (rec.time[3] + rec.time[4])
+    np.testing.assert_allclose(scene.Sampler(rec).at(t).grf, 0.5 * (rec.grf[3] + rec.grf[4]), atol=1e-9)
+    again = locotest.load_recording(rec.save(tmp_path / "again.npz"))
+    assert again.grf_mean is None
+    np.testing.assert_array_equal(again.grf, rec.grf)
