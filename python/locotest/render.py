@@ -222,7 +222,8 @@ def render_frames(recordings, *, layout: str = "side", view: str = "side", width
         width, height: size of the whole frame in pixels (even, for H.264).
         fps: frames per second of video; the instants are ``start + k / fps``.
         start, end: the span in simulated seconds (default: all that was recorded).
-        grf: draw the ground reaction force on each foot as a green arrow beside it (``grf_scale`` m per N).
+        grf: draw the ground reaction force on each foot as a green arrow beside it (``grf_scale`` m per N): its
+            mean over the frame's interval, 1 / ``fps`` (``locotest.scene.Sampler``).
         pushes: draw each push as a red arrow ending at the pushed body (``push_scale`` m per N).
         labels: one caption per recording (default its engine's name).
         samples: multisampling (0 is fastest on a software rasteriser; 4 is smoother).
@@ -245,7 +246,8 @@ def render_frames(recordings, *, layout: str = "side", view: str = "side", width
         raise ValueError(f"labels: got {len(labels)} for {len(recs)} recordings")
     labels = [r.engine for r in recs] if labels is None else [str(x) for x in labels]
     times = instants(recs, fps, start, end)
-    samplers = [Sampler(r) for r in recs]
+    # each frame's ground-force arrows: the mean force over the frame's interval
+    samplers = [Sampler(r, grf_window=1.0 / fps) for r in recs]
     colours = [colour(i) for i in range(len(recs))]
     kw = dict(view=view, azimuth=azimuth, elevation=elevation, distance=distance, shadows=shadows, samples=samples)
     if layout == "overlay":

@@ -56,6 +56,11 @@ def quat_to_z_up(q: np.ndarray) -> np.ndarray:
     return out
 
 
+# the interval (s) before an instant whose mean ground force a frame draws, unless told otherwise: one frame at
+# 30 Hz (a single physics step's force chatters from step to step: docs/engines.md#ground-forces-per-physics-step)
+GRF_WINDOW = 1.0 / 30.0
+
+
 @dataclass
 class Frame:
     """A recording at one instant: body CM positions (bodies, 3), orientations (bodies, 4) wxyz, ground
@@ -72,14 +77,37 @@ class Frame:
 
 class Sampler:
     """Poses of one recording at any instant of its span: positions interpolated linearly, orientations
-    by normalised linear interpolation (sign-aligned), held at the ends."""
+    by normalised linear interpolation (sign-aligned), held at the ends.
 
-    def __init__(self, rec):
+    Ground forces are the mean over the ``grf_window`` (s) before the instant, the frame's interval, of the
+    recording's ``grf_mean`` (each frame's holds the mean over the physics steps since the previous one): a
+    recording at the window's rate draws the mean of each frame's steps, one made every step the mean of the steps
+    in the window, and one sparser than the window the mean over the recorded interval that holds it. A recording
+    without ``grf_mean`` (a file that does not hold it) draws its ``grf`` interpolated between frames, as a mean
+    when it was made every step (then the two are the same). A force too large to integrate in floating point is
+    NaN (drawn as no arrow)."""
+
+    def __init__(self, rec, grf_window: float = GRF_WINDOW):
+        if (isinstance(grf_window, bool) or not isinstance(grf_window, (int, float)) or not np.isfinite(grf_window)
+                or not grf_window > 0):
+            raise ValueError(f"grf_window must be a number of seconds > 0, got {grf_window!r}")
         self.rec = rec
         self.time = np.asarray(rec.time, float)
         self.com = np.asarray(rec.com_world, float)
         self.quat = np.asarray(rec.orientations, float)
         self.grf = np.asarray(rec.grf, float)
+        self.grf_window = float(grf_window)
+        mean = getattr(rec, "grf_mean", None)
+        if mean is None and abs(float(getattr(rec, "hz", 0.0)) * float(getattr(rec, "dt", 0.0)) - 1.0) < 1e-9:
+            mean = self.grf
+        # the mean force as a step function of time: frame i's over (time[i-1], time[i]], the first frame's before
+        # it, the last frame's after it; `_integral[i]` is its integral from time[0] to time[i]
+        self.grf_mean = None if mean is None else np.asarray(mean, float)
+        if self.grf_mean is not None:
+            # (a file may hold forces near the float range: their integral overflows, and mean_grf answers NaN)
+            with np.errstate(over="ignore", invalid="ignore"):
+                steps = np.diff(self.time)[:, None, None] * self.grf_mean[1:]
+                self._integral = np.concatenate([np.zeros((1, 2, 3)), np.cumsum(steps, axis=0)])
         self.cycle = np.asarray(rec.cycle)
         self.heading = np.unwrap(np.asarray(rec.heading, float))
         self.pushes = rec.pushes
@@ -100,11 +128,29 @@ class Sampler:
         sign = np.where(np.sum(q0 * q1, axis=1) < 0, -1.0, 1.0)[:, None]
         q = (1 - a) * q0 + a * sign * q1
         q /= np.linalg.norm(q, axis=1, keepdims=True)
-        grf = (1 - a) * self.grf[i] + a * self.grf[j]
+        grf = (1 - a) * self.grf[i] + a * self.grf[j] if self.grf_mean is None else self.mean_grf(t)
         cyc = int(self.cycle[i] if a < 1 else self.cycle[j])
         active = [p for p in self.pushes if p["start"] <= t < p["start"] + p["duration"]]
         heading = float((1 - a) * self.heading[i] + a * self.heading[j])
         return Frame(float(t), pos, q, grf, heading, cyc, active)
+
+    def _grf_integral(self, t: float) -> np.ndarray:
+        # the integral of the mean ground force (a step function of time) from time[0] to t, N s
+        ts, m = self.time, self.grf_mean
+        if t <= ts[0]:
+            return m[0] * (t - ts[0])
+        if t >= ts[-1]:
+            return self._integral[-1] + m[-1] * (t - ts[-1])
+        i = int(np.searchsorted(ts, t, side="left"))  # ts[i - 1] < t <= ts[i]
+        return self._integral[i - 1] + m[i] * (t - ts[i - 1])
+
+    def mean_grf(self, t: float) -> np.ndarray:
+        """(2, 3) N: each foot's ground force averaged over the ``grf_window`` before t (needs ``grf_mean``)."""
+        w = self.grf_window
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = (self._grf_integral(t) - self._grf_integral(t - w)) / w
+        out[~np.isfinite(out)] = np.nan
+        return out
 
 
 def instants(recordings: Sequence, fps: float, start: float | None, end: float | None) -> np.ndarray:

@@ -53,3 +53,29 @@ def test_grf_mean_of_a_recording_every_step_is_its_grf_bit_for_bit():
     dense, _ = _dense_and_30hz(seconds=0.2)
     assert np.asarray(dense.grf_mean).tobytes() == np.asarray(dense.grf).tobytes()
 
+
+def test_the_drawn_ground_force_is_the_mean_over_the_frame_interval():
+    from locotest.scene import GRF_WINDOW, Sampler
+    dense, sparse = _dense_and_30hz()
+    assert Sampler(dense).grf_window == GRF_WINDOW == 1 / 30
+    dt = float(dense.dt)
+    # every step recorded: the mean of the steps in the window before the instant
+    k, t = 20, float(dense.time[-50])
+    drawn = Sampler(dense, grf_window=k * dt).at(t).grf
+    np.testing.assert_allclose(drawn, dense.grf[-50 - k + 1:len(dense) - 49].mean(axis=0), rtol=1e-6, atol=1e-6)
+    # at 30 Hz, over a frame's own interval: that frame's mean; at a frame's time over a longer window, the
+    # frames' means weighted by how much of their intervals it holds
+    ts, m = np.asarray(sparse.time), np.asarray(sparse.grf_mean)
+    for i in (3, 8):
+        np.testing.assert_allclose(Sampler(sparse, grf_window=ts[i] - ts[i - 1]).at(ts[i]).grf, m[i],
+                                   rtol=1e-9, atol=1e-6)
+        w = ts[i] - ts[i - 2]
+        np.testing.assert_allclose(Sampler(sparse, grf_window=w).at(ts[i]).grf,
+                                   (m[i] * (ts[i] - ts[i - 1]) + m[i - 1] * (ts[i - 1] - ts[i - 2])) / w,
+                                   rtol=1e-9, atol=1e-6)
+    # held at the ends: before the first frame its own, after the last the last one's
+    np.testing.assert_allclose(Sampler(sparse).at(ts[0] - 1.0).grf, m[0], rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(Sampler(sparse).at(ts[-1] + 1.0).grf, m[-1], rtol=1e-9, atol=1e-6)
+    for bad in (0.0, -1.0, float("nan"), "1", True):
+        with pytest.raises(ValueError, match="grf_window"):
+            Sampler(sparse, grf_window=bad)

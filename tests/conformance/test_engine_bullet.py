@@ -84,3 +84,33 @@ def test_sideways_ground_force_chatters_per_step_and_averages_out():
     ode_side, ode_up, _ = _sideways_per_step("ode")
     ode_per_step = _median_ratio(ode_side, ode_up)
     assert per_step > 2 * ode_per_step, f"bullet {per_step:.3f} against ode {ode_per_step:.3f} per step"
+
+
+def _tilt_and_ratio(g):
+    """Over the frames where a foot carries weight: the median |sideways| / vertical force, and the median change
+    of the force's tilt (degrees) from one frame to the next where it carries weight in both."""
+    side, up = g[:, :, 0], g[:, :, 1]
+    on = up > 100.0
+    tilt = np.degrees(np.arctan2(side, np.maximum(up, 1e-9)))
+    both = on[1:] & on[:-1]
+    return float(np.median(np.abs(side[on]) / up[on])), float(np.median(np.abs(np.diff(tilt, axis=0))[both]))
+
+
+# what a 30 Hz video and the viewer draw (docs/visualisation.md#videos): each frame's mean force over its interval,
+# from the recording's grf_mean, steady where the force of the one step a frame falls on tilts from frame to frame
+def test_the_drawn_30_hz_ground_force_does_not_chatter():
+    from locotest.scene import Sampler, instants
+    w = locotest.World(engine="bullet", dt=DT)
+    c = w.add_character("instant", controller="normal")
+    w.run(1.5)
+    dense = w.record(c, hz=1.0 / DT)
+    rec = w.record(c, hz=30.0)
+    w.run(2.0)
+    s = Sampler(rec, grf_window=1 / 30)
+    drawn = np.array([s.at(float(t)).grf for t in instants([rec], 30.0, None, None)])
+    per_step, per_step_tilt = _tilt_and_ratio(np.asarray(dense.grf))
+    one_step, one_step_tilt = _tilt_and_ratio(np.asarray(rec.grf))
+    ratio, tilt = _tilt_and_ratio(drawn)
+    assert one_step > 0.15 and one_step_tilt > 8.0, f"one step a frame: ratio {one_step:.3f}, tilt {one_step_tilt:.1f}°"
+    assert ratio < 0.25 * per_step and ratio < 0.25 * one_step, f"drawn {ratio:.3f}, per step {per_step:.3f}"
+    assert tilt < 0.1 * one_step_tilt and tilt < 0.1 * per_step_tilt, f"drawn tilts {tilt:.2f}° a frame"
