@@ -1,5 +1,6 @@
-"""How much a stance foot's ground force chatters from one physics step to the next, per engine, and what is left
-of it over a few steps and over a 30 Hz frame's interval. Writes the `ground-force-chatter` section of
+"""How much a stance foot's ground force chatters from one physics step to the next, per engine, what is left
+of it over a few steps and over a 30 Hz frame's interval, and how far the force arrows of a 30 Hz video tilt from
+frame to frame, drawn from one step's force (`grf`) or from the frame's mean (`grf_mean`, what they draw). Writes the `ground-force-chatter` section of
 docs/results.md (docs/engines.md#bullet says how the chatter arises).
 
     .venv/bin/python examples/ground_force_chatter.py                       # ode, ode-quick, bullet; half a minute
@@ -24,10 +25,11 @@ LOADED = 100.0
 FRAME_HZ = 30.0
 
 
-def sideways(rec) -> np.ndarray:
-    """(frames, 2) N: each foot's ground force along the character's left-right axis (the heading frame's x)."""
+def sideways(rec, field: str = "grf") -> np.ndarray:
+    """(frames, 2) N: each foot's ground force (`field`: ``grf`` or ``grf_mean``) along the character's left-right
+    axis (the heading frame's x)."""
     h = np.asarray(rec.heading, float)
-    g = np.asarray(rec.grf, float)
+    g = np.asarray(getattr(rec, field), float)
     # heading 0 faces +z; its sideways axis is +x, turned about +y with the heading
     return g[:, :, 0] * np.cos(h)[:, None] - g[:, :, 2] * np.sin(h)[:, None]
 
@@ -73,15 +75,28 @@ def chatter(rec, cycle_steps: int = 3) -> dict[str, float]:
                 frame=ratio(window_mean(side, frame), window_mean(up, frame)), creep=float(creep))
 
 
+def tilt_change(rec, field: str) -> float:
+    """The median change (degrees) from one frame to the next of a loaded foot's force tilt, the angle of its
+    sideways part against its vertical one, in `field` (``grf`` or ``grf_mean``) of a recording."""
+    side = sideways(rec, field)
+    up = np.asarray(getattr(rec, field), float)[:, :, 1]
+    tilt = np.degrees(np.arctan2(side, np.maximum(up, 1e-9)))
+    both = (up[1:] > LOADED) & (up[:-1] > LOADED)
+    return float(np.median(np.abs(np.diff(tilt, axis=0))[both])) if both.any() else math.nan
+
+
 def measure(engine: str, character: str = "instant", style: str = "normal", settle: float = 3.0,
             seconds: float = 4.0, **options) -> dict[str, float]:
-    """Walks `settle` s, then records every physics step for `seconds` s and returns ``chatter`` of it."""
+    """Walks `settle` s, then records every physics step and at 30 Hz for `seconds` s and returns ``chatter`` of
+    the first, and ``tilt_change`` of the second's one-step and mean forces (``tilt_step``, ``tilt_mean``)."""
     w = locotest.World(engine, **options)
     c = w.add_character(character, controller=style)
     w.run(settle)
     rec = w.record(c, hz=1.0 / w.dt)
+    video = w.record(c, hz=FRAME_HZ)
     w.run(seconds)
     out = chatter(rec)
+    out["tilt_step"], out["tilt_mean"] = tilt_change(video, "grf"), tilt_change(video, "grf_mean")
     out["fell"] = w.fallen(c)
     return out
 
@@ -111,14 +126,15 @@ def main(argv=None) -> int:
     if missing:
         p.error(f"engine not in this build: {', '.join(missing)}")
     lines = ["| character | engine | sign flips per step | \\|sideways\\| / vertical, per step | over 3 steps "
-             "| over a 1/30 s frame | loaded foot's sideways creep (mm/s) |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+             "| over a 1/30 s frame | loaded foot's sideways creep (mm/s) "
+             "| 30 Hz arrow tilt change per frame, one step's force (°) | the same, the frame's mean (°) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for ch in a.characters.split(","):
         for e in engines:
             r = measure(e, ch, a.style, **options)
             fell = " (falls)" if r["fell"] else ""
             lines.append(f"| {ch} | {e}{fell} | {r['flips']:.2f} | {r['per_step']:.3f} | {r['cycle']:.3f} "
-                         f"| {r['frame']:.3f} | {1000 * r['creep']:.1f} |")
+                         f"| {r['frame']:.3f} | {1000 * r['creep']:.1f} | {r['tilt_step']:.1f} | {r['tilt_mean']:.1f} |")
     print("\n".join(lines))
     if a.results:
         command = "python examples/ground_force_chatter.py " + " ".join(argv if argv is not None else sys.argv[1:])
@@ -128,7 +144,11 @@ def main(argv=None) -> int:
                 "A sign flip: the foot's sideways force changes sign from one step to the next. The ratios are "
                 "medians over the loaded samples, of single steps, of means over 3 steps and of means over a "
                 "1/30 s frame's interval (what a 30 Hz recording samples one step of). The last column is the "
-                "loaded foot's sideways creep: how far it ends up sideways from where it was loaded, per second of stance."
+                "loaded foot's sideways creep: how far it ends up sideways from where it was loaded, per second of stance. "
+                "The last two come from a 30 Hz recording of the same span: the median change from frame to frame of a "
+                "loaded foot's force tilt (its sideways part against its vertical one), of the frame's one physics step "
+                "(`grf`) and of the mean over the steps since the previous frame (`grf_mean`, what videos and the "
+                "viewer draw)."
                 + (f" Options: {', '.join(a.options)}." if a.options else ""), "", "\n".join(lines)]
         print(f"results: {write_section('ground-force-chatter', chr(10).join(body), a.results)}")
     return 0
