@@ -143,7 +143,7 @@ def main(argv=None) -> int:
                 f"where a foot carries more than {LOADED:.0f} N count. Sideways is the character's left-right axis. "
                 "A sign flip: the foot's sideways force changes sign from one step to the next. The ratios are "
                 "medians over the loaded samples, of single steps, of means over 3 steps and of means over a "
-                "1/30 s frame's interval (what a 30 Hz recording samples one step of). The last column is the "
+                "1/30 s frame's interval (what a 30 Hz recording samples one step of). The creep column is the "
                 "loaded foot's sideways creep: how far it ends up sideways from where it was loaded, per second of stance. "
                 "The last two come from a 30 Hz recording of the same span: the median change from frame to frame of a "
                 "loaded foot's force tilt (its sideways part against its vertical one), of the frame's one physics step "
