@@ -267,7 +267,8 @@ def render_frames(recordings, *, layout: str = "side", view: str = "side", width
         width, height: size of the whole frame in pixels (even, for H.264).
         fps: frames per second of video; the instants are ``start + k / fps``.
         start, end: the span in simulated seconds (default: all that was recorded).
-        grf: draw the ground reaction force on each foot as a green arrow beside it (``grf_scale`` m per N).
+        grf: draw the ground reaction force on each foot as a green arrow beside it (``grf_scale`` m per N): its
+            mean over the frame's interval, 1 / ``fps`` (``locotest.scene.Sampler``).
         pushes: draw each push as a red arrow ending at the pushed body (``push_scale`` m per N).
         labels: one caption per recording (default its engine's name).
         samples: multisampling (0 is fastest on a software rasteriser; 4 is smoother).
@@ -289,13 +290,14 @@ def render_frames(recordings, *, layout: str = "side", view: str = "side", width
     times = instants(recs, fps, start, end)
     return _frames(recs, times, labels, layout=layout, view=view, width=width, height=height, grf=grf,
                    pushes=pushes, azimuth=azimuth, elevation=elevation, distance=distance, shadows=shadows,
-                   samples=samples, grf_scale=grf_scale, push_scale=push_scale, overlay_text=overlay_text)
+                   samples=samples, grf_scale=grf_scale, push_scale=push_scale, overlay_text=overlay_text, fps=fps)
 
 
 def _frames(recs, times, labels, *, layout, view, width, height, grf, pushes, azimuth, elevation, distance, shadows,
-            samples, grf_scale, push_scale, overlay_text) -> Iterator[np.ndarray]:
+            samples, grf_scale, push_scale, overlay_text, fps) -> Iterator[np.ndarray]:
     # the frames of render_frames, which has checked their settings
-    samplers = [Sampler(r) for r in recs]
+    # each frame's ground-force arrows: the mean force over the frame's interval
+    samplers = [Sampler(r, grf_window=1.0 / fps) for r in recs]
     colours = [colour(i) for i in range(len(recs))]
     kw = dict(view=view, azimuth=azimuth, elevation=elevation, distance=distance, shadows=shadows, samples=samples)
     if layout == "overlay":
