@@ -3,9 +3,18 @@
 ``locotest view walk.npz`` or ``locotest.viewer.view(recordings)`` serves it; open the printed address in a
 browser: play, pause and scrub the timeline, orbit the camera, the recordings overlaid or side by side, the
 ground reaction forces and the path of each pelvis on or off.
+
+Where it listens: the host is checked before the server starts (a name that does not resolve, or an address
+not on this machine, is a ValueError), and a busy port is not an error: the viewer takes the next free one
+above it, and ``Viewer.url`` (and the line ``locotest view`` prints) is the address the server really
+listens on, as the server reports it.
 """
 from __future__ import annotations
 
+import errno
+import numbers
+import signal
+import socket
 import threading
 import time
 from typing import Sequence
@@ -15,6 +24,72 @@ import numpy as np
 from .scene import TERRAIN_RGB, Sampler, check_recordings, colour, ground_height, quat_from_to, terrain_of
 
 LAYOUTS = ("side", "overlay")
+# a busy port: how many ports above it are tried (viser's own search is as long)
+PORT_SEARCH = 1000
+
+
+def _listen_addresses(host: str) -> list[tuple[int, tuple]]:
+    """The (family, socket address) pairs a server listening on `host` binds, as asyncio's server resolves them
+    (passive, TCP); a host that does not resolve is a ValueError."""
+    if not isinstance(host, str) or not host.strip():
+        raise ValueError(f"host must be an address or a name of this machine (e.g. 127.0.0.1), got {host!r}")
+    try:
+        infos = socket.getaddrinfo(host, None, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except (OSError, ValueError) as e:  # gaierror; a name that is no name (a NUL, a label too long)
+        why = getattr(e, "strerror", None) or str(e)
+        raise ValueError(f"host {host!r} is neither an address nor a name that resolves ({why})") from None
+    out = []
+    for family, _, _, _, addr in infos:
+        if (family, addr[0]) not in [(f, a[0]) for f, a in out]:
+            out.append((family, addr))
+    return out
+
+
+def _bind_all(addresses, port: int) -> int:
+    """Binds a socket on every address at `port` as the server will (SO_REUSEADDR, IPv6 sockets IPv6 only) and
+    closes them; returns the port (the system's pick for 0, the same on every address). An OSError: that port
+    cannot be listened on."""
+    socks = []
+    try:
+        for family, addr in addresses:
+            s = socket.socket(family, socket.SOCK_STREAM)
+            socks.append(s)
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            if family == getattr(socket, "AF_INET6", None) and hasattr(socket, "IPV6_V6ONLY"):
+                s.setsockopt(socket.IPPROTO_IPV6, socket.IPV6_V6ONLY, 1)
+            s.bind((addr[0], port) + tuple(addr[2:]))
+            port = s.getsockname()[1]
+        return port
+    finally:
+        for s in socks:
+            s.close()
+
+
+def listen_port(host: str = "127.0.0.1", port: int = 8080) -> int:
+    """The port a viewer asked for (host, port) will ask its server for: `port` when it is free on every address
+    of `host`, else the next free one above it (up to PORT_SEARCH ports); for 0, a free one the system picks.
+    The server may still move on if another program takes it first: ``Viewer.port`` is the one it got.
+
+    Raises:
+        ValueError: the host does not resolve or is not an address of this machine, the port is out of
+            [0, 65535] or needs privileges, or no port in the search is free.
+    """
+    if isinstance(port, bool) or not isinstance(port, numbers.Integral) or not 0 <= port <= 65535:
+        raise ValueError(f"port must be an integer in [0, 65535], got {port!r}")
+    addresses = _listen_addresses(host)
+    last = min(65535, int(port) + PORT_SEARCH - 1) if port else 0
+    p = int(port)
+    while True:
+        try:
+            return _bind_all(addresses, p)
+        except OSError as e:
+            if e.errno != errno.EADDRINUSE:
+                where = f"{host} port {p}" if p else host
+                raise ValueError(f"cannot listen on {where}: {e.strerror or e}") from None
+            if p == 0 or p >= last:
+                break
+            p += 1
+    raise ValueError(f"no free port on {host} from {port} to {last}" if port else f"no free port on {host}")
 
 
 def _rgb255(c) -> tuple[int, int, int]:
@@ -50,7 +125,9 @@ class Viewer:
 
     Args:
         recordings: a ``locotest.Recording`` or a list of them (any engine's, live or loaded).
-        host, port: where to serve (default 127.0.0.1; port 0 takes a free one).
+        host, port: where to serve (default 127.0.0.1). A busy port is not an error: the next free one above it
+            is taken; port 0 takes one the system picks. ``port`` and ``url`` are where it really listens
+            (``requested_port`` the one asked for).
         layout: ``"side"`` (the recordings side by side, ``spacing`` m apart) or ``"overlay"``.
         labels: one name per recording (default its engine).
     """
@@ -67,13 +144,11 @@ class Viewer:
         if labels is not None and len(labels) != len(self.recordings):
             raise ValueError(f"labels: got {len(labels)} for {len(self.recordings)} recordings")
         self.labels = [r.engine for r in self.recordings] if labels is None else [str(x) for x in labels]
-        if port == 0:
-            import socket
-            with socket.socket() as s:
-                s.bind((host, 0))
-                port = s.getsockname()[1]
-        self.server = viser.ViserServer(host=host, port=port, label="locotest", verbose=False)
-        self.host, self.port = host, port
+        # checked here: viser's server thread waits for good on a host it cannot bind (it tries 1000 ports)
+        free = listen_port(host, port)
+        self.server = viser.ViserServer(host=host, port=free, label="locotest", verbose=False)
+        # where the server listens, as it reports it (it moves on if the port was taken meanwhile)
+        self.host, self.port, self.requested_port = host, int(self.server.get_port()), int(port)
         self.spacing = float(spacing)
         # where a new page's camera sits, from what it looks at: front left, a little above
         self.camera_offset = np.array([2.6, 0.8, 3.2])
@@ -273,7 +348,9 @@ class Viewer:
 
     @property
     def url(self) -> str:
-        return f"http://{self.host}:{self.port}"
+        """The page's address: the host asked for and the port the server really listens on."""
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"http://{host}:{self.port}"
 
     def close(self) -> None:
         """Stops the player and the server."""
@@ -298,18 +375,36 @@ def view(recordings, port: int = 8080, host: str = "127.0.0.1", layout: str = "s
 
     Args:
         recordings: a ``locotest.Recording`` or a list of them.
-        port, host: where to serve.
+        port, host: where to serve; a busy port moves on to the next free one (``Viewer.url`` is the real
+            address).
         layout: ``"side"`` or ``"overlay"``.
-        block: serve until Ctrl-C (the command line's way), then close.
+        block: serve until Ctrl-C (the command line's way), then close. The address printed is the real one.
     """
-    v = Viewer(recordings, host=host, port=port, layout=layout, **kwargs)
-    if block:
-        print(f"locotest view: {v.url} (Ctrl-C stops)")
-        try:
-            while True:
-                time.sleep(1.0)
-        except KeyboardInterrupt:
+    if not block:
+        return Viewer(recordings, host=host, port=port, layout=layout, **kwargs)
+    # Ctrl-C only asks to stop: a KeyboardInterrupt raised inside viser's or the viewer's locks would leave them
+    # half released ("release unlocked lock"); the main thread stops the server itself. A second Ctrl-C while
+    # the page is still being built interrupts that.
+    stop = threading.Event()
+    state = {"building": True}
+
+    def on_sigint(signum, frame):
+        if state["building"] and stop.is_set():
+            raise KeyboardInterrupt
+        stop.set()
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, on_sigint) if main else None
+    try:
+        v = Viewer(recordings, host=host, port=port, layout=layout, **kwargs)
+        state["building"] = False
+        moved = f"port {v.requested_port} is busy, " if v.requested_port not in (0, v.port) else ""
+        print(f"locotest view: {moved}serving on {v.url} (Ctrl-C stops)", flush=True)
+        while not stop.wait(1.0):
             pass
-        finally:
-            v.close()
+        v.close()
+        print("locotest view: stopped", flush=True)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
     return v

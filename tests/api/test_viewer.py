@@ -1,12 +1,22 @@
 """The browser viewer in a real browser: Debian's chromium, headless, driven by chromedriver through selenium,
 loads the page viser serves. The pictures checked are frames the page itself draws on request (viser's
 get_render): the request travels the page's websocket behind every scene update sent before it, so each frame
-shows the scene as the server last set it, with no waiting on when a screenshot happens to be taken. The test
-checks that each recording is drawn in its colour where the side-by-side layout puts it, that moving the
-timeline (the page's own slider, by keyboard) changes the picture, and that the force arrows and the paths
-toggle on."""
+shows the scene as the server last set it, with no waiting on when a screenshot happens to be taken. The tests
+check that each recording is drawn in its colour where the side-by-side layout puts it, that moving the
+timeline (the page's own slider, by keyboard) changes the picture, that the force arrows and the paths toggle
+on; and where the viewer listens (a busy port, two viewers, the address it prints), the hosts it refuses and
+Ctrl-C."""
+import queue
+import re
 import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
 import time
+import urllib.request
+from functools import lru_cache
 
 import numpy as np
 import pytest
@@ -23,6 +33,16 @@ from selenium.webdriver.common.keys import Keys
 
 CHROMIUM = shutil.which("chromium")
 DRIVER = shutil.which("chromedriver")
+
+
+@lru_cache(maxsize=None)
+def short_walk():
+    """A second of walk on ode: for the tests of where the viewer listens (they do not look at it)."""
+    w = locotest.World("ode")
+    c = w.add_character("instant", controller="normal")
+    rec = w.record(c, hz=30)
+    w.run(1.0)
+    return rec
 
 
 def walk(engine):
@@ -129,3 +149,107 @@ def test_viewer_draws_each_recording_and_follows_the_timeline(browser):
 def test_viewer_rejects_a_bad_layout():
     with pytest.raises(ValueError, match="layout must be one of side, overlay"):
         Viewer(walk("ode"), port=0, layout="grid")
+
+
+# -- where it listens --------------------------------------------------------------------------------------
+
+def busy_port():
+    """A port that a plain socket listens on (and never answers): what another program holding 8080 is."""
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen(1)
+    return s
+
+
+def serves_the_page(url) -> bool:
+    with urllib.request.urlopen(url, timeout=30) as r:
+        return r.status == 200 and b"viser" in r.read().lower()
+
+
+def test_a_busy_port_moves_on_and_each_viewer_gives_its_real_address():
+    from locotest.viewer import view
+    rec = short_walk()
+    with busy_port() as held:
+        port = held.getsockname()[1]
+        # asked for the held port twice: each viewer listens elsewhere, says where, and serves its page there
+        v1 = view(rec, port=port)
+        v2 = view(rec, port=port)
+        try:
+            ports = []
+            for v in (v1, v2):
+                assert v.requested_port == port
+                assert v.port == v.server.get_port() and v.port != port
+                assert v.url == f"http://127.0.0.1:{v.port}"
+                with socket.create_connection(("127.0.0.1", v.port), timeout=30):
+                    pass
+                assert serves_the_page(v.url)
+                ports.append(v.port)
+            assert ports[0] != ports[1], f"two viewers report the same port {ports}"
+        finally:
+            v1.close()
+            v2.close()
+    # port 0: the system's pick, reported as it is
+    with Viewer(rec, port=0) as v:
+        assert v.port > 0 and v.url.endswith(f":{v.port}") and serves_the_page(v.url)
+
+
+@pytest.mark.parametrize("host, port, message", [
+    ("0.0.0.0.0", 8080, "host '0.0.0.0.0' is neither an address nor a name that resolves"),
+    ("name.invalid", 8080, "host 'name.invalid' is neither"),
+    ("", 8080, "host must be an address or a name of this machine"),
+    ("192.0.2.1", 8080, "cannot listen on 192.0.2.1 port 8080"),  # TEST-NET-1: no machine's address
+    ("127.0.0.1", -1, r"port must be an integer in \[0, 65535\], got -1"),
+    ("127.0.0.1", 65536, "got 65536"),
+    ("127.0.0.1", True, "got True"),
+])
+def test_an_address_it_cannot_listen_on_is_refused_before_the_server_starts(host, port, message):
+    from locotest.viewer import listen_port
+    with pytest.raises(ValueError, match=message):
+        listen_port(host, port)
+    with pytest.raises(ValueError, match=message):
+        Viewer(short_walk(), host=host, port=port)
+
+
+def test_locotest_view_refuses_an_invalid_host_at_once():
+    # before any walk (none is asked for: the default is a fresh one), a usage message, exit 2, no traceback
+    r = subprocess.run([sys.executable, "-m", "locotest.cli", "view", "--host", "0.0.0.0.0"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    assert r.stderr.startswith("usage: locotest view") and "0.0.0.0.0" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_locotest_view_prints_where_it_listens_and_stops_on_ctrl_c(tmp_path):
+    """Served from a subprocess, with the asked-for port held: the line printed names the real port, the page is
+    there, and Ctrl-C stops it cleanly (exit 0, no traceback, no 'release unlocked lock')."""
+    short_walk().save(tmp_path / "walk.npz")
+    with busy_port() as held, open(tmp_path / "stderr.txt", "w") as stderr:
+        port = held.getsockname()[1]
+        p = subprocess.Popen([sys.executable, "-m", "locotest.cli", "view", str(tmp_path / "walk.npz"),
+                              "--port", str(port)], stdout=subprocess.PIPE, stderr=stderr, text=True)
+        lines = queue.Queue()
+        reader = threading.Thread(target=lambda: [lines.put(x) for x in p.stdout], daemon=True)
+        reader.start()
+        try:
+            while True:
+                line = lines.get(timeout=120)
+                if line.startswith("locotest view:"):
+                    break
+            m = re.search(r"port (\d+) is busy, serving on http://127\.0\.0\.1:(\d+) ", line)
+            assert m, line
+            assert int(m.group(1)) == port and int(m.group(2)) != port
+            assert serves_the_page(f"http://127.0.0.1:{m.group(2)}")
+            p.send_signal(signal.SIGINT)
+            rc = p.wait(timeout=120)
+        finally:
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+    reader.join(timeout=60)
+    err = (tmp_path / "stderr.txt").read_text()
+    assert rc == 0, (rc, err)
+    assert "Traceback" not in err and "release unlocked lock" not in err, err
+    rest = []
+    while not lines.empty():
+        rest.append(lines.get())
+    assert any("locotest view: stopped" in x for x in rest), rest
