@@ -169,6 +169,11 @@ class Viewer:
     def _build_scene(self):
         sc = self.server.scene
         sc.set_up_direction("+y")
+        # the light travels with the scene's messages, as everything the page draws: viser's default environment
+        # map is decoded by the page a while after it connects, so a frame drawn before that (a screenshot, a
+        # get_render) would be lit otherwise; a sky-white, ground-brown hemisphere and viser's default lights
+        sc.configure_environment_map(None)
+        sc.add_light_hemisphere("/light", sky_color=(255, 255, 255), ground_color=(120, 110, 100), intensity=2.5)
         sc.add_grid("/ground", width=60.0, height=60.0, plane="xz", cell_size=0.5, section_size=2.5,
                     position=(0.0, ground_height(self.recordings), 20.0), plane_color=(235, 236, 238),
                     plane_opacity=1.0, shadow_opacity=0.2)

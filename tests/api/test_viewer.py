@@ -1,11 +1,12 @@
 """The browser viewer in a real browser: Debian's chromium, headless, driven by chromedriver through selenium,
 loads the page viser serves. The pictures checked are frames the page itself draws on request (viser's
 get_render): the request travels the page's websocket behind every scene update sent before it, so each frame
-shows the scene as the server last set it, with no waiting on when a screenshot happens to be taken. The tests
-check that each recording is drawn in its colour where the side-by-side layout puts it, that moving the
-timeline (the page's own slider, by keyboard) changes the picture, that the force arrows and the paths toggle
-on; and where the viewer listens (a busy port, two viewers, the address it prints), the hosts it refuses and
-Ctrl-C."""
+shows the scene as the server last set it, with no waiting on when a screenshot happens to be taken (the light
+too: the viewer sends it, no environment map the page decodes on its own time). The tests check that each
+recording is drawn in its colour where the side-by-side layout puts it, that moving the timeline (the page's
+own slider, by keyboard) changes the picture, that the force arrows and the paths toggle on, that a staircase
+walk shows its steps where the same poses over flat ground show the ground; and where the viewer listens (a
+busy port, two viewers, the address it prints), the hosts it refuses and Ctrl-C."""
 import queue
 import re
 import shutil
@@ -109,10 +110,12 @@ def test_viewer_draws_each_recording_and_follows_the_timeline(browser):
             assert 0.2 * before.shape[0] < np.median(ys) < 0.9 * before.shape[0]
         assert xs[0] < xs[1], f"{engines[0]} should be left of {engines[1]}: median x {xs}"
 
-        # move the timeline from the page: focus the time slider's thumb and press End; the server's own time
-        # says when the page's message has arrived, and the frame asked for after it shows the new poses
+        # move the timeline from the page: focus the time slider's thumb (as Tab does) and press End; the server's
+        # own time says when the page's message has arrived, and the frame asked for after it shows the new poses.
+        # Not a click on the thumb: the slider takes a click as the start of a drag, and the drag's end (the mouse
+        # position, the start) can land after the key's value and undo it
         thumb = browser.find_elements(By.CSS_SELECTOR, "[role='slider']")[0]
-        thumb.click()
+        browser.execute_script("arguments[0].focus()", thumb)
         n = v.updates
         thumb.send_keys(Keys.END)
         wait_for(lambda: v.time > v.t1 - 0.05 and v.updates > n, 60, "the server to see the slider move")
@@ -149,6 +152,65 @@ def test_viewer_draws_each_recording_and_follows_the_timeline(browser):
 def test_viewer_rejects_a_bad_layout():
     with pytest.raises(ValueError, match="layout must be one of side, overlay"):
         Viewer(walk("ode"), port=0, layout="grid")
+
+
+# -- terrain -----------------------------------------------------------------------------------------------
+
+def framed(v, client, t) -> np.ndarray:
+    """The page's frame at time t, from where the viewer's follow camera puts it, aimed by the test and sent last.
+    The page's connect callback aims the camera too, from a worker thread: once the page reports that aim (its
+    offset from what it looks at is the viewer's), following is turned off and the camera set here, so two
+    viewers' frames are taken from the same pose whichever message would otherwise have come last."""
+    wait_for(lambda: np.allclose(np.asarray(client.camera.position) - np.asarray(client.camera.look_at),
+                                 v.camera_offset, atol=1e-3), 60, "the page's camera placed on connect")
+    v.follow.value = False
+    v.set_time(t)
+    target = v._centre(t)
+    with client.atomic():
+        client.camera.up_direction = (0.0, 1.0, 0.0)
+        client.camera.position = tuple(target + v.camera_offset)
+        client.camera.look_at = tuple(target)
+    return drawn_frame(client)
+
+
+def test_viewer_draws_the_staircase_a_recording_walked_on(browser, tmp_path):
+    """A staircase walk viewed in chromium: the steps show, in their colour, in front of the character, where a
+    view of the same poses over flat ground (the file without its terrain) has the grey ground."""
+    from locotest import terrain
+    from locotest.scene import TERRAIN_RGB
+    w = locotest.World("ode", terrain=terrain.staircase(distance=1.0))
+    c = w.add_character("instant", controller="normal")
+    rec = w.record(c, hz=30)
+    w.run(2.0)
+    stairs = locotest.load_recording(rec.save(tmp_path / "stairs.npz"))
+    assert stairs.terrain.pieces == rec.terrain.pieces
+    flat = locotest.load_recording(tmp_path / "stairs.npz")
+    flat.terrain = None
+    frames = {}
+    for name, r in (("stairs", stairs), ("flat", flat)):
+        with Viewer(r, port=0) as v:
+            browser.get(v.url)
+            wait_for(lambda: browser.find_elements(By.TAG_NAME, "canvas") and v.server.get_clients(), 60,
+                     "the page's canvas and its websocket")
+            # 1.3 s: a step short of the staircase, which the camera sees between itself and the character
+            frames[name] = framed(v, next(iter(v.server.get_clients().values())), 1.3)
+    # the same poses from the same camera: the character covers the same pixels in both
+    body = {name: mask(img, colour(0)) for name, img in frames.items()}
+    assert body["stairs"].sum() > 500, f"the character is missing ({body['stairs'].sum()} pixels)"
+    overlap = (body["stairs"] & body["flat"]).sum() / (body["stairs"] | body["flat"]).sum()
+    assert overlap > 0.9, f"the two views are not of the same poses and camera (overlap {overlap:.3f})"
+    steps = mask(frames["stairs"], TERRAIN_RGB)
+    assert steps.mean() > 0.05, f"the steps are missing ({steps.mean():.4f} of the picture in their colour)"
+    on_flat = mask(frames["flat"], TERRAIN_RGB).mean()
+    assert on_flat < 0.1 * steps.mean(), f"flat ground has the steps' colour too ({on_flat:.4f} of the picture)"
+    # the terrain's region differs from the flat-ground picture of the same poses
+    diff = np.abs(frames["stairs"].astype(int) - frames["flat"].astype(int)).max(axis=-1)
+    changed = np.mean(diff[steps] > 30)
+    assert changed > 0.9, f"the terrain's region looks as over flat ground ({changed:.3f} of it differs)"
+    # and lies in front of the character, below its feet in the picture
+    ys, _ = np.nonzero(steps)
+    feet = np.nonzero(body["stairs"])[0].max()
+    assert np.median(ys) > feet, f"the steps are not in front of the character (rows {np.median(ys)}, feet {feet})"
 
 
 # -- where it listens --------------------------------------------------------------------------------------
