@@ -27,6 +27,7 @@ import json
 import math
 import os
 import random
+import re
 import select
 import signal
 import subprocess
@@ -334,10 +335,14 @@ def recording_case(seed: int, engine: str) -> tuple[bytes, list[str]]:
     return data, log
 
 
+# an analysis's own answer to a recording without the steps it reads (analysis._too_short, analysis._step_span)
+_TOO_SHORT = re.compile(r"(\w+: )?(the (recording|reference) (has|covers) |first_step=0 needs a recording from)")
+
+
 def _consume(rec) -> None:
     """Every consumer of a loaded recording: the exports (read back by MuJoCo), the video scene, the viewer's
     sampler, the analysis. An analysis over more steps than the recording holds answers its own ValueError
-    ("the recording has/covers ..."); any other exception is a defect."""
+    ("<function>: the recording covers ..."); any other exception is a defect."""
     import mujoco
     from locotest import analysis, export, gait, render, scene
     repr(rec)
@@ -358,7 +363,7 @@ def _consume(rec) -> None:
         try:
             f()
         except ValueError as e:
-            if not str(e).startswith(("the recording has ", "the recording covers ")):
+            if not _TOO_SHORT.match(str(e)):
                 raise
 
 

@@ -21,7 +21,7 @@ def test_the_grid_spans_the_heights_and_legs():
 
 def test_a_small_grid_on_ode_gives_one_row_per_walk(tmp_path):
     grid = prop.character_grid((1.0, 1.3), (1.0,))
-    df = prop.proportions(["ode"], ("normal",), grid, seconds=3.0, last_step=4,
+    df = prop.proportions(["ode"], ("normal",), grid, seconds=3.0, first_step=1, last_step=4,
                           sweep=Sweep(cache_dir=None, processes=1, progress=False))
     assert list(df["height_factor"]) == [1.0, 1.3] and set(df["engine"]) == {"ode"}
     inst = df.iloc[0]
