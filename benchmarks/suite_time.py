@@ -16,6 +16,7 @@ import argparse
 import re
 import shutil
 import subprocess
+import shlex
 import sys
 import tempfile
 import time
@@ -114,7 +115,7 @@ def main(argv=None) -> int:
     from locotest import build_info
     from locotest.results import machine, stamp, write_section
 
-    command = "python benchmarks/suite_time.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = "python benchmarks/suite_time.py " + shlex.join(argv if argv is not None else sys.argv[1:])
     body = [f"## The test suite's time{' beside busy processes' if a.load else ''}", "",
             stamp(build_info(), machine()), "", f"Written by `{command.strip()}`.", "",
             "Each tier is its folder of `tests/` run alone (`pytest -n auto -m \"\" tests/<tier>`); `make test` runs "
