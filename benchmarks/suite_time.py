@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import argparse
 import re
+import shlex
 import shutil
 import subprocess
-import shlex
 import sys
 import tempfile
 import time
