@@ -195,27 +195,87 @@ def _hull(pts):
     return lower[:-1] + upper[:-1]
 
 
+# the colour of terrain pieces in side views (the videos' and the viewer's grey)
+TERRAIN_COLOUR = "0.62"
+
+
+def _clip_between(pts: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """A convex polygon (k, 2) cut to lo <= x <= hi (Sutherland-Hodgman against the two vertical lines)."""
+    for inside, cut in ((lambda q: q[0] >= lo, lo), (lambda q: q[0] <= hi, hi)):
+        out = []
+        for a, b in zip(pts, np.roll(pts, -1, axis=0)):
+            if inside(a):
+                out.append(a)
+            if inside(a) != inside(b):
+                u = (cut - a[0]) / (b[0] - a[0])
+                out.append(a + u * (b - a))
+        pts = np.array(out).reshape(-1, 2)
+        if not len(pts):
+            break
+    return pts
+
+
+def draw_terrain(ax, terrain, x: float, x_offset: float = 0.0, forward_origin: float = 0.0,
+                 half_width: float = 0.6, bottom: float = -10.0, color: str = TERRAIN_COLOUR) -> list:
+    """Side view (z forward to the right, y up) of a terrain's pieces, as :func:`draw_character` draws a
+    character: each box with its pose and full size (the hull of its corners), each solid half-space cut at
+    the lateral position ``x`` (m) and filled down to ``bottom``; everything cut to ``half_width`` (m) either
+    side of ``x_offset``, a snapshot's window. Returns the patches drawn."""
+    from matplotlib.patches import Polygon
+    shift = np.array([forward_origin - x_offset, 0.0])
+    shapes = []
+    for c, q, size in terrain.boxes:
+        h = 0.5 * np.asarray(size, float)
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+        w = (_quat_matrix(np.asarray(q, float)) @ corners.T).T + np.asarray(c, float)
+        pts = w[:, [2, 1]] - shift
+        shapes.append(pts[_hull(pts)])
+    z = np.linspace(forward_origin - half_width, forward_origin + half_width, 2)
+    for n, p in terrain.planes:
+        n, p = np.asarray(n, float), np.asarray(p, float)
+        if abs(n[1]) < 1e-9:
+            continue  # a vertical wall has no top to draw in a side view
+        # n . (x, y, z) = n . p at this x: the plane's top line over the window, the solid below it
+        y = (n @ p - n[0] * x - n[2] * z) / n[1]
+        top = np.c_[z - forward_origin + x_offset, y]
+        shapes.append(np.array([*top, (top[-1, 0], bottom), (top[0, 0], bottom)]))
+    patches = []
+    for pts in shapes:
+        cut = _clip_between(pts, x_offset - half_width, x_offset + half_width)
+        if len(cut) >= 3:
+            patches.append(ax.add_patch(Polygon(cut, closed=True, color=color, lw=0)))
+    return patches
+
+
 def snapshots(results: Mapping[str, dict], times: Sequence[float] = (2.0, 2.3, 2.6, 2.9, 3.2)):
     """The study's Fig. 2: the character at the same instants on each engine, side by side (side view),
-    drawn from its collision shapes. ``results`` maps a label to a walk result of
-    :func:`locotest.experiments.run_walk` (it carries the shapes and the recording)."""
+    drawn from its collision shapes, on the terrain it walked on (its pieces with their sizes and poses, the
+    ground plane at its height). ``results`` maps a label to a walk result of
+    :func:`locotest.experiments.run_walk` (it carries the shapes, the recording and the terrain)."""
+    from .terrain import Terrain
     plt = _plt()
     n = len(results)
     fig, axes = plt.subplots(n, 1, figsize=(2.0 * len(times) + 1, 2.6 * n), squeeze=False)
     for row, (label, r) in enumerate(results.items()):
         ax = axes[row, 0]
         rec = r["recording"]
+        terrain = Terrain() if r.get("terrain") is None else Terrain.from_dict(r["terrain"])
+        ground = terrain.ground_height
         t = np.asarray(rec["time"])
+        low, high = -0.2, 1.9
         for k, tk in enumerate(times):
             i = int(np.argmin(np.abs(t - tk)))
             pos = np.asarray(rec["com_world"])[i]
             ori = np.asarray(rec["orientations"])[i]
+            draw_terrain(ax, terrain, x=float(pos[0, 0]), x_offset=1.2 * k, forward_origin=pos[0, 2],
+                         bottom=min(ground, float(pos[:, 1].min())) - 1.0)
             draw_character(ax, r["shapes"], pos, ori, color=f"C{row}", x_offset=1.2 * k, forward_origin=pos[0, 2])
-            ax.text(1.2 * k, -0.12, f"t = {t[i]:.2f} s", ha="center", fontsize=8)
-        ax.axhline(0, color="k", lw=0.8)
+            ax.text(1.2 * k, ground - 0.12, f"t = {t[i]:.2f} s", ha="center", fontsize=8)
+            low, high = min(low, ground - 0.2), max(high, float(pos[:, 1].max()) + 0.25)
+        ax.axhline(ground, color="k", lw=0.8)
         ax.set_aspect("equal")
         ax.set_xlim(-0.6, 1.2 * (len(times) - 1) + 0.6)
-        ax.set_ylim(-0.2, 1.9)
+        ax.set_ylim(low, high)
         ax.set_ylabel(label)
         ax.set_xticks([])
     fig.suptitle("side view at the same instants (forward to the right, each snapshot centred on the pelvis)")

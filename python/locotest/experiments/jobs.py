@@ -125,7 +125,8 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
 
     Outcome keys: ``fell`` and ``fall_time``, ``diverged`` (and ``error``), ``gait_steps`` (stance phases
     completed), ``physics_steps`` (steps of dt), ``seconds``, ``min_root_height``, ``wall_seconds`` (of the
-    stepping), ``root_start`` and ``root_end`` (the root's world position before and after). A generated
+    stepping), ``root_start`` and ``root_end`` (the root's world position before and after), ``terrain`` (the
+    ground walked on, ``Terrain.to_dict``; None for flat ground: the pictures draw it). A generated
     character adds ``generated`` = {height, mass} (its file's); a walk on terrain adds ``terrain_under_root``
     (the terrain's height under the root at the end) and ``highest_stood`` (the highest terrain a loaded foot
     stood on).
@@ -191,6 +192,8 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
     arrays = rec.as_dict()
     out["recording"] = StoredRecording({k: arrays[k] for k in KEPT}, height=out["height"])
     out["min_root_height"] = float(arrays["root_position"][:, 1].min())
+    # the ground the walk was on, for its pictures (Terrain.to_dict; None: flat ground)
+    out["terrain"] = w.terrain.to_dict() if terrain else None
     if terrain:
         end_root = out["root_end"]
         out["terrain_under_root"] = w.terrain_height(end_root[0], end_root[2])
