@@ -55,3 +55,13 @@ def assert_walks_like(rec, ref, first=5, last=25):
     assert abs(speed - ref["speed"]) <= tol, f"speed {speed:.3f} m/s, original {ref['speed']} (tolerance {tol:.3f})"
     assert abs(duration - ref["step_duration"]) <= 0.05 * ref["step_duration"], \
         f"step duration {duration:.4f} s, original {ref['step_duration']}"
+
+
+def recorded_walk(seconds: float, engine: str = "ode", hz: float = 30.0):
+    """The normal walk of instant on `engine`, recorded at `hz` for `seconds` from its start."""
+    import locotest
+    w = locotest.World(engine)
+    c = w.add_character("instant", controller="normal")
+    rec = w.record(c, hz=hz)
+    w.run(seconds)
+    return rec

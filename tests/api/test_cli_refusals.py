@@ -7,6 +7,7 @@ import sys
 import pytest
 
 import locotest
+from helpers import recorded_walk
 from locotest import cli
 from locotest.experiments import runner
 
@@ -110,11 +111,7 @@ def test_locotest_video_refuses_an_output_it_cannot_write(tmp_path, no_work, cap
 
 @pytest.fixture(scope="module")
 def short_recording():
-    w = locotest.World("ode")
-    c = w.add_character("instant", controller="normal")
-    rec = w.record(c, hz=30)
-    w.run(0.3)
-    return rec
+    return recorded_walk(0.3)
 
 
 @pytest.mark.parametrize("kw, message", [

@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 import locotest
+from helpers import recorded_walk
 from locotest import analysis
 from locotest import experiments as ex
 from locotest.experiments import knobs as kn
@@ -21,11 +22,7 @@ INLINE = dict(cache_dir=None, processes=1, progress=False)
 
 @pytest.fixture(scope="module")
 def three_seconds():
-    w = locotest.World("ode")
-    c = w.add_character("instant", controller="normal")
-    rec = w.record(c, hz=30)
-    w.run(3.0)
-    return rec
+    return recorded_walk(3.0)
 
 
 def test_a_short_recordings_distance_says_how_long_and_which_argument(three_seconds):

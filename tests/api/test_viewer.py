@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 import locotest
+from helpers import recorded_walk
 from locotest.scene import colour
 from locotest.viewer import Viewer
 
@@ -39,11 +40,7 @@ DRIVER = shutil.which("chromedriver")
 @lru_cache(maxsize=None)
 def short_walk():
     """A second of walk on ode: for the tests of where the viewer listens (they do not look at it)."""
-    w = locotest.World("ode")
-    c = w.add_character("instant", controller="normal")
-    rec = w.record(c, hz=30)
-    w.run(1.0)
-    return rec
+    return recorded_walk(1.0)
 
 
 def walk(engine):
