@@ -2,6 +2,7 @@
 #pragma once
 
 #include <functional>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -18,6 +19,20 @@ namespace locotest {
 class SimulationDiverged : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
+};
+
+/// One joint's drive for the next step only, for an engine's own implicit PD (the controller's pd="engine"
+/// mode, docs/controller.md#pd-modes). The engine applies to the child (the reaction to the parent) the torque
+///   kp * e + kd * (target_velocity - w_r),  per child-frame axis,
+/// where e is the rotation vector of q_r* target (q_r = q_p* q_c, the child-frame error the controller's PD law
+/// uses) and w_r the child's angular velocity relative to the parent in the child frame, both taken at the end
+/// of the step as far as the engine's drive is implicit (docs/engines.md says how far, per engine).
+struct JointDrive {
+  bool active = false;  ///< false: no drive on this joint this step
+  Quat target = Quat::Identity();
+  Vec3 target_velocity = Vec3::Zero();
+  Vec3 kp = Vec3::Zero(), kd = Vec3::Zero();  ///< N m / rad and N m s / rad, per child-frame axis
+  Vec3 torque_limit = Vec3::Constant(std::numeric_limits<double>::infinity());  ///< N m, per child-frame axis
 };
 
 struct EngineInfo {
@@ -48,6 +63,15 @@ class Engine {
 
   /// Joint torques for the next step only, world frame: +tau on the parent, -tau on the child.
   virtual void add_joint_torques(int character, const Vec3* tau) = 0;
+  /// What the engine's own implicit joint drive is (docs/engines.md), or "" when it has none.
+  virtual std::string joint_drive() const { return ""; }
+  /// Drives of every joint (n_joints entries, joint order) for the next step only: the engine's implicit PD.
+  /// @throws std::invalid_argument when the engine has no implicit drive (joint_drive() is empty), naming what
+  ///         it lacks
+  virtual void set_joint_drives(int character, const JointDrive* drives) {
+    (void)character, (void)drives;
+    throw std::invalid_argument("engine '" + info().name + "' has no implicit joint drive (pd=\"engine\")");
+  }
   /// A force at the body's CM and a torque, world frame, for the next step only.
   virtual void add_body_wrench(int character, int body, const Vec3& force, const Vec3& torque) = 0;
 
