@@ -150,6 +150,17 @@ void expose_world(py::module_& m) {
              w.set_controller(c, load_controller(path));
            },
            py::arg("character"), py::arg("path"))
+      .def("set_pd_mode",
+           [](World& w, int c, const std::string& mode) {
+             World::Use use(w, "setting a PD mode");
+             w.set_pd_mode(c, parse_pd_mode(mode));
+           },
+           py::arg("character"), py::arg("mode"),
+           "The PD mode of the character's controller: 'explicit', 'stable' or 'engine' (docs/controller.md#pd-modes).")
+      .def("pd_mode", [](const World& w, int c) { return std::string(pd_mode_name(w.pd_mode(c))); },
+           py::arg("character"))
+      .def("joint_drive", [](World& w) { return w.engine_joint_drive(); },
+           "What the engine's implicit joint drive is, or '' when it has none.")
       .def("set_controller_text",
            [](World& w, int c, const std::string& text, const std::string& source) {
              World::Use use(w, "setting a controller");

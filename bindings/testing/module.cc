@@ -17,6 +17,7 @@
 #include "locotest/controller/walk_controller.h"
 #include "locotest/core/character_model.h"
 #include "locotest/core/contact.h"
+#include "locotest/core/reduced_model.h"
 #include "locotest/testing/golden.h"
 #include "locotest/world.h"
 
@@ -187,6 +188,49 @@ PYBIND11_MODULE(_testing, m) {
       "child-in-parent rotation, the world relative angular velocity and the desired one in the child frame.");
 
   // controller files
+  m.def(
+      "_reduced_dynamics",
+      [](const std::string& character_path, const std::vector<BodyRow>& rows) {
+        const CharacterModel model = load_character(character_path);
+        if (rows.size() != model.bodies.size()) throw std::invalid_argument("one state row per body expected");
+        std::vector<BodyState> st(rows.size());
+        for (size_t b = 0; b < rows.size(); ++b) {
+          const BodyRow& r = rows[b];
+          st[b].position = Vec3(r[0], r[1], r[2]);
+          st[b].orientation = Quat(r[3], r[4], r[5], r[6]).normalized();
+          st[b].velocity = Vec3(r[7], r[8], r[9]);
+          st[b].angular_velocity = Vec3(r[10], r[11], r[12]);
+        }
+        const ReducedModelLayout layout(model);
+        ReducedDynamics dyn(layout);
+        dyn.update(st.data());
+        const int n = dyn.n_dofs();
+        std::vector<std::vector<double>> M(static_cast<size_t>(n), std::vector<double>(static_cast<size_t>(n)));
+        std::vector<double> C(static_cast<size_t>(n));
+        for (int i = 0; i < n; ++i) {
+          C[size_t(i)] = dyn.bias()[i];
+          for (int k = 0; k < n; ++k) M[size_t(i)][size_t(k)] = dyn.mass_matrix()(i, k);
+        }
+        // per body: the 6 x n Jacobian (angular rows, then linear)
+        std::vector<std::vector<std::vector<double>>> J(model.bodies.size(),
+                                                        std::vector<std::vector<double>>(6, std::vector<double>(static_cast<size_t>(n))));
+        for (size_t b = 0; b < model.bodies.size(); ++b) {
+          const auto Ja = dyn.angular_jacobian(int(b));
+          const auto Jl = dyn.linear_jacobian(int(b));
+          for (int r = 0; r < 3; ++r)
+            for (int k = 0; k < n; ++k) J[b][size_t(r)][size_t(k)] = Ja(r, k), J[b][size_t(3 + r)][size_t(k)] = Jl(r, k);
+        }
+        std::vector<int> dof_joint;
+        for (const auto& d : layout.dofs) dof_joint.push_back(d.joint);
+        py::dict out;
+        out["M"] = M;
+        out["C"] = C;
+        out["J"] = J;
+        out["dof_joint"] = dof_joint;
+        return out;
+      },
+      py::arg("character_path"), py::arg("states"),
+      "The reduced model's M, C and body Jacobians at these body states (core/reduced_model.h).");
   m.def("_load_controller", [](const std::string& path) { return summary(load_controller(path)); }, py::arg("path"));
   m.def(
       "_parse_controller",

@@ -212,10 +212,27 @@ void World::set_controller(int c, const ControllerSpec& spec) {
     style = CompiledStyle::compile(d.model, spec);
   }
   auto next = std::make_unique<WalkController>(std::move(style));
+  next->set_pd_mode(spawns_[size_t(c)].pd, dt_);
   next->reset(d.state.data());
   controller = std::move(next);
   ++chars_[c].controller_serial;
   spawns_[size_t(c)].controller = std::make_shared<const ControllerSpec>(spec);
+}
+
+void World::set_pd_mode(int c, PdMode mode) {
+  check_usable();
+  character(c);
+  Engine& e = *chars_[c].data.engine;
+  if (mode == PdMode::kEngine && e.joint_drive().empty())
+    throw std::invalid_argument("pd=\"engine\": engine '" + e.info().name +
+                                "' has no implicit joint drive (docs/engines.md); use pd=\"stable\" or \"explicit\"");
+  spawns_[size_t(c)].pd = mode;
+  if (WalkController* w = chars_[c].actuation.controller.get()) w->set_pd_mode(mode, dt_);
+}
+
+PdMode World::pd_mode(int c) const {
+  character(c);
+  return spawns_[size_t(c)].pd;
 }
 
 WalkController* World::controller(int c) {
@@ -360,6 +377,8 @@ void World::control(CharacterSlot& slot) {
                                (s.torques[j].allFinite() ? "beyond " + number_text(kMaxTorqueApplied) + " N m" : "not finite") +
                                " (its controller, hold or user torque overflowed)");
   e.add_joint_torques(s.engine_id, s.torques.data());
+  if (a.controller && !a.replay.active() && a.controller->pd_mode() == PdMode::kEngine)
+    e.set_joint_drives(s.engine_id, a.controller->drives().data());
   a.pushes.apply(e, s.engine_id);
 }
 

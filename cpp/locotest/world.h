@@ -14,6 +14,7 @@
 #include "locotest/actuation.h"
 #include "locotest/character_data.h"
 #include "locotest/core/character_model.h"
+#include "locotest/controller/pd_mode.h"
 #include "locotest/engine/engine.h"
 #include "locotest/engine/registry.h"
 #include "locotest/recording.h"
@@ -119,6 +120,13 @@ class World {
   /// Gives character c a WalkController for this style. The style is compiled once per character model and
   /// style (by the fingerprints of the texts they were parsed from) and shared by every character using it.
   void set_controller(int c, const ControllerSpec& spec);
+  /// The PD mode of character c's controller, kept for the controllers it is given later and over reset()
+  /// (docs/controller.md#pd-modes). @throws std::invalid_argument for pd="engine" on an engine without an
+  /// implicit joint drive, naming the engine
+  void set_pd_mode(int c, PdMode mode);
+  PdMode pd_mode(int c) const;
+  /// Engine::joint_drive of this world's engine.
+  std::string engine_joint_drive() const { return engines_.front()->joint_drive(); }
   WalkController* controller(int c);
   /// Counts the controllers character c has been given: a controller handle taken at one count is stale at
   /// the next.
@@ -233,6 +241,7 @@ class World {
     bool use_start_state = true;
     Vec3 offset = Vec3::Zero();
     std::shared_ptr<const ControllerSpec> controller;
+    PdMode pd = PdMode::kExplicit;
   };
   std::vector<Spawn> spawns_;
   std::vector<PushRecord> pushes_;

@@ -91,6 +91,8 @@ class Recording:
         # the ground it walked on and the gravity it fell under, as the world simulated them
         self.terrain = world.terrain
         self.gravity = _gravity(world.options)
+        # how its controller's PD was integrated (docs/controller.md#pd-modes)
+        self.pd = world.pd_mode(character)
         self._cache: dict[str, np.ndarray] | None = None
         self._cache_frames = -1
 
@@ -109,6 +111,7 @@ class Recording:
         rec.terrain = None if meta.get("terrain") is None else _terrain.Terrain.from_dict(meta["terrain"])
         g = meta.get("gravity")  # checked by the reader: 3 finite numbers
         rec.gravity = None if g is None else [float(x) for x in g]
+        rec.pd = meta.get("pd")  # None: a file written before the PD mode was kept
         rec._core, rec._id = None, -1
         rec._cache, rec._cache_frames = None, -1
         return rec
@@ -140,14 +143,14 @@ class Recording:
 
     def metadata(self) -> dict[str, Any]:
         """What the frames do not say: engine, dt, rate, names, the character model, the pushes, the terrain
-        (``Terrain.to_dict``) and the gravity vector (m/s^2, y up) (JSON-able; terrain and gravity are None
-        for a file that did not keep them)."""
+        (``Terrain.to_dict``), the gravity vector (m/s^2, y up) and the controller's PD mode (``pd``) (JSON-able;
+        terrain, gravity and pd are None for a file that did not keep them)."""
         pushes = [{k: v for k, v in p.items() if k != "character"} for p in self.pushes]
         return dict(character=self.character, hz=float(self.hz), engine=self.engine, dt=float(self.dt),
                     body_names=list(self.body_names), joint_names=list(self.joint_names), height=float(self.height),
                     character_name=self.character_name, model=self.model, start_time=float(self.start_time),
                     pushes=pushes, terrain=None if self.terrain is None else self.terrain.to_dict(),
-                    gravity=None if self.gravity is None else [float(g) for g in self.gravity])
+                    gravity=None if self.gravity is None else [float(g) for g in self.gravity], pd=self.pd)
 
     def save(self, path) -> "Path":
         """Writes the frames and the metadata to an NPZ file (docs/visualisation.md#recording-files).

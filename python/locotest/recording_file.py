@@ -42,7 +42,7 @@ QUAT_TOLERANCE = 1e-4           # | |q| - 1 | of a recorded orientation
 REQUIRED_META = ("format", "version", "engine", "dt", "hz", "character", "character_name", "body_names",
                  "joint_names", "height", "start_time", "model", "pushes")
 # written by some versions of Recording.save, read by the ones that know them
-OPTIONAL_META = ("terrain", "gravity")
+OPTIONAL_META = ("terrain", "gravity", "pd")
 PUSH_KEYS = ("body", "force", "torque", "start", "duration")
 
 
@@ -435,4 +435,10 @@ def read_recording_file(path: Path) -> tuple[dict[str, np.ndarray], dict[str, An
                 isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in gravity)):
             r.fail("meta.gravity", f"expected 3 finite numbers (m/s^2), got {str(gravity)[:60]}")
         checked["gravity"] = [float(x) for x in gravity]
+    pd = meta.get("pd")
+    if pd is not None:
+        from .world import PD_MODES
+        if pd not in PD_MODES:
+            r.fail("meta.pd", f"expected one of {', '.join(PD_MODES)}, got {str(pd)[:60]!r}")
+        checked["pd"] = pd
     return arrays, checked

@@ -18,6 +18,8 @@ from .data import character_path, controller_path
 from .recording import Recording
 
 DEFAULT_GAIN_RULE = "proportional"
+#: the controller's PD modes (docs/controller.md#pd-modes); the first is the original's and the default
+PD_MODES = ("explicit", "stable", "engine")
 
 # what World.to_mjcf writes with: locotest.export registers its model_to_mjcf when the package is imported (the
 # World sits below the exporters and never imports them)
@@ -203,7 +205,7 @@ class World:
     def add_character(self, name: str = "instant", position: Sequence[float] | None = None, heading: float = 0.0,
                       controller: str | None = None, start: str = "default",
                       offset: Sequence[float] | None = None, gain_scale: float | str | None = "auto",
-                      gain_rule: str = DEFAULT_GAIN_RULE) -> int:
+                      gain_rule: str = DEFAULT_GAIN_RULE, pd: str = "explicit") -> int:
         """Adds a character and returns its handle.
 
         Args:
@@ -223,6 +225,11 @@ class World:
             gain_rule: how the factor applies (``locotest.character_generator.scale_gains``):
                 ``"proportional"`` (kp and kd times the factor) or ``"editor"`` (kp times the factor,
                 kd = 2 sqrt(kp)); the root and toe joints are left as written either way.
+            pd: how the controller's joint PD is integrated (docs/controller.md#pd-modes): ``"explicit"``
+                (the original's torques, the default, bit for bit the original's walk), ``"stable"`` (stable PD
+                in the controller: the PD at the next state, the same on every engine; it walks at game rates)
+                or ``"engine"`` (each joint's PD handed to the engine's own implicit drive,
+                ``World.joint_drive`` says which; an engine without one refuses).
 
         Raises:
             ValueError: unknown character or style, a malformed file (the message names file and field), a
@@ -240,7 +247,12 @@ class World:
         offset = None if offset is None else [float(v) for v in offset]
         path = character_path(name)
         ctl_path = controller_path(controller) if controller is not None else None
+        if pd == "engine" and not self._core.joint_drive():
+            raise ValueError(f"pd='engine': engine {self.engine!r} has no implicit joint drive (docs/engines.md); "
+                             "use pd='stable' or 'explicit'")
         h = self._core.add_character(path, position, float(heading), start == "default", offset)
+        if pd != "explicit":
+            self._core.set_pd_mode(h, pd)
         if ctl_path is not None:
             factor = _gain_factor(path, gain_scale)
             # the proportional rule at 1 is the style itself (the editor's rule resets kd even then)
@@ -267,6 +279,15 @@ class World:
         """The pushes given since the start or the last reset, in order: dicts of ``character``, ``body``
         (name), ``force`` and ``torque`` (N, N m, world frame), ``start`` and ``duration`` (s)."""
         return self._core.pushes()
+
+    def pd_mode(self, character: int) -> str:
+        """The PD mode of a character's controller (``add_character``'s ``pd``)."""
+        return self._core.pd_mode(_check_int(character, "character"))
+
+    @property
+    def joint_drive(self) -> str:
+        """What this engine's own implicit joint drive is (``pd="engine"``), or ``""`` when it has none."""
+        return self._core.joint_drive()
 
     def controller(self, character: int) -> Controller:
         """The walking controller of a character (ValueError if it has none)."""

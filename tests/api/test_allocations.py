@@ -73,6 +73,11 @@ PROBE = textwrap.dedent("""
     w.step(2000)
     w.push(c, "torso", force=(100.0, 0.0, 0.0), duration=0.2)
     out["push"] = during(lambda: w.step(2000))
+    # the stable PD's dynamics (the reduced model, its matrices and their LU) are laid out when the mode is set
+    w = locotest.World("ode", dt=0.002)
+    w.add_character("instant", controller="normal", pd="stable")
+    w.step(500)
+    out["stable pd"] = during(lambda: w.step(1500))
     ws = [locotest.World("ode-quick") for _ in range(3)]
     for x in ws:
         x.add_character("bipv3", controller="normal")
@@ -111,6 +116,10 @@ LIBRARY_ALLOCATES = {
                     "processBPCreatedPair and processBPDeletedPair; with box pruning, SAPIEN's choice, 1 more every step)"),
     "physx-articulation": (0.05, "the same broad phase as physx (measured: 31 calls in 2000 steps)"),
 }
+
+
+def test_stable_pd_allocates_nothing(counts):
+    assert counts["stable pd"] == 0
 
 
 def test_stepping_allocates_nothing(counts):

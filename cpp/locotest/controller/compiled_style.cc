@@ -193,6 +193,7 @@ std::shared_ptr<const CompiledStyle> CompiledStyle::compile(const CharacterModel
 
   body_masses(*k, model);
   check_topology(*k, model, fail);
+  k->reduced = ReducedModelLayout(model);
   find_named_joints(*k, model, fail);
   detect_feet(*k, model, fail);
   resolve_gains(*k, model, spec, fail);

@@ -12,6 +12,7 @@
 #include "locotest/controller/trajectory.h"
 #include "locotest/core/character_model.h"
 #include "locotest/core/math.h"
+#include "locotest/core/reduced_model.h"
 
 namespace locotest {
 
@@ -55,6 +56,9 @@ struct CompiledStyle {
   int hip[2], knee[2], ankle[2], thigh[2], shin[2], foot[2];
   int pelvis_lowerback = -1, lowerback_torso = -1, lower_back = -1, torso = -1;
   std::vector<int> pelvis_joints;  ///< joints whose parent is the root
+
+  /// the reduced-coordinate layout of the model (pd="stable", core/reduced_model.h)
+  ReducedModelLayout reduced;
 
   // mass tables
   std::vector<double> mass;

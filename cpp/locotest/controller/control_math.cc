@@ -53,6 +53,13 @@ Vec3 pd_torque_child(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, cons
   return tc;
 }
 
+Vec3 pd_error_vector(const Quat& q_e) {
+  const Vec3 v_e = q_e.vec();
+  const double len = v_e.norm();
+  if (!(len >= 1e-10)) return Vec3::Zero();
+  return ((q_e.w() < 0.0 ? -1.0 : 1.0) * angle_per_sine(std::min(len, 1.0))) * v_e;
+}
+
 JointBatch::JointBatch(const std::vector<PdGains>& gains, const std::vector<Vec3>& anchors)
     : n_(int(gains.size())), pairs_((gains.size() + 1) / 2) {
   for (JointPair& p : pairs_) p = JointPair{};  // an unused lane holds zeros: zero torques, never read

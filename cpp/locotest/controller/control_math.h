@@ -33,6 +33,10 @@ Vec3 pd_torque(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, const Vec3
 Vec3 pd_torque_child(const Quat& q_r, const Quat& q_d, const Vec3& omega_r, const Vec3& omega_d,
                      const PdGains& gains, double strength, Quat* q_err_out = nullptr);
 
+/// The PD law's rotation error as a vector in the child frame: q_e = q_r* q_d taken the short way, its
+/// rotation vector with the law's clamp of |vec(q_e)| at 1 (pd_torque_child's error; zero below 1e-10).
+Vec3 pd_error_vector(const Quat& q_e);
+
 /// Per-joint work of the controller over all joints at once: the PD law (pd_torque_child) and the gravity
 /// compensation torque. Joints go in pairs, each field holding the two joints of a pair side by side, so that
 /// the compiler runs a pair per SSE2 instruction. The caller writes the inputs of each joint (lane j % 2 of

@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "locotest/controller/control_math.h"
+#include "locotest/controller/stable_pd_work.h"
 
 namespace locotest {
 namespace {
@@ -56,6 +57,10 @@ Vec3 PoseController::leg_plane_normal(double angle) { return rotate(yaw_quat(ang
 
 void PoseController::compute(WalkControllerState& s, const BodyState* bodies, const Contact* contacts, int n_contacts,
                              Vec3* torques_out) {
+  if (pd_mode_ == PdMode::kStable) {
+    compute_stable(s, bodies, contacts, n_contacts, torques_out);
+    return;
+  }
   read_contacts(s, bodies, contacts, n_contacts);
   evaluate_targets(s);
   swing_leg_ik(s, bodies);
@@ -73,6 +78,7 @@ void PoseController::compute(WalkControllerState& s, const BodyState* bodies, co
   if (trace_) trace_torques(s, TorqueStage::kFinal);
 
   rate_limit(s, torques_out);
+  if (pd_mode_ == PdMode::kEngine) engine_drives(s, bodies, torques_out);
 }
 
 bool PoseController::advance(WalkControllerState& s, const Contact* contacts, int n_contacts, double dt) const {
@@ -312,15 +318,16 @@ void PoseController::virtual_force(const WalkControllerState& s, const BodyState
 }
 
 // root torque redistributed onto the hips, stance-hip damping, hip clamps (docs/controller.md#root-control)
-void PoseController::root_control(const WalkControllerState& s, const BodyState* bodies) {
+void PoseController::root_control(const WalkControllerState& s, const BodyState* bodies, const Vec3* given_root_pd) {
   const int st = s.stance;
   const int stance_hip = style_->hip[st], swing_hip = style_->hip[1 - st];
   const BodyState& pelvis = bodies[style_->root];
   const Quat target = desired_heading_q_.get(s.desired_heading, yaw_quat) * root_target_;
   const Vec3 root_pd =
-      rotate(pelvis.orientation, pd_torque_child(pelvis.orientation, target,
-                                                 rotate_inv(pelvis.orientation, pelvis.angular_velocity),
-                                                 Vec3::Zero(), style_->root_gains, 1.0));
+      given_root_pd ? *given_root_pd
+                    : rotate(pelvis.orientation, pd_torque_child(pelvis.orientation, target,
+                                                                 rotate_inv(pelvis.orientation, pelvis.angular_velocity),
+                                                                 Vec3::Zero(), style_->root_gains, 1.0));
   const Vec3 root = root_pd + root_feedforward_;
   double strength = clampd(root_strength_, 0.0, 1.0);
   if (weight_ratio_ < 0) strength = 0.0;

@@ -8,16 +8,21 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
+#include <memory>
 #include <vector>
 
 #include "locotest/controller/compiled_style.h"
 #include "locotest/controller/control_math.h"
 #include "locotest/controller/controller_trace.h"
 #include "locotest/controller/walk_state.h"
+#include "locotest/controller/pd_mode.h"
 #include "locotest/core/contact.h"
 #include "locotest/core/math.h"
+#include "locotest/engine/engine.h"
 
 namespace locotest {
+
+struct StablePdWork;  // pose_controller_stable.cc
 
 class PoseController {
  public:
@@ -26,6 +31,18 @@ class PoseController {
 
   /// @param style not owned; outlives the controller (WalkController holds it)
   explicit PoseController(const CompiledStyle* style);
+  ~PoseController();
+  PoseController(PoseController&&) noexcept;
+  PoseController& operator=(PoseController&&) noexcept;
+
+  /// The PD mode (docs/controller.md#pd-modes) and the physics step it integrates over; "stable" lays out its
+  /// dynamics here, once, so that compute() does not allocate.
+  /// @throws std::invalid_argument if dt is not positive and finite
+  void set_pd_mode(PdMode mode, double dt);
+  PdMode pd_mode() const { return pd_mode_; }
+  /// With pd="engine": the joint drives of the last compute (each joint's own PD, for the engine to integrate);
+  /// the torques compute() wrote are then the others only.
+  const std::vector<JointDrive>& drives() const { return drives_; }
 
   /// Character frame, whole-body COM, d and v of `bodies` into s (docs/controller.md#the-character-frame-d-and-v).
   void refresh(WalkControllerState& s, const BodyState* bodies) const;
@@ -114,7 +131,16 @@ class PoseController {
   Vec3 swing_target(const WalkControllerState& s, double t, const Vec3& com) const;
   void virtual_force(const WalkControllerState& s, const BodyState* bodies);
   Vec3 ankle_filter(const WalkControllerState& s, const BodyState* bodies, const Vec3& tau) const;
-  void root_control(const WalkControllerState& s, const BodyState* bodies);
+  /// @param root_pd the root's PD torque (world) when the caller computed it (stable PD); null: the law's own
+  void root_control(const WalkControllerState& s, const BodyState* bodies, const Vec3* root_pd = nullptr);
+  // pd="stable" (pose_controller_stable.cc): the PD torques at the next state, the rest as the original
+  void compute_stable(WalkControllerState& s, const BodyState* bodies, const Contact* contacts, int n_contacts,
+                      Vec3* torques_out);
+  void stable_predict(const WalkControllerState& s, const BodyState* bodies);
+  void stable_solve(const WalkControllerState& s, const BodyState* bodies, const Contact* contacts, int n_contacts);
+  void stable_torques(const WalkControllerState& s, const BodyState* bodies, Vec3* root_pd);
+  // pd="engine": each joint's PD as a drive, the torques less each joint's own PD
+  void engine_drives(const WalkControllerState& s, const BodyState* bodies, Vec3* torques_out);
 
   const CompiledStyle* style_;
 
@@ -141,6 +167,12 @@ class PoseController {
   bool has_contacts_ = false;
 
   WalkControllerTrace* trace_ = nullptr;
+
+  PdMode pd_mode_ = PdMode::kExplicit;
+  double pd_dt_ = 0.0;
+  std::unique_ptr<StablePdWork> stable_;
+  std::vector<JointDrive> drives_;
+  std::vector<Vec3> own_pd_;  // pd="engine": each joint's own PD torque (world), left to the drive
 };
 
 }  // namespace locotest

@@ -95,6 +95,13 @@ class WalkController {
   /// @throws std::invalid_argument if the per-joint vectors do not have n_joints() entries
   void set_state(const WalkControllerState& s);
 
+  /// The PD mode and the physics step (docs/controller.md#pd-modes); "explicit" is the original.
+  /// @throws std::invalid_argument if dt is not positive and finite
+  void set_pd_mode(PdMode mode, double dt) { pose_.set_pd_mode(mode, dt); }
+  PdMode pd_mode() const { return pose_.pd_mode(); }
+  /// With pd="engine": the joint drives of the last compute (the torques it wrote are the rest).
+  const std::vector<JointDrive>& drives() const { return pose_.drives(); }
+
   /// Attaches a trace that compute() fills (nullptr detaches). Not owned; resized here.
   void set_trace(WalkControllerTrace* trace);
 

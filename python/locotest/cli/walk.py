@@ -17,6 +17,9 @@ def add_arguments(w) -> None:
     w.add_argument("--character", type=character_name, default="instant")
     w.add_argument("--seconds", type=float_in(0, MAX_SECONDS, low_open=True), default=20.0)
     w.add_argument("--dt", type=float_in(0, 0.1, low_open=True), default=0.0005, help="physics step (s), (0, 0.1]")
+    w.add_argument("--pd", choices=("explicit", "stable", "engine"), default="explicit",
+                   help="how the controller's PD is integrated (docs/controller.md#pd-modes); 'stable' walks at "
+                        "larger steps")
     w.add_argument("--speed", type=float_in(-100, 100), default=None,
                    help="desired forward speed (m/s); default the style's")
     w.add_argument("--step-width", dest="step_width", type=float_in(0, 10), default=None)
@@ -35,7 +38,7 @@ def run(a) -> None:
     from .common import analysis_out
     out = analysis_out(a)  # made before the walk, not after it
     w = locotest.World(engine=a.engine, dt=a.dt)
-    c = w.add_character(a.character, controller=None if a.style == "none" else a.style)
+    c = w.add_character(a.character, controller=None if a.style == "none" else a.style, pd=a.pd)
     ctl = w.controller(c) if a.style != "none" else None
     if ctl is not None:
         for k in ("speed", "step_width", "cycle_duration", "heading"):

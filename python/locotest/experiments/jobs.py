@@ -32,7 +32,7 @@ def walk_config(engine: str = "ode", character: str | dict = "instant", style: s
                 dt: float = 0.0005, hz: float = 30.0, options: dict | None = None, params: dict | None = None,
                 push: dict | None = None, stop_on_fall: bool = True, terrain: dict | None = None,
                 gain_scale: float | str | None = "auto", gain_rule: str | None = None,
-                engine_source: dict | None = None) -> dict[str, Any]:
+                engine_source: dict | None = None, pd: str = "explicit") -> dict[str, Any]:
     """A walk job (a plain, picklable dict; its whole content keys the result cache).
 
     ``character`` is a built-in name or a character file, or a dict of :func:`locotest.make_character`'s
@@ -43,7 +43,11 @@ def walk_config(engine: str = "ode", character: str | dict = "instant", style: s
     step_width, step_height, ...) after start-up; ``push`` = {body, force, duration, onset_step} pushes at
     the first simulation step of that step; with ``onset_phase`` (0..1) at the first simulation step of that
     step whose phase reaches it, and with ``window`` (s) the walk ends that long after the push began (or at
-    ``seconds``, whichever is first)."""
+    ``seconds``, whichever is first). ``pd`` is the controller's PD mode (``World.add_character``); the
+    original's ``"explicit"`` adds no key, so the jobs and the cache entries from before the modes stand."""
+    from ..world import PD_MODES
+    if pd not in PD_MODES:
+        raise ValueError(f"walk_config: unknown pd mode {pd!r}; expected one of: {', '.join(PD_MODES)}")
     if terrain is not None and terrain.get("kind") not in ("slope", "staircase"):
         raise ValueError(f"walk_config: terrain kind must be 'slope' or 'staircase', got {terrain.get('kind')!r}")
     return dict(engine=engine, character=dict(character) if isinstance(character, dict) else character, style=style,
@@ -51,7 +55,8 @@ def walk_config(engine: str = "ode", character: str | dict = "instant", style: s
                 params=dict(params or {}), push=push, stop_on_fall=bool(stop_on_fall),
                 terrain=None if terrain is None else dict(kind=terrain["kind"], params=dict(terrain["params"])),
                 gain_scale=gain_scale, gain_rule=gain_rule,
-                engine_source=None if engine_source is None else check_engine_source(engine_source))
+                engine_source=None if engine_source is None else check_engine_source(engine_source),
+                **({} if pd == "explicit" else {"pd": pd}))
 
 
 def check_engine_source(source: dict) -> dict:
@@ -138,6 +143,8 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
     add = dict(controller=cfg["style"], gain_scale=cfg.get("gain_scale", "auto"))
     if cfg.get("gain_rule") is not None:
         add["gain_rule"] = cfg["gain_rule"]
+    if cfg.get("pd") is not None:
+        add["pd"] = cfg["pd"]
     generated = None
     if isinstance(cfg["character"], dict):
         with tempfile.TemporaryDirectory(prefix="locotest-walk-") as tmp:
