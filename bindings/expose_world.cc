@@ -102,6 +102,9 @@ void expose_world(py::module_& m) {
       .def_property_readonly("time", used("reading its state", &World::time))
       .def_property_readonly("steps_taken", used("reading its state", &World::steps_taken))
       .def_property_readonly("options", [](const World& w) { return bindings::options_to_py(w.options()); })
+      .def_property_readonly("joint_drive", &World::joint_drive,
+                             "What the engine's own implicit joint drive is (hold_pose(pd=\"engine\")), \"\" "
+                             "when it has none (docs/engines.md).")
       .def_property_readonly("engine_info", [](const World& w) {
         const EngineInfo& i = w.engine_info();
         py::dict d;
@@ -207,13 +210,17 @@ void expose_world(py::module_& m) {
            py::arg("seconds"), py::arg("stop_on_fall") = false)
       .def("fix_root", used("changing a character", &World::fix_root), py::arg("character"), py::arg("fixed") = true)
       .def("hold_pose",
-           [](World& w, int c, double frequency, double damping_ratio) {
+           [](World& w, int c, double frequency, double damping_ratio, const std::string& pd) {
              World::Use use(w, "changing a character");
-             w.hold_pose(c, frequency, damping_ratio, {});
+             w.hold_pose(c, frequency, damping_ratio, {}, pd);
            },
            py::arg("character"), py::arg("frequency") = 30.0, py::arg("damping_ratio") = 1.0,
+           py::arg("pd") = "explicit",
            "Holds every joint at the identity pose with a PD sized to the inertia it carries (kp = I w^2, "
-           "kd = 2 zeta I w).")
+           "kd = 2 zeta I w). pd=\"explicit\" adds that torque each step (kd capped at 0.25 I_body / dt, the "
+           "explicit PD's stability bound); pd=\"engine\" hands the same targets and gains to the engine's own "
+           "implicit joint drive each step (docs/engines.md), kd uncapped; ValueError for another pd or an engine "
+           "without a drive.")
       .def("release_pose", used("changing a character", &World::release_pose), py::arg("character"))
       .def("set_joint_torques",
            [](World& w, int c, std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>> tau) {

@@ -24,7 +24,7 @@ Vec3 hold_torque(const BodyState& p, const BodyState& c, const Quat& target, con
 }  // namespace
 
 void PoseHold::set(const CharacterModel& m, double frequency, double damping_ratio, const std::vector<Quat>& targets,
-                   double dt) {
+                   double dt, bool engine) {
   kp.assign(m.joints.size(), Vec3::Zero());
   kd.assign(m.joints.size(), Vec3::Zero());
   for (size_t j = 0; j < m.joints.size(); ++j) {
@@ -41,11 +41,22 @@ void PoseHold::set(const CharacterModel& m, double frequency, double damping_rat
     }
     kp[j] = inertia.diagonal() * frequency * frequency;
     kd[j] = 2.0 * damping_ratio * frequency * inertia.diagonal();
-    // explicit damping is stable only while kd dt / I < 2 for the lightest body it acts on
-    const Vec3 own = m.bodies[m.joints[j].child].inertia.cwiseMin(m.bodies[m.joints[j].parent].inertia);
-    kd[j] = kd[j].cwiseMin(0.25 * own / dt);
+    // explicit damping is stable only while kd dt / I < 2 for the lightest body it acts on (an engine's
+    // implicit drive has no such bound)
+    if (!engine) {
+      const Vec3 own = m.bodies[m.joints[j].child].inertia.cwiseMin(m.bodies[m.joints[j].parent].inertia);
+      kd[j] = kd[j].cwiseMin(0.25 * own / dt);
+    }
   }
   target = targets.empty() ? std::vector<Quat>(m.joints.size(), Quat::Identity()) : targets;
+  engine_drive = engine;
+  drives.assign(engine ? m.joints.size() : 0, JointDrive());
+  for (size_t j = 0; j < drives.size(); ++j) {
+    drives[j].active = true;
+    drives[j].target = target[j];
+    drives[j].kp = kp[j];
+    drives[j].kd = kd[j];
+  }
   active = true;
 }
 

@@ -17,11 +17,16 @@ class WalkController;
 /// A plain PD hold of every joint towards target rotations (tests, ragdoll experiments).
 struct PoseHold {
   bool active = false;
+  /// pd="engine": the hold goes through the engine's own implicit drive (Engine::set_joint_drives) instead of
+  /// adding its torque; pd="explicit" (false) is the torque of add_torques.
+  bool engine_drive = false;
   std::vector<Vec3> kp, kd;  ///< per joint, per child-frame axis
   std::vector<Quat> target;  ///< per joint, child in parent
-  /// Gains that follow the inertia each joint carries (World::hold_pose documents the law).
+  std::vector<JointDrive> drives;  ///< engine_drive: the drives handed to the engine, filled once by set()
+  /// Gains that follow the inertia each joint carries (World::hold_pose documents the law); kd is capped for
+  /// explicit stability unless the hold goes through the engine's drive.
   void set(const CharacterModel& m, double frequency, double damping_ratio, const std::vector<Quat>& targets,
-           double dt);
+           double dt, bool engine);
   /// Adds the hold's torque to each joint's (joint convention: +tau on the parent).
   void add_torques(const CharacterModel& m, const std::vector<BodyState>& state, std::vector<Vec3>& tau) const;
 };

@@ -233,7 +233,8 @@ void World::fix_root(int c, bool fixed) {
   chars_[c].data.engine->fix_root(chars_[c].data.engine_id, fixed);
 }
 
-void World::hold_pose(int c, double frequency, double damping_ratio, const std::vector<Quat>& targets) {
+void World::hold_pose(int c, double frequency, double damping_ratio, const std::vector<Quat>& targets,
+                      const std::string& pd) {
   character(c);
   CharacterSlot& s = chars_[c];
   // w^2 I must stay far from overflow, and a PD stiffer than 1/dt is explicit-unstable anyway
@@ -245,7 +246,19 @@ void World::hold_pose(int c, double frequency, double damping_ratio, const std::
   if (!targets.empty() && targets.size() != m.joints.size())
     throw std::invalid_argument("hold_pose expects one target rotation per joint (" + std::to_string(m.joints.size()) +
                                 "), got " + std::to_string(targets.size()));
-  s.actuation.hold.set(m, frequency, damping_ratio, targets, dt_);
+  if (pd != "explicit" && pd != "engine")
+    throw std::invalid_argument("hold_pose: pd must be \"explicit\" or \"engine\", got \"" + pd + "\"");
+  if (pd == "engine" && s.data.engine->joint_drive().empty()) {
+    // the engine's own refusal says what it lacks
+    const std::vector<JointDrive> none(m.joints.size());
+    try {
+      s.data.engine->set_joint_drives(s.data.engine_id, none.data());
+    } catch (const std::exception& e) {
+      throw std::invalid_argument(std::string("hold_pose(pd=\"engine\"): ") + e.what());
+    }
+    throw std::invalid_argument("hold_pose(pd=\"engine\"): engine '" + engine_name_ + "' has no implicit joint drive");
+  }
+  s.actuation.hold.set(m, frequency, damping_ratio, targets, dt_, pd == "engine");
 }
 
 void World::release_pose(int c) { slot(c).actuation.hold.active = false; }
@@ -350,7 +363,12 @@ void World::control(CharacterSlot& slot) {
     a.controller->compute(s.state.data(), prev.data(), int(prev.size()), s.torques.data(), s.state_seen);
   else
     std::fill(s.torques.begin(), s.torques.end(), Vec3::Zero());
-  if (a.hold.active) a.hold.add_torques(s.model, s.state, s.torques);
+  if (a.hold.active) {
+    if (a.hold.engine_drive)
+      e.set_joint_drives(s.engine_id, a.hold.drives.data());
+    else
+      a.hold.add_torques(s.model, s.state, s.torques);
+  }
   if (a.extra.active) a.extra.add_to(s.torques);
   a.capture.record(s.torques);
   // nothing non-finite reaches an engine: a controller (a file's gains) or a hold may still overflow

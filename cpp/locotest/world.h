@@ -84,6 +84,8 @@ class World {
 
   const std::string& engine_name() const { return engine_name_; }
   const EngineInfo& engine_info() const { return engines_.front()->info(); }
+  /// What the engine's own implicit joint drive is (hold_pose's pd "engine"), "" when it has none.
+  std::string joint_drive() const { return engines_.front()->joint_drive(); }
   const EngineDescription& engine_description() const { return *description_; }
   OptionMap options() const { return engines_.front()->options(); }
   bool shared() const { return layout_.shared; }
@@ -132,7 +134,12 @@ class World {
   /// gains follow the inertia the joint carries: kp = I w^2, kd = 2 zeta I w per child-frame axis, where I is
   /// the diagonal of the subtree's inertia tensor about the joint in the identity pose, w the natural frequency (rad/s), zeta the damping ratio;
   /// kd is capped at 0.25 I_body / dt (I_body: the smaller own inertia of parent and child) to stay stable.
-  void hold_pose(int c, double frequency, double damping_ratio, const std::vector<Quat>& targets);
+  /// pd "explicit" adds that PD torque each step; pd "engine" hands the same targets and gains to the engine's
+  /// own implicit drive (Engine::set_joint_drives) each step instead, with kd not capped (the cap is the
+  /// explicit PD's stability rule).
+  /// @throws std::invalid_argument for another pd, or pd "engine" on an engine without an implicit drive
+  void hold_pose(int c, double frequency, double damping_ratio, const std::vector<Quat>& targets,
+                 const std::string& pd = "explicit");
   void release_pose(int c);
   void set_joint_torques(int c, const std::vector<Vec3>& tau);  // constant, world frame; empty clears
   void set_state(int c, const std::vector<BodyState>& bodies);

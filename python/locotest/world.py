@@ -196,6 +196,12 @@ class World:
         return dict(self._core.engine_info)
 
     @property
+    def joint_drive(self) -> str:
+        """What the engine's own implicit joint drive is, as ``hold_pose(..., pd="engine")`` uses it, or ``""``
+        when it has none (docs/engines.md, "Implicit joint drives")."""
+        return self._core.joint_drive
+
+    @property
     def n_characters(self) -> int:
         return self._core.n_characters
 
