@@ -6,6 +6,7 @@
 #include "locotest/core/character_model.h"
 #include "locotest/core/soft_stops.h"
 #include "locotest/core/contact.h"
+#include "locotest/engine/engine.h"
 
 namespace locotest::mj {
 
@@ -28,6 +29,8 @@ struct MjCharacter {
   std::vector<HingeChain> joints;
   std::vector<SoftStops> stops;
   std::vector<Contact> contacts;
+  std::vector<JointDrive> drives;  ///< this step's implicit drives (set_joint_drives), while driven
+  bool driven = false;
 };
 
 

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "locotest/engine/joint_drive.h"
 #include "locotest/engines/mujoco/mj_build.h"
 #include "locotest/engines/mujoco/mj_character.h"
 #include "locotest/engines/mujoco/mj_errors.h"
@@ -111,6 +112,19 @@ class MujocoEngine final : public Engine {
     }
   }
 
+  std::string joint_drive() const override {
+    return "each joint dof's own damping (dof_damping = kd along the dof, implicit in the euler, implicit and "
+           "implicitfast integrators, explicit in rk4) with the spring kp e and kd v* as a generalized force at "
+           "the step's start (explicit, as a position actuator's spring is in every MuJoCo integrator)";
+  }
+
+  void set_joint_drives(int c, const JointDrive* drives) override {
+    check_usable();
+    MjCharacter& ch = at(c);
+    ch.drives.assign(drives, drives + ch.model.joints.size());
+    ch.driven = true;
+  }
+
   void add_body_wrench(int c, int body, const Vec3& f, const Vec3& t) override {
     check_usable();
     const MjCharacter& ch = at(c);
@@ -132,11 +146,15 @@ class MujocoEngine final : public Engine {
       apply_softness(m_, chars_, geom_char_, geom_body_, s_);
     }
     apply_soft_stops(chars_, s_, d_, dt);
+    for (MjCharacter& ch : chars_)
+      if (ch.driven) apply_drives(ch);
     const int bad_before = bad_warnings();
     const int full_before = d_->warning[mjWARN_CONTACTFULL].number + d_->warning[mjWARN_CNSTRFULL].number;
     if (!guarded_step(m_, d_)) fail("mj_step");
     read_contacts(m_, d_, geom_char_, geom_body_, chars_);
     std::memset(d_->xfrc_applied, 0, sizeof(mjtNum) * 6 * size_t(m_->nbody));
+    for (MjCharacter& ch : chars_)
+      if (ch.driven) drives_off(ch);
     if (!guarded_refresh(m_, d_)) fail("mj_kinematics");
     if (d_->warning[mjWARN_CONTACTFULL].number + d_->warning[mjWARN_CNSTRFULL].number > full_before) {
       unusable_ = std::string("MuJoCo ran out of contact/constraint memory: ") + last_warning();
@@ -181,6 +199,80 @@ class MujocoEngine final : public Engine {
   }
 
  private:
+  // ---- the implicit drive (set_joint_drives) ------------------------------------------------------------
+  // The drive's law along each dof k of a joint (u_k its axis in the child frame: a ball joint's dofs are the
+  // child's axes, a hinge chain's the hinges' current axes): tau_k = u_k.(kp e) + u_k.(kd v*) - sum_l
+  // u_k.(kd u_l) qdot_l. Its diagonal damping u_k.(kd u_k) qdot_k is the dof's damping, which MuJoCo's
+  // integrators (but rk4) take implicitly; the rest is qfrc_applied. A dof whose whole torque at the step's
+  // start exceeds its limit gets that torque clamped, explicitly, and no damping.
+  void apply_drives(MjCharacter& ch) {
+    for (size_t j = 0; j < ch.model.joints.size(); ++j) {
+      const JointDrive& d = ch.drives[j];
+      int dofs[3];
+      Vec3 u[3];
+      const int n = drive_dofs(ch, j, dofs, u);
+      if (!d.active) {
+        for (int k = 0; k < n; ++k) m_->dof_damping[dofs[k]] = 0;
+        continue;
+      }
+      const Joint& jt = ch.model.joints[j];
+      const Quat qp = body_quat(ch.body[jt.parent]), qc = body_quat(ch.body[jt.child]);
+      const Vec3 e = joint_drive_error(qp, qc, d.target);
+      const Vec3 spring = d.kp.cwiseProduct(e) + d.kd.cwiseProduct(d.target_velocity);
+      for (int k = 0; k < n; ++k) {
+        double f = u[k].dot(spring), damping = joint_drive_gain(d.kd, u[k]);
+        for (int l = 0; l < n; ++l)
+          if (l != k) f -= u[k].dot(d.kd.cwiseProduct(u[l])) * d_->qvel[dofs[l]];
+        const double whole = f - damping * d_->qvel[dofs[k]];
+        const double limit = joint_drive_limit(d.torque_limit, u[k]);
+        if (std::abs(whole) > limit) {
+          f = std::clamp(whole, -limit, limit);
+          damping = 0;
+        }
+        m_->dof_damping[dofs[k]] = damping;
+        d_->qfrc_applied[dofs[k]] += f;
+      }
+    }
+  }
+
+  /// The dofs of joint j and their axes in the child frame. @returns how many
+  int drive_dofs(const MjCharacter& ch, size_t j, int* dofs, Vec3* u) const {
+    const HingeChain& hc = ch.joints[j];
+    if (hc.ball_dof >= 0) {
+      // a ball joint's qvel is the child's angular velocity relative to the parent, in the child's frame
+      for (int k = 0; k < 3; ++k) {
+        dofs[k] = hc.ball_dof + k;
+        u[k] = Vec3::Unit(k);
+      }
+      return 3;
+    }
+    const Quat qc = body_quat(ch.body[ch.model.joints[j].child]);
+    for (int k = 0; k < hc.n; ++k) {
+      dofs[k] = hc.dof[k];
+      const mjtNum* a = d_->xaxis + 3 * m_->dof_jntid[hc.dof[k]];
+      u[k] = rotate_inv(qc, Vec3(a[0], a[1], a[2])).normalized();
+    }
+    return hc.n;
+  }
+
+  Quat body_quat(int b) const {
+    const mjtNum* q = d_->xquat + 4 * b;
+    return Quat(q[0], q[1], q[2], q[3]);
+  }
+
+  void drives_off(MjCharacter& ch) {
+    for (size_t j = 0; j < ch.model.joints.size(); ++j) {
+      int dofs[3];
+      Vec3 u[3];
+      const int n = drive_dofs(ch, j, dofs, u);
+      for (int k = 0; k < n; ++k) {
+        m_->dof_damping[dofs[k]] = 0;
+        d_->qfrc_applied[dofs[k]] = 0;
+      }
+    }
+    ch.driven = false;
+  }
+
   // ---- model building ---------------------------------------------------------------------------------
   void release() {
     if (d_) mj_deleteData(d_);
