@@ -34,6 +34,7 @@
 
 #include "locotest/core/joint_coordinates.h"
 #include "locotest/core/soft_stops.h"
+#include "locotest/engine/joint_drive.h"
 
 namespace locotest {
 namespace {
@@ -176,6 +177,8 @@ struct DartCharacter {
   std::vector<Contact> contacts;
   mutable std::vector<Quat> last_q;  ///< per body: the orientation last read or set (its sign, see read_bodies)
   bool fixed = false;
+  std::vector<JointDrive> drives;  ///< this step's implicit drives (set_joint_drives), while driven
+  bool driven = false;
 };
 
 Eigen::Isometry3d translation(const Vec3& p) {
@@ -360,6 +363,19 @@ class DartEngine final : public Engine {
     }
   }
 
+  std::string joint_drive() const override {
+    return "joint springs and dampers (setSpringStiffness, setRestPosition, setDampingCoefficient per dof, set "
+           "each step), integrated implicitly: -K (q + h qdot - q_rest) - D qdot with h D + h^2 K in the "
+           "articulated inertia";
+  }
+
+  void set_joint_drives(int c, const JointDrive* drives) override {
+    check_usable();
+    DartCharacter& ch = at(c);
+    ch.drives.assign(drives, drives + ch.model.joints.size());
+    ch.driven = true;
+  }
+
   void add_body_wrench(int c, int body, const Vec3& f, const Vec3& t) override {
     check_usable();
     DartCharacter& ch = at(c);
@@ -377,8 +393,12 @@ class DartEngine final : public Engine {
       world_->setTimeStep(dt);
     }
     for (DartCharacter& ch : chars_) apply_soft_stops(ch, dt);
-    // the external forces and torques are cleared after the step (resetCommand)
+    for (DartCharacter& ch : chars_)
+      if (ch.driven) apply_drives(ch);
+    // the external forces and torques are cleared after the step (resetCommand), the joint forces too
     with_dart_statics(s_, [this] { world_->step(true); });
+    for (DartCharacter& ch : chars_)
+      if (ch.driven) drives_off(ch);
     read_contacts();
     for (DartCharacter& ch : chars_) check_state(ch);
   }
@@ -570,6 +590,62 @@ class DartEngine final : public Engine {
       bc->addExtTorque(tau, false);
       bp->addExtTorque(-tau, false);
     }
+  }
+
+  /// The drive's law along each dof k (u_k: column k of the joint's relative Jacobian, angular part, child
+  /// frame): the spring K_k = u_k.(kp u_k) with the rest position q_k + u_k.(kp e) / K_k, so DART's spring
+  /// -K (q + h qdot - q_rest) = u_k.(kp e) - K h qdot at the step's start (e the law's rotation vector of
+  /// q_r* target: DART's own error for a ball joint, q_rest - q in its rotation-vector coordinates, is not it),
+  /// the damping D_k = u_k.(kd u_k); the joint force carries u_k.(kd v*) and the damping between dofs, explicitly.
+  /// A dof whose whole torque at the step's start exceeds its limit gets that torque clamped, explicitly.
+  void apply_drives(DartCharacter& ch) {
+    for (size_t j = 0; j < ch.model.joints.size(); ++j) {
+      const JointDrive& d = ch.drives[j];
+      if (!d.active) continue;
+      const Joint& jt = ch.model.joints[j];
+      dd::Joint* dj = ch.joint[j];
+      const Quat qp(ch.body[jt.parent]->getWorldTransform().linear());
+      const Quat qc(ch.body[jt.child]->getWorldTransform().linear());
+      const Vec3 e = joint_drive_error(qp, qc, d.target);
+      const int n = int(dj->getNumDofs());
+      const dart::math::Jacobian J = dj->getRelativeJacobian();
+      for (int k = 0; k < n; ++k) {
+        const Vec3 u = J.col(k).head<3>();
+        double K = joint_drive_gain(d.kp, u), D = joint_drive_gain(d.kd, u);
+        const double spring = u.dot(d.kp.cwiseProduct(e));
+        double f = u.dot(d.kd.cwiseProduct(d.target_velocity));
+        for (int l = 0; l < n; ++l)
+          if (l != k) f -= u.dot(d.kd.cwiseProduct(Vec3(J.col(l).head<3>()))) * dj->getVelocity(size_t(l));
+        const double whole = spring + f - D * dj->getVelocity(size_t(k));
+        const double limit = joint_drive_limit(d.torque_limit, u);
+        double rest = dj->getPosition(size_t(k));
+        if (std::abs(whole) > limit) {
+          f = std::clamp(whole, -limit, limit);
+          K = D = 0;
+        } else if (K > 0) {
+          rest += spring / K;
+        } else {
+          f += spring;
+        }
+        dj->setSpringStiffness(size_t(k), K);
+        dj->setRestPosition(size_t(k), rest);
+        dj->setDampingCoefficient(size_t(k), D);
+        dj->setForce(size_t(k), f);
+      }
+    }
+  }
+
+  void drives_off(DartCharacter& ch) {
+    for (size_t j = 0; j < ch.model.joints.size(); ++j) {
+      if (!ch.drives[j].active) continue;
+      dd::Joint* dj = ch.joint[j];
+      for (size_t k = 0; k < dj->getNumDofs(); ++k) {
+        dj->setSpringStiffness(k, 0);
+        dj->setRestPosition(k, 0);
+        dj->setDampingCoefficient(k, 0);
+      }
+    }
+    ch.driven = false;
   }
 
   /// DART keeps rotation matrices, and the quaternion of one has either sign. ODE integrates its quaternions
