@@ -105,6 +105,38 @@ class PythonEngine final : public Engine {
     impl_.attr("add_joint_torques")(character, c.torques);
   }
 
+  std::string joint_drive() const override {
+    py::gil_scoped_acquire gil;
+    if (!py::hasattr(impl_, "set_joint_drives")) return "";
+    return py::hasattr(impl_, "joint_drive") ? std::string(py::str(impl_.attr("joint_drive")()))
+                                             : std::string("the Python engine's set_joint_drives");
+  }
+
+  void set_joint_drives(int character, const JointDrive* drives) override {
+    py::gil_scoped_acquire gil;
+    Char& c = at(character);
+    if (!py::hasattr(impl_, "set_joint_drives"))
+      throw std::invalid_argument("Python engine '" + info_.name +
+                                  "' has no implicit joint drive (pd=\"engine\"): its object has no method "
+                                  "'set_joint_drives' (see locotest.PythonEngine)");
+    // (n_joints, 17): active, target w x y z, target velocity (3), kp (3), kd (3), torque limit (3)
+    const py::ssize_t n = c.torques.shape(0);
+    py::array_t<double> a({n, py::ssize_t(17)});
+    auto r = a.mutable_unchecked<2>();
+    for (py::ssize_t j = 0; j < n; ++j) {
+      const JointDrive& d = drives[j];
+      double row[17] = {d.active ? 1.0 : 0.0, d.target.w(), d.target.x(), d.target.y(), d.target.z()};
+      for (int k = 0; k < 3; ++k) {
+        row[5 + k] = d.target_velocity[k];
+        row[8 + k] = d.kp[k];
+        row[11 + k] = d.kd[k];
+        row[14 + k] = d.torque_limit[k];
+      }
+      for (int k = 0; k < 17; ++k) r(j, k) = row[k];
+    }
+    impl_.attr("set_joint_drives")(character, a);
+  }
+
   void add_body_wrench(int character, int body, const Vec3& force, const Vec3& torque) override {
     py::gil_scoped_acquire gil;
     at(character);

@@ -72,6 +72,11 @@ class PythonEngine:
     # unit, "point": (3,)}]} (a plane is the half-space below it). Every piece gets the ground's surface
     # (model["ground"] of the first character), the ground plane moves to y = ground_height, and contacts with
     # any piece are reported by contacts() as ground contacts. An engine without it refuses terrain (ValueError).
+    # optional: set_joint_drives(character, drives: (n_joints, 17)) -> None: the engine's own implicit joint PD
+    # for the next step only (pd="engine"; Engine::set_joint_drives in cpp/locotest/engine/engine.h gives the
+    # law). A row: active (1 or 0), target child-in-parent rotation w, x, y, z, target velocity (3), kp (3),
+    # kd (3), torque limit (3), child frame; joint_drive() -> str says what the drive is. An engine without
+    # set_joint_drives refuses pd="engine" (ValueError).
     # optional: mass_properties(character) -> ((n,), (n, 3)); degrees_of_freedom(character) -> int;
     # options() -> dict of the options in force
 

@@ -384,6 +384,16 @@ class BulletEngine final : public Engine {
     }
   }
 
+  // docs/engines.md#bullet: what Bullet offers for joint PD, and why none of it is an implicit drive here
+  void set_joint_drives(int, const JointDrive*) override {
+    throw std::invalid_argument(
+        "engine 'bullet' has no implicit joint drive (pd=\"engine\"): btGeneric6DofSpring2Constraint's springs "
+        "are explicit (stiffness and damping act on the state at the start of the step, as an explicit PD), and "
+        "the hinge and 6-DoF motors of its rigid-body constraints are velocity motors with an impulse limit, with "
+        "no position target; only btMultiBody's joint motors (which this maximal-coordinate adapter does not use) "
+        "take a position target");
+  }
+
   void add_body_wrench(int ch, int body, const Vec3& f, const Vec3& t) override {
     CharacterBodies& cb = at(ch);
     if (body < 0 || size_t(body) >= cb.bodies.size()) throw std::out_of_range("body index out of range");
