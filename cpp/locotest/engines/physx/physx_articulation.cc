@@ -3,8 +3,10 @@
 // torques (PhysxEngineBase), and a fixed root is the articulation's fixed base.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "locotest/core/joint_coordinates.h"
+#include "locotest/engine/joint_drive.h"
 #include "locotest/engines/physx/physx_shared.h"
 
 namespace locotest {
@@ -97,6 +99,63 @@ class PhysxArticulationEngine final : public PhysxEngineBase {
     a->setStabilizationThreshold(0.f);
     a->setMaxCOMAngularVelocity(float(settings().max_angular_velocity));
     a->wakeUp();
+  }
+
+  std::string joint_drive() const override {
+    return "articulation joint drives, force type (implicit springs and dampers in the joint coordinates): "
+           "stiffness, damping, max force, position and velocity targets per free axis, set each step";
+  }
+
+  // Each free axis k of the joint frame (a_k in the child frame) gets the drive's gains along it,
+  // K = a_k.(kp a_k) and D = a_k.(kd a_k); the position target is the joint position now plus the error
+  // a_k.(kp e) / K (so the spring's error at the step's start is the law's, rotation vector of q_r* target,
+  // however PhysX's spherical coordinates differ from it), the velocity target carries kd v* and the
+  // damping between axes (a_k.(kd a_l), l != k), explicitly: D (v_k* - v_k) = a_k.(kd v*) - sum_l a_k.(kd a_l) v_l.
+  void apply_drives(PxCharacter& c) override {
+    const CharacterModel& m = c.model;
+    for (size_t ji = 0; ji < m.joints.size(); ++ji) {
+      const JointDrive& d = c.drive_set[ji];
+      if (!d.active) continue;
+      const Joint& j = m.joints[ji];
+      px::PxArticulationJointReducedCoordinate* pj = c.arts[ji];
+      const Quat& f = c.frames[ji];
+      const px::PxQuat pp = c.bodies[size_t(j.parent)].actor->getGlobalPose().q;
+      const px::PxQuat pc = c.bodies[size_t(j.child)].actor->getGlobalPose().q;
+      const Vec3 e = joint_drive_error(Quat(pp.w, pp.x, pp.y, pp.z), Quat(pc.w, pc.x, pc.y, pc.z), d.target);
+      const int n = c.joint_dof[ji];
+      const px::PxArticulationAxis::Enum axes[3] = {px::PxArticulationAxis::eTWIST, px::PxArticulationAxis::eSWING1,
+                                                    px::PxArticulationAxis::eSWING2};
+      const Vec3 a[3] = {f * Vec3::UnitX(), f * Vec3::UnitY(), f * Vec3::UnitZ()};
+      double vel[3];
+      for (int k = 0; k < n; ++k) vel[k] = pj->getJointVelocity(axes[k]);
+      for (int k = 0; k < n; ++k) {
+        const double K = joint_drive_gain(d.kp, a[k]), D = joint_drive_gain(d.kd, a[k]);
+        if (!(K > 0) && !(D > 0)) continue;
+        const double pos = pj->getJointPosition(axes[k]);
+        const double target = K > 0 ? pos + a[k].dot(d.kp.cwiseProduct(e)) / K : pos;
+        double tv = 0;
+        if (D > 0) {
+          double g = a[k].dot(d.kd.cwiseProduct(d.target_velocity));
+          for (int l = 0; l < n; ++l)
+            if (l != k) g -= a[k].dot(d.kd.cwiseProduct(a[l])) * vel[l];
+          tv = g / D;
+        }
+        const double lim = std::min(joint_drive_limit(d.torque_limit, a[k]), double(std::numeric_limits<float>::max()));
+        pj->setDriveParams(axes[k], px::PxArticulationDrive(float(K), float(D), float(lim), px::PxArticulationDriveType::eFORCE));
+        pj->setDriveTarget(axes[k], float(target), false);
+        pj->setDriveVelocity(axes[k], float(tv), false);
+      }
+    }
+  }
+
+  void drives_off(PxCharacter& c) override {
+    const px::PxArticulationAxis::Enum axes[3] = {px::PxArticulationAxis::eTWIST, px::PxArticulationAxis::eSWING1,
+                                                  px::PxArticulationAxis::eSWING2};
+    for (size_t ji = 0; ji < c.model.joints.size(); ++ji) {
+      if (!c.drive_set[ji].active) continue;
+      for (int k = 0; k < c.joint_dof[ji]; ++k)
+        c.arts[ji]->setDriveParams(axes[k], px::PxArticulationDrive(0.f, 0.f, 0.f, px::PxArticulationDriveType::eNONE));
+    }
   }
 
   // the base flag is set with the articulation out of its scene; its state is put back afterwards

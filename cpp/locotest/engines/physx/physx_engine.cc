@@ -245,6 +245,12 @@ void PhysxEngineBase::add_body_wrench(int ch, int body, const Vec3& f, const Vec
   add_torque(c, body, pxv(t));
 }
 
+void PhysxEngineBase::set_joint_drives(int ch, const JointDrive* drives) {
+  PxCharacter& c = at(ch);
+  c.drive_set.assign(drives, drives + c.model.joints.size());
+  c.driven = true;
+}
+
 void PhysxEngineBase::step(double dt) {
   if (!(dt > 0) || !std::isfinite(dt)) throw std::invalid_argument("dt must be a positive finite number");
   if (!unusable_.empty()) throw std::runtime_error("the physx engine is unusable after an earlier failure: " + unusable_);
@@ -253,11 +259,18 @@ void PhysxEngineBase::step(double dt) {
     for (auto& c : chars_) set_limits(*c, dt);
   }
   for (auto& c : chars_) apply_torque_stops(*c, dt);
+  for (auto& c : chars_)
+    if (c->driven) apply_drives(*c);
   for (auto& c : chars_) c->contacts.clear();
   sink_.inv_dt = 1.0 / dt;
   std::vector<Scratch>& scratch = thread_scratch();
   pxscene_->simulate(float(dt), nullptr, scratch.data(), px::PxU32(scratch.size() * sizeof(Scratch)));
   pxscene_->fetchResults(true);
+  for (auto& c : chars_)
+    if (c->driven) {
+      drives_off(*c);
+      c->driven = false;
+    }
   for (auto& c : chars_)
     for (const PxBody& b : c->bodies) {
       const px::PxTransform t = b.actor->getGlobalPose();

@@ -125,6 +125,9 @@ struct PxCharacter {
   int root = 0;
   bool root_fixed = false;
   std::vector<Contact> contacts;
+  std::vector<JointDrive> drive_set;  ///< this step's implicit drives (set_joint_drives), while driven
+  bool driven = false;
+  std::vector<std::array<px::PxD6JointDrive, 2>> d6_drives_before;  ///< per joint, twist and swing before
 };
 
 // One PhysX world: its scene, the ground and terrain, the characters' bodies as the Engine interface reads and
@@ -145,6 +148,7 @@ class PhysxEngineBase : public Engine {
   int degrees_of_freedom(int ch) const override;
   void add_joint_torques(int ch, const Vec3* tau) override;
   void add_body_wrench(int ch, int body, const Vec3& f, const Vec3& t) override;
+  void set_joint_drives(int ch, const JointDrive* drives) override;
   void step(double dt) override;
   const std::vector<Contact>& contacts(int ch) const override { return at(ch).contacts; }
 
@@ -157,6 +161,9 @@ class PhysxEngineBase : public Engine {
   virtual void write_bodies(PxCharacter& c, const BodyState* in) = 0;
   // the joints' stops for a step of dt (the maximal adapter's D6 limits; none for the articulation)
   virtual void set_limits(PxCharacter&, double) {}
+  // this step's drives (c.drive_set) handed to PhysX's joint drives, and switched off again after the step
+  virtual void apply_drives(PxCharacter&) {}
+  virtual void drives_off(PxCharacter&) {}
   // whether ball joint ji's stops are D6 limits rather than torques (only the maximal adapter's may be)
   virtual bool d6_ball_stops(const CharacterModel&, int) const { return false; }
 
