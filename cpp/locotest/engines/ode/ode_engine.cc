@@ -1,11 +1,14 @@
 #include "locotest/engines/ode/ode_engine.h"
 
+#include "locotest/engine/joint_drive.h"
+
 #include <ode/ode.h>
 
 #include <dlfcn.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdarg>
 #include <cstdio>
 #include <cstring>
@@ -159,7 +162,33 @@ struct CharacterBodies {
   int root = 0;                                   // the model's root body (not necessarily body 0)
   dJointID root_fix = nullptr;
   std::vector<Contact> contacts;
+  // the implicit drive (set_joint_drives): this step's drives, and per ball joint its user-mode angular motor,
+  // made at the first active drive of that joint (explicit runs never have one)
+  std::vector<JointDrive> drives;
+  bool driven = false;  ///< drives hold this step's drives
+  std::vector<dJointID> drive_motor;
 };
+
+// One motor row of ODE as an implicit spring-damper along the unit axis u (child frame) of a joint, from the
+// drive's law tau = kp e' + kd (v* - w'), taken at the end of the step with the target held for the step:
+// e' = e - h w' along u. With the row's torque lambda on the child, tau = lambda gives
+//   w' = (u.(kp e) + u.(kd v*)) / (h kp_u + kd_u) - lambda / (h kp_u + kd_u),
+// and ODE's motor row is J v' = vel - CFM lambda (lambda the force; ODE scales the row's CFM by 1/h in its
+// matrix, so CFM here is per force), hence vel and CFM below; FMax is the torque limit along u.
+struct DriveRow {
+  double vel = 0, cfm = 0, fmax = 0;  ///< fmax 0: the row is off
+};
+
+DriveRow drive_row(const Vec3& u, const JointDrive& d, const Vec3& e, double h) {
+  DriveRow r;
+  const double kp = joint_drive_gain(d.kp, u), kd = joint_drive_gain(d.kd, u);
+  const double den = h * kp + kd;
+  if (!(den > 0) || !std::isfinite(den)) return r;
+  r.vel = (u.dot(d.kp.cwiseProduct(e)) + u.dot(d.kd.cwiseProduct(d.target_velocity))) / den;
+  r.cfm = 1.0 / den;
+  r.fmax = std::min(double(dInfinity), joint_drive_limit(d.torque_limit, u));
+  return r;
+}
 
 struct ContactSlot {
   int character, body;
@@ -377,6 +406,18 @@ class OdeEngine final : public Engine {
     }
   }
 
+  std::string joint_drive() const override {
+    return "joint motor rows as implicit spring-dampers (hinge and universal motors; ball joints: a user-mode "
+           "angular motor on the child's axes): dParamVel, dParamCFM from kp, kd and h, dParamFMax the limit";
+  }
+
+  void set_joint_drives(int ch, const JointDrive* drives) override {
+    check_usable();
+    CharacterBodies& cb = at(ch);
+    cb.drives.assign(drives, drives + cb.joints.size());
+    cb.driven = true;
+  }
+
   void add_body_wrench(int ch, int body, const Vec3& f, const Vec3& t) override {
     CharacterBodies& cb = at(ch);
     if (body < 0 || size_t(body) >= cb.bodies.size()) throw std::out_of_range("body index out of range");
@@ -395,8 +436,140 @@ class OdeEngine final : public Engine {
     }
   }
 
+  /// This step's drives as motor rows (drive_row); off for joints without an active drive.
+  void apply_drives(CharacterBodies& cb, double h) {
+    if (cb.drive_motor.empty()) cb.drive_motor.assign(cb.joints.size(), nullptr);
+    for (size_t j = 0; j < cb.joints.size(); ++j) {
+      const JointDrive& d = cb.drives[j];
+      dJointID jt = cb.joints[j];
+      dBodyID p = cb.bodies[size_t(cb.joint_bodies[j].first)], c = cb.bodies[size_t(cb.joint_bodies[j].second)];
+      const dReal* qp = dBodyGetQuaternion(p);
+      const dReal* qc = dBodyGetQuaternion(c);
+      const Quat Qp(qp[0], qp[1], qp[2], qp[3]), Qc(qc[0], qc[1], qc[2], qc[3]);
+      // the child-frame error, as the explicit PD's (actuation.cc)
+      const Vec3 e = d.active ? joint_drive_error(Qp, Qc, d.target) : Vec3::Zero();
+      auto child_axis = [&](const dVector3 a) { return rotate_inv(Qc, Vec3(a[0], a[1], a[2])).normalized(); };
+      switch (dJointGetType(jt)) {
+        case dJointTypeHinge: {
+          // body 1 is the child: the row measures u.(w_child - w_parent)
+          DriveRow r;
+          if (d.active) {
+            dVector3 a;
+            dJointGetHingeAxis(jt, a);
+            r = drive_row(child_axis(a), d, e, h);
+            at_stop(dJointGetHingeAngle(jt), dJointGetHingeParam(jt, dParamLoStop),
+                    dJointGetHingeParam(jt, dParamHiStop), r, d, e, child_axis(a), Qc, p, c);
+          }
+          dJointSetHingeParam(jt, dParamVel, r.vel);
+          dJointSetHingeParam(jt, dParamFMax, r.fmax);
+          if (r.fmax > 0) dJointSetHingeParam(jt, dParamCFM, r.cfm);
+          break;
+        }
+        case dJointTypeUniversal: {
+          // body 1 is the parent unless the quirk attached (child, parent): the rows then measure the parent's
+          // velocity relative to the child's, and their torque is the parent's, so vel changes sign
+          const double sign = dJointGetBody(jt, 0) == c ? 1.0 : -1.0;
+          DriveRow r1, r2;
+          if (d.active) {
+            dVector3 a1, a2;
+            dJointGetUniversalAxis1(jt, a1);
+            dJointGetUniversalAxis2(jt, a2);
+            const Vec3 u1 = child_axis(a1), u2 = child_axis(a2);
+            r1 = drive_row(u1, d, e, h);
+            r2 = drive_row(u2, d, e, h);
+            at_stop(dJointGetUniversalAngle1(jt), dJointGetUniversalParam(jt, dParamLoStop),
+                    dJointGetUniversalParam(jt, dParamHiStop), r1, d, e, u1, Qc, p, c);
+            at_stop(dJointGetUniversalAngle2(jt), dJointGetUniversalParam(jt, dParamLoStop2),
+                    dJointGetUniversalParam(jt, dParamHiStop2), r2, d, e, u2, Qc, p, c);
+            // the damping between the two axes (perpendicular: the cross's), u1.(kd u2), explicitly
+            const double d12 = u1.dot(d.kd.cwiseProduct(u2));
+            if (d12 != 0) {
+              const dReal* wp = dBodyGetAngularVel(p);
+              const dReal* wc = dBodyGetAngularVel(c);
+              const Vec3 w_r = rotate_inv(Qc, Vec3(wc[0], wc[1], wc[2]) - Vec3(wp[0], wp[1], wp[2]));
+              const Vec3 t = rotate(Qc, Vec3(-d12 * (u2.dot(w_r) * u1 + u1.dot(w_r) * u2)));
+              dBodyAddTorque(c, t.x(), t.y(), t.z());
+              dBodyAddTorque(p, -t.x(), -t.y(), -t.z());
+            }
+          }
+          dJointSetUniversalParam(jt, dParamVel, sign * r1.vel);
+          dJointSetUniversalParam(jt, dParamFMax, r1.fmax);
+          if (r1.fmax > 0) dJointSetUniversalParam(jt, dParamCFM, r1.cfm);
+          dJointSetUniversalParam(jt, dParamVel2, sign * r2.vel);
+          dJointSetUniversalParam(jt, dParamFMax2, r2.fmax);
+          if (r2.fmax > 0) dJointSetUniversalParam(jt, dParamCFM2, r2.cfm);
+          break;
+        }
+        case dJointTypeBall: {
+          dJointID& mo = cb.drive_motor[j];
+          if (!mo && !d.active) break;
+          if (!mo) {
+            // body 1 the child, axes fixed in it (rel 1): the child's x, y, z, given in world coordinates now
+            mo = dJointCreateAMotor(world_, nullptr);
+            dJointAttach(mo, c, p);
+            dJointSetAMotorMode(mo, dAMotorUser);
+            dJointSetAMotorNumAxes(mo, 3);
+            for (int k = 0; k < 3; ++k) {
+              const Vec3 a = rotate(Qc, Vec3::Unit(k));
+              dJointSetAMotorAxis(mo, k, 1, a.x(), a.y(), a.z());
+            }
+          }
+          const int vel[3] = {dParamVel, dParamVel2, dParamVel3};
+          const int fmax[3] = {dParamFMax, dParamFMax2, dParamFMax3};
+          const int cfm[3] = {dParamCFM, dParamCFM2, dParamCFM3};
+          for (int k = 0; k < 3; ++k) {
+            const DriveRow r = d.active ? drive_row(Vec3::Unit(k), d, e, h) : DriveRow();
+            dJointSetAMotorParam(mo, vel[k], r.vel);
+            dJointSetAMotorParam(mo, fmax[k], r.fmax);
+            if (r.fmax > 0) dJointSetAMotorParam(mo, cfm[k], r.cfm);
+          }
+          break;
+        }
+        default: break;
+      }
+    }
+  }
+
+  /// At a stop ODE does not solve a powered motor row: it adds +-FMax along the axis as a plain torque, in the
+  /// direction of dParamVel (the spring's, not the whole PD's). There the drive is the explicit PD instead: the
+  /// row is off and its torque along u, at the step's start, is added to both bodies.
+  static void at_stop(double angle, double lo, double hi, DriveRow& r, const JointDrive& d, const Vec3& e,
+                      const Vec3& u, const Quat& Qc, dBodyID p, dBodyID c) {
+    if (!(r.fmax > 0) || (angle > lo && angle < hi) || lo > hi) return;
+    const dReal* wp = dBodyGetAngularVel(p);
+    const dReal* wc = dBodyGetAngularVel(c);
+    const Vec3 w_r = rotate_inv(Qc, Vec3(wc[0], wc[1], wc[2]) - Vec3(wp[0], wp[1], wp[2]));
+    const double tau = std::clamp(u.dot(joint_drive_torque(d, e, w_r)), -r.fmax, r.fmax);
+    const Vec3 t = rotate(Qc, Vec3(tau * u));
+    dBodyAddTorque(c, t.x(), t.y(), t.z());
+    dBodyAddTorque(p, -t.x(), -t.y(), -t.z());
+    r.fmax = 0;
+  }
+
+  /// Switches every drive row off again after the step it was set for.
+  void drives_off(CharacterBodies& cb) {
+    for (size_t j = 0; j < cb.joints.size(); ++j) {
+      dJointID jt = cb.joints[j];
+      switch (dJointGetType(jt)) {
+        case dJointTypeHinge: dJointSetHingeParam(jt, dParamFMax, 0); break;
+        case dJointTypeUniversal:
+          dJointSetUniversalParam(jt, dParamFMax, 0);
+          dJointSetUniversalParam(jt, dParamFMax2, 0);
+          break;
+        default:
+          if (j < cb.drive_motor.size() && cb.drive_motor[j])
+            for (int k : {dParamFMax, dParamFMax2, dParamFMax3}) dJointSetAMotorParam(cb.drive_motor[j], k, 0);
+          break;
+      }
+    }
+    cb.driven = false;
+  }
+
   void step_world(double dt) {
     init_ode_thread();
+    for (auto& cb : chars_)
+      if (cb.driven) apply_drives(cb, dt);
+
     dJointGroupEmpty(contact_group_);
     n_slots_ = 0;
     if (hash_space_) {
@@ -447,6 +620,8 @@ class OdeEngine final : public Engine {
     } else {
       dWorldStep(world_, dt);
     }
+    for (auto& cb : chars_)
+      if (cb.driven) drives_off(cb);
     for (auto& c : chars_) c.contacts.clear();
     for (size_t k = 0; k < n_slots_; ++k) {
       const ContactSlot& s = slots_[k];
