@@ -2,9 +2,11 @@
 // drive component) per joint, whose twist and swing limits are the joints' stops; a fixed root is kinematic.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "locotest/core/joint_coordinates.h"
+#include "locotest/engine/joint_drive.h"
 #include "locotest/engines/physx/physx_shared.h"
 
 namespace locotest {
@@ -166,6 +168,83 @@ class PhysxRigidEngine final : public PhysxEngineBase {
           break;
         }
       }
+    }
+  }
+
+  std::string joint_drive() const override {
+    return "D6 joint drives (implicit force-limited damped springs): the twist drive about the joint frame's x, "
+           "the swing drive (one gain for both swings) along the swing error, target pose and velocity set each "
+           "step; the gains' parts off those axes as explicit torques";
+  }
+
+  // The D6 drive's axes are the joint frame's (joint_frame: x the twist, y and z the swings). PhysX 5.3's swing
+  // drive has one gain for both swings, so per-axis gains cannot all be implicit: the twist drive takes the
+  // gains along x, the swing drive the stiffness along the swing error's direction and the damping along the
+  // swing velocity's (relative to the target velocity), and the rest of the law at the step's start (the
+  // gains' parts off those directions) is a torque pair, explicitly. The force limits are the twist axis's and
+  // the smaller swing axis's. The target pose is the joint frame's at the target, f* target f, the target
+  // velocity the child-frame one in actor 0's (the parent's) joint frame.
+  void apply_drives(PxCharacter& c) override {
+    const CharacterModel& m = c.model;
+    if (c.d6_drives_before.empty()) {
+      c.d6_drives_before.resize(m.joints.size());
+      for (size_t ji = 0; ji < m.joints.size(); ++ji)
+        c.d6_drives_before[ji] = {c.d6[ji]->getDrive(px::PxD6Drive::eTWIST), c.d6[ji]->getDrive(px::PxD6Drive::eSWING)};
+    }
+    const float big = std::numeric_limits<float>::max();
+    auto limit = [&](double x) { return float(std::min(x, double(big))); };
+    for (size_t ji = 0; ji < m.joints.size(); ++ji) {
+      const JointDrive& d = c.drive_set[ji];
+      if (!d.active) continue;
+      const Joint& j = m.joints[ji];
+      px::PxD6Joint* d6 = c.d6[ji];
+      const Quat f = joint_frame(m, j);
+      const Vec3 a[3] = {f * Vec3::UnitX(), f * Vec3::UnitY(), f * Vec3::UnitZ()};
+      const px::PxRigidBody* pa = c.bodies[size_t(j.parent)].actor;
+      const px::PxRigidBody* ca = c.bodies[size_t(j.child)].actor;
+      const px::PxQuat pp = pa->getGlobalPose().q, pc = ca->getGlobalPose().q;
+      const Quat qp(pp.w, pp.x, pp.y, pp.z), qc(pc.w, pc.x, pc.y, pc.z);
+      const Vec3 e = joint_drive_error(qp, qc, d.target);
+      const Vec3 w_r = rotate_inv(qc, v3(ca->getAngularVelocity()) - v3(pa->getAngularVelocity()));
+      const Vec3 dv = d.target_velocity - w_r;
+      // the implicit drive's torque at the step's start, child frame, beside the law's
+      const double kt = joint_drive_gain(d.kp, a[0]), dt_ = joint_drive_gain(d.kd, a[0]);
+      Vec3 implicit = (kt * a[0].dot(e) + dt_ * a[0].dot(dv)) * a[0];
+      d6->setDrive(px::PxD6Drive::eTWIST, px::PxD6JointDrive(float(kt), float(dt_),
+                                                             limit(joint_drive_limit(d.torque_limit, a[0])), false));
+      if (j.type != JointType::kHinge) {
+        const bool ball = j.type == JointType::kBall;
+        // the swing plane: y and z for a ball joint, y alone for a universal (z is locked)
+        auto in_plane = [&](const Vec3& v) { return Vec3(a[1] * a[1].dot(v) + (ball ? Vec3(a[2] * a[2].dot(v)) : Vec3::Zero())); };
+        auto gain_along = [&](const Vec3& k, const Vec3& v) {
+          const double n = v.norm();
+          if (n > 1e-12) return joint_drive_gain(k, v / n);
+          return ball ? 0.5 * (joint_drive_gain(k, a[1]) + joint_drive_gain(k, a[2])) : joint_drive_gain(k, a[1]);
+        };
+        const Vec3 es = in_plane(e), dvs = in_plane(dv);
+        const double ks = gain_along(d.kp, es), ds = gain_along(d.kd, dvs);
+        const double ls = ball ? std::min(joint_drive_limit(d.torque_limit, a[1]), joint_drive_limit(d.torque_limit, a[2]))
+                               : joint_drive_limit(d.torque_limit, a[1]);
+        d6->setDrive(px::PxD6Drive::eSWING, px::PxD6JointDrive(float(ks), float(ds), limit(ls), false));
+        implicit += ks * es + ds * dvs;
+      }
+      d6->setDrivePosition(px::PxTransform(px::PxVec3(0.f), pxq((f.conjugate() * d.target * f).normalized())), false);
+      const Quat qr = qp.conjugate() * qc;
+      d6->setDriveVelocity(px::PxVec3(0.f), pxv(f.conjugate() * (qr * d.target_velocity)), false);
+      // the rest of the law, explicitly (what the constraint's locked axes take does not matter)
+      const Vec3 rest = rotate(qc, Vec3(joint_drive_torque(d, e, w_r) - implicit));
+      if (rest.squaredNorm() > 0) {
+        add_torque(c, j.child, pxv(rest));
+        add_torque(c, j.parent, pxv(-rest));
+      }
+    }
+  }
+
+  void drives_off(PxCharacter& c) override {
+    for (size_t ji = 0; ji < c.model.joints.size(); ++ji) {
+      if (!c.drive_set[ji].active) continue;
+      c.d6[ji]->setDrive(px::PxD6Drive::eTWIST, c.d6_drives_before[ji][0]);
+      c.d6[ji]->setDrive(px::PxD6Drive::eSWING, c.d6_drives_before[ji][1]);
     }
   }
 
