@@ -135,6 +135,11 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                         "0.5 s (measured); that they touch only the ground is still checked"),
     },
     # -- state ---------------------------------------------------------------------------------------------
+    "engine_pd_vs_explicit": {
+        "default": (0.02, "of the explicit hold's peak joint angle: at dt = 0.1 ms the drive's implicit terms "
+                          "differ from the explicit ones by O(w h) = 1e-3 (measured: 0.0014 physx-articulation, "
+                          "0.0030 mujoco, 0.0032 ode and ode-quick, 0.0088 dart, 0.0099 physx under PGS)"),
+    },
     "set_state_round_trip": {
         "default": (1e-12, "a state read back right after it was set (measured: mujoco 3e-15 through qpos)"),
         "physx": (1e-6, "PhysX stores the state as float32 (measured: 1.2e-7)"),
@@ -238,6 +243,11 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, object], str]] = {
     "pd_hold": {
         ("physx-articulation", "bipv3"): _UNIVERSAL + ": the knocked bipv3 comes back to within 0.063 rad of its "
                                          "pose, not 0.05 (measured)",
+    },
+    "pd_hold_engine": {
+        ("physx-articulation", None): _UNIVERSAL + ": through the articulation's joint drives the knocked instant's "
+                                      "left ankle rests 0.0054 rad from its pose, not 0.005 (measured; the explicit "
+                                      "hold's 0.0024 after 1.5 s), its foot and toes turning at 0.04 rad/s in either mode",
     },
     "set_state_round_trip": {
         ("physx-articulation", None): _UNIVERSAL + ": the check's state, an original universal rotation at each "

@@ -1,0 +1,101 @@
+"""pd="engine": the PD hold through each engine's own implicit joint drive (Engine::set_joint_drives), and the
+refusal of the engines that have none."""
+import numpy as np
+import pytest
+
+import locotest
+from tolerances import expect_failure, tol
+
+DT = 0.0005
+
+
+def _held(engine, pd, dt=DT, frequency=30.0, scale=1.0, **options):
+    # a free-floating figure held by its root, without gravity, knocked by three pushes (the PD hold's check)
+    w = locotest.World(engine=engine, dt=dt, gravity=0.0, **options)
+    c = w.add_character("instant", position=(0, 2.0, 0), start="identity")
+    w.fix_root(c)
+    w.hold_pose(c, frequency=frequency, damping_ratio=1.0, pd=pd)
+    w.push(c, "lLowerLeg", force=(0, 0, 80 * scale), duration=0.1)
+    w.push(c, "rLowerArm", force=(0, 0, -40 * scale), duration=0.1)
+    w.push(c, "head", force=(30 * scale, 0, 0), duration=0.1)
+    return w, c
+
+
+def _needs_drive(engine):
+    if not locotest.World(engine=engine).joint_drive:
+        pytest.skip(f"{engine} has no implicit joint drive (test_an_engine_without_a_drive_refuses_it)")
+
+
+def test_the_engine_pd_hold_brings_a_knocked_figure_back_to_its_pose(engine, request):
+    _needs_drive(engine)
+    expect_failure(request, "pd_hold_engine", engine)
+    w, c = _held(engine, "engine")
+    w.step(200)
+    disturbed = np.abs(w.joint_angles(c)).max()
+    w.step(2000)
+    err = np.abs(w.joint_angles(c)).max()
+    assert disturbed > 0.03, f"the pushes moved the joints only {disturbed:.4f} rad"
+    assert err < 0.005, f"joint angles {err:.4f} rad from the held pose 1 s after the pushes"
+    assert np.abs(w.body_angular_velocities(c)).max() < 0.05
+
+
+def test_the_engine_pd_hold_is_deterministic(engine):
+    _needs_drive(engine)
+
+    def run():
+        w, c = _held(engine, "engine")
+        w.step(300)
+        return w.state_hash(), w.body_states(c)
+    (h1, s1), (h2, s2) = run(), run()
+    assert h1 == h2, f"{engine}: {h1:#x} != {h2:#x}"
+    assert np.array_equal(s1, s2)
+
+
+# PhysX's TGS solver (physx's default) applies a D6 drive's spring once per position iteration, and the light
+# toes and ankles then move stiffer than the gains say (measured: 0.15 of the peak at 0.1 ms, 0.29 with 128
+# iterations; docs/engines.md): the drive's law is checked under the PGS solver, where it holds
+SMALL_STEP_OPTIONS = {"physx": {"solver": "pgs"}}
+
+
+def test_at_a_small_step_the_engine_pd_hold_follows_the_explicit_one(engine):
+    # the same hold, the same pushes (halved: no joint reaches a stop, where touching it or not is a jump), at
+    # dt = 0.1 ms (w h = 0.001, and the explicit hold's damping cap, 0.25 I_body / dt, is far above every kd at
+    # 10 rad/s): the drive's implicit terms differ from the explicit ones by O(h), so the two trajectories of
+    # the joint angles stay close through the pushes and the return
+    _needs_drive(engine)
+    dt, every, n = 1e-4, 100, 20
+
+    def run(pd):
+        w, c = _held(engine, pd, dt=dt, frequency=10.0, scale=0.5, **SMALL_STEP_OPTIONS.get(engine, {}))
+        out = []
+        for _ in range(n):
+            w.step(every)
+            out.append(w.joint_angles(c))
+        return np.array(out)
+    explicit, driven = run("explicit"), run("engine")
+    peak = np.abs(explicit).max()
+    gap = np.abs(driven - explicit).max() / peak
+    assert peak > 0.03, f"the pushes moved the joints only {peak:.4f} rad"
+    print(f"{engine}: the engine-drive hold within {gap:.4f} of the explicit hold's peak ({peak:.3f} rad)")
+    assert gap < tol("engine_pd_vs_explicit", engine), (
+        f"{engine}: the engine-drive hold strays {gap:.4f} of the explicit hold's peak ({peak:.3f} rad) from it")
+
+
+def test_an_engine_without_a_drive_refuses_it(engine):
+    w = locotest.World(engine=engine)
+    c = w.add_character("instant", start="identity")
+    if w.joint_drive:
+        pytest.skip(f"{engine} has an implicit joint drive: {w.joint_drive}")
+    with pytest.raises(ValueError, match=rf"engine '{engine}' has no implicit joint drive"):
+        w.hold_pose(c, pd="engine")
+    w.step(1)  # the world is still usable, the explicit hold too
+    w.hold_pose(c, pd="explicit")
+    w.step(1)
+
+
+@pytest.mark.parametrize("pd", ["stable", "implicit", ""])
+def test_the_hold_names_its_pd_modes(pd):
+    w = locotest.World(engine="ode")
+    c = w.add_character("instant", start="identity")
+    with pytest.raises(ValueError, match=r'pd must be "explicit" or "engine"'):
+        w.hold_pose(c, pd=pd)
