@@ -281,3 +281,44 @@ def test_the_suite_torque_sign_check_passes_here_and_fails_for_the_wrong_sign(jo
     TORQUE_SIGN(NAME, joint, tau)
     with pytest.raises(AssertionError, match="the child side got"):
         TORQUE_SIGN(WRONG_SIGN, joint, tau)
+
+
+# -- the implicit joint drive (pd="engine") ----------------------------------------------------------------
+
+class RecordsDrives(MujocoPythonEngine):
+    """A scratch engine with set_joint_drives: it keeps what it was handed (and applies nothing)."""
+
+    drives = []
+
+    def joint_drive(self):
+        return "the scratch engine's recorder"
+
+    def set_joint_drives(self, character, drives):
+        RecordsDrives.drives.append((character, np.array(drives)))
+
+
+def test_a_python_engine_without_set_joint_drives_refuses_the_engine_hold():
+    w = locotest.World(NAME)
+    c = w.add_character("instant", start="identity")
+    assert w.joint_drive == ""
+    with pytest.raises(ValueError, match=r"Python engine 'mujoco-python' has no implicit joint drive.*set_joint_drives"):
+        w.hold_pose(c, pd="engine")
+
+
+def test_a_python_engine_with_set_joint_drives_gets_the_hold_each_step():
+    name = "scratch-records-drives"
+    register_mujoco_python(name, replace=True, engine_class=RecordsDrives)
+    try:
+        RecordsDrives.drives.clear()
+        w = locotest.World(name)
+        c = w.add_character("instant", start="identity")
+        assert w.joint_drive == "the scratch engine's recorder"
+        w.hold_pose(c, frequency=30.0, pd="engine")
+        w.step(3)
+        assert len(RecordsDrives.drives) == 3
+        character, d = RecordsDrives.drives[-1]
+        assert character == c and d.shape == (len(w.joint_names(c)), 17)
+        assert np.all(d[:, 0] == 1) and np.all(d[:, 1:5] == [1, 0, 0, 0]) and np.all(d[:, 5:8] == 0)
+        assert np.all(d[:, 8:14] > 0) and np.all(np.isinf(d[:, 14:17]))  # kp, kd; no torque limit
+    finally:
+        locotest.unregister_engine(name)
