@@ -210,13 +210,28 @@ void expose_world(py::module_& m) {
            py::arg("seconds"), py::arg("stop_on_fall") = false)
       .def("fix_root", used("changing a character", &World::fix_root), py::arg("character"), py::arg("fixed") = true)
       .def("hold_pose",
-           [](World& w, int c, double frequency, double damping_ratio, const std::string& pd) {
+           [](World& w, int c, double frequency, double damping_ratio, const std::string& pd,
+              std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>> targets) {
+             std::vector<Quat> q;
+             if (targets) {
+               if (targets->ndim() != 2 || targets->shape(1) != 4)
+                 throw std::invalid_argument("hold_pose: targets must have shape (n_joints, 4), quaternions w, x, y, z");
+               auto r = targets->unchecked<2>();
+               for (py::ssize_t i = 0; i < r.shape(0); ++i) {
+                 const Quat t(r(i, 0), r(i, 1), r(i, 2), r(i, 3));
+                 if (!t.coeffs().allFinite() || !(t.norm() > 1e-6))
+                   throw std::invalid_argument("hold_pose: target " + std::to_string(i) +
+                                               " is not a finite non-zero quaternion");
+                 q.push_back(t.normalized());
+               }
+             }
              World::Use use(w, "changing a character");
-             w.hold_pose(c, frequency, damping_ratio, {}, pd);
+             w.hold_pose(c, frequency, damping_ratio, q, pd);
            },
            py::arg("character"), py::arg("frequency") = 30.0, py::arg("damping_ratio") = 1.0,
-           py::arg("pd") = "explicit",
-           "Holds every joint at the identity pose with a PD sized to the inertia it carries (kp = I w^2, "
+           py::arg("pd") = "explicit", py::arg("targets") = py::none(),
+           "Holds every joint at the identity pose (or at targets, (n_joints, 4) child-in-parent rotations "
+           "w, x, y, z) with a PD sized to the inertia it carries (kp = I w^2, "
            "kd = 2 zeta I w). pd=\"explicit\" adds that torque each step (kd capped at 0.25 I_body / dt, the "
            "explicit PD's stability bound); pd=\"engine\" hands the same targets and gains to the engine's own "
            "implicit joint drive each step (docs/engines.md), kd uncapped; ValueError for another pd or an engine "

@@ -171,9 +171,9 @@ class World:
         """
         Indices of the bodies that are feet (lFoot, rFoot and the bodies below them, the toes), ascending: the bodies whose contacts count as ground reaction forces and whose ground contact is not a fall.
         """
-    def hold_pose(self, character: typing.SupportsInt | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex = 30.0, damping_ratio: typing.SupportsFloat | typing.SupportsIndex = 1.0, pd: str = 'explicit') -> None:
+    def hold_pose(self, character: typing.SupportsInt | typing.SupportsIndex, frequency: typing.SupportsFloat | typing.SupportsIndex = 30.0, damping_ratio: typing.SupportsFloat | typing.SupportsIndex = 1.0, pd: str = 'explicit', targets: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None) -> None:
         """
-        Holds every joint at the identity pose with a PD sized to the inertia it carries (kp = I w^2, kd = 2 zeta I w). pd="explicit" adds that torque each step (kd capped at 0.25 I_body / dt, the explicit PD's stability bound); pd="engine" hands the same targets and gains to the engine's own implicit joint drive each step (docs/engines.md), kd uncapped; ValueError for another pd or an engine without a drive.
+        Holds every joint at the identity pose (or at targets, (n_joints, 4) child-in-parent rotations w, x, y, z) with a PD sized to the inertia it carries (kp = I w^2, kd = 2 zeta I w). pd="explicit" adds that torque each step (kd capped at 0.25 I_body / dt, the explicit PD's stability bound); pd="engine" hands the same targets and gains to the engine's own implicit joint drive each step (docs/engines.md), kd uncapped; ValueError for another pd or an engine without a drive.
         """
     def joint_angles(self, character: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
         ...

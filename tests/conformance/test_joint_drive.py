@@ -99,3 +99,61 @@ def test_the_hold_names_its_pd_modes(pd):
     c = w.add_character("instant", start="identity")
     with pytest.raises(ValueError, match=r'pd must be "explicit" or "engine"'):
         w.hold_pose(c, pd=pd)
+
+
+def _targets(model):
+    # a pose inside every stop: knees and elbows bent 0.4 rad, ankles 0.15 rad about their axis a (reachable by
+    # the universal joint), ball joints turned 0.2 rad about an oblique axis, toes 0.05 rad
+    out = []
+    for j in model["joints"]:
+        if j["type"] == "hinge":
+            lo, hi = j["limit"]
+            angle = 0.05 if "Toe" in j["name"] else (0.4 if hi > 0.4 else -0.4)
+            axis = np.asarray(j["axis"], float)
+        elif j["type"] == "universal":
+            angle, axis = 0.15, np.asarray(j["axis_a"], float)
+        else:
+            angle, axis = 0.2, np.array([1.0, 1.0, 0.5])
+        axis = axis / np.linalg.norm(axis)
+        out.append([np.cos(angle / 2), *(np.sin(angle / 2) * axis)])
+    return np.array(out)
+
+
+def _quat_mul(a, b):
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def test_the_engine_pd_hold_reaches_targets_off_the_identity_at_a_large_step(engine, request):
+    # the drive's target is the child-in-parent rotation q_p* q_c, as the explicit PD's: at dt = 4 ms (where
+    # the explicit hold, its damping capped, has not settled after 1.5 s) the figure settles in the target pose
+    _needs_drive(engine)
+    expect_failure(request, "pd_hold_engine_targets", engine)
+    w = locotest.World(engine=engine, dt=0.004, gravity=0.0)
+    c = w.add_character("instant", position=(0, 2.0, 0), start="identity")
+    w.fix_root(c)
+    targets = _targets(locotest._core.character_model(str(locotest.data.character_path("instant"))))
+    w.hold_pose(c, frequency=30.0, damping_ratio=1.0, pd="engine", targets=targets)
+    w.step(250)
+    q = w.body_states(c)[:, 3:7]
+    worst, name = 0.0, ""
+    for j, (p, ch) in enumerate(w.joint_parents_children(c)):
+        qr = _quat_mul(q[p] * [1, -1, -1, -1], q[ch])
+        d = _quat_mul(qr * [1, -1, -1, -1], targets[j])
+        err = 2 * np.arcsin(min(1.0, np.linalg.norm(d[1:])))
+        if err > worst:
+            worst, name = err, w.joint_names(c)[j]
+    assert worst < 0.01, f"{engine}: {name} rests {worst:.4f} rad from its target"
+
+
+@pytest.mark.parametrize("targets,match", [(np.zeros((15, 3)), r"shape \(n_joints, 4\)"),
+                                           (np.zeros((15, 4)), "not a finite non-zero quaternion"),
+                                           (np.tile([1.0, 0, 0, 0], (3, 1)), "one target rotation per joint")],
+                         ids=["shape", "zero", "count"])
+def test_the_hold_refuses_bad_targets(targets, match):
+    w = locotest.World(engine="ode")
+    c = w.add_character("instant", start="identity")
+    with pytest.raises(ValueError, match=match):
+        w.hold_pose(c, targets=targets)

@@ -244,6 +244,12 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, object], str]] = {
         ("physx-articulation", "bipv3"): _UNIVERSAL + ": the knocked bipv3 comes back to within 0.063 rad of its "
                                          "pose, not 0.05 (measured)",
     },
+    "pd_hold_engine_targets": {
+        ("physx-articulation", None): "through the articulation's joint drives the spherical joints settle part of "
+                                      "the way to a target 0.2 rad off the identity (measured: the hips and the "
+                                      "spine 0.102 rad from it, the shoulders 0.197, the ankles 0.15 of 0.15; the "
+                                      "hinges reach theirs), the same at dt = 0.5 ms: not understood yet",
+    },
     "pd_hold_engine": {
         ("physx-articulation", None): _UNIVERSAL + ": through the articulation's joint drives the knocked instant's "
                                       "left ankle rests 0.0054 rad from its pose, not 0.005 (measured; the explicit "
