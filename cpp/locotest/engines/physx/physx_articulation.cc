@@ -126,12 +126,24 @@ class PhysxArticulationEngine final : public PhysxEngineBase {
       const px::PxArticulationAxis::Enum axes[3] = {px::PxArticulationAxis::eTWIST, px::PxArticulationAxis::eSWING1,
                                                     px::PxArticulationAxis::eSWING2};
       const Vec3 a[3] = {f * Vec3::UnitX(), f * Vec3::UnitY(), f * Vec3::UnitZ()};
-      double vel[3];
-      for (int k = 0; k < n; ++k) vel[k] = pj->getJointVelocity(axes[k]);
+      // the joint's coordinates and velocities from the links, as write_bodies sets them (a spherical joint's
+      // getJointPosition answers what was last set, not where the joint is)
+      const Quat qp(pp.w, pp.x, pp.y, pp.z), qc(pc.w, pc.x, pc.y, pc.z);
+      Quat jq = f.conjugate() * qp.conjugate() * qc * f;
+      if (jq.w() < 0) jq.coeffs() = -jq.coeffs();
+      const Eigen::AngleAxisd aa(jq);
+      const Vec3 rv = aa.angle() * aa.axis();
+      const Vec3 w = f.conjugate() * rotate_inv(qc, v3(c.bodies[size_t(j.child)].actor->getAngularVelocity()) -
+                                                         v3(c.bodies[size_t(j.parent)].actor->getAngularVelocity()));
+      double vel[3], at[3];
+      for (int k = 0; k < n; ++k) {
+        vel[k] = w[k];
+        at[k] = j.type == JointType::kHinge ? pj->getJointPosition(axes[k]) : rv[k];
+      }
       for (int k = 0; k < n; ++k) {
         const double K = joint_drive_gain(d.kp, a[k]), D = joint_drive_gain(d.kd, a[k]);
         if (!(K > 0) && !(D > 0)) continue;
-        const double pos = pj->getJointPosition(axes[k]);
+        const double pos = at[k];
         const double target = K > 0 ? pos + a[k].dot(d.kp.cwiseProduct(e)) / K : pos;
         double tv = 0;
         if (D > 0) {
