@@ -248,7 +248,9 @@ KNOWN_FAILURES: dict[str, dict[tuple[str, object], str]] = {
         ("physx-articulation", None): "through the articulation's joint drives the spherical joints settle part of "
                                       "the way to a target 0.2 rad off the identity (measured: the hips and the "
                                       "spine 0.102 rad from it, the shoulders 0.197, the ankles 0.15 of 0.15; the "
-                                      "hinges reach theirs), the same at dt = 0.5 ms: not understood yet",
+                                      "hinges reach theirs), the same at dt = 0.5 ms and with the "
+                                      "rotation vector of the target as an absolute drive target (0.094 rad): "
+                                      "not understood yet",
     },
     "pd_hold_engine": {
         ("physx-articulation", None): _UNIVERSAL + ": through the articulation's joint drives the knocked instant's "
