@@ -162,8 +162,6 @@ void expose_world(py::module_& m) {
            "The PD mode of the character's controller: 'explicit', 'stable' or 'engine' (docs/controller.md#pd-modes).")
       .def("pd_mode", [](const World& w, int c) { return std::string(pd_mode_name(w.pd_mode(c))); },
            py::arg("character"))
-      .def("joint_drive", [](World& w) { return w.engine_joint_drive(); },
-           "What the engine's implicit joint drive is, or '' when it has none.")
       .def("set_controller_text",
            [](World& w, int c, const std::string& text, const std::string& source) {
              World::Use use(w, "setting a controller");

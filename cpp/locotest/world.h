@@ -127,8 +127,6 @@ class World {
   /// implicit joint drive, naming the engine
   void set_pd_mode(int c, PdMode mode);
   PdMode pd_mode(int c) const;
-  /// Engine::joint_drive of this world's engine.
-  std::string engine_joint_drive() const { return engines_.front()->joint_drive(); }
   WalkController* controller(int c);
   /// Counts the controllers character c has been given: a controller handle taken at one count is stale at
   /// the next.

@@ -253,7 +253,7 @@ class World:
         offset = None if offset is None else [float(v) for v in offset]
         path = character_path(name)
         ctl_path = controller_path(controller) if controller is not None else None
-        if pd == "engine" and not self._core.joint_drive():
+        if pd == "engine" and not self._core.joint_drive:
             raise ValueError(f"pd='engine': engine {self.engine!r} has no implicit joint drive (docs/engines.md); "
                              "use pd='stable' or 'explicit'")
         h = self._core.add_character(path, position, float(heading), start == "default", offset)
@@ -289,11 +289,6 @@ class World:
     def pd_mode(self, character: int) -> str:
         """The PD mode of a character's controller (``add_character``'s ``pd``)."""
         return self._core.pd_mode(_check_int(character, "character"))
-
-    @property
-    def joint_drive(self) -> str:
-        """What this engine's own implicit joint drive is (``pd="engine"``), or ``""`` when it has none."""
-        return self._core.joint_drive()
 
     def controller(self, character: int) -> Controller:
         """The walking controller of a character (ValueError if it has none)."""

@@ -12,6 +12,7 @@
 // clamps; the torques after it go through the pipeline again with their clamps, as the original's do.
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "locotest/controller/control_math.h"

@@ -19,6 +19,7 @@ struct StablePdWork {
     qdd.setZero(n);
     lu = Eigen::PartialPivLU<Eigen::MatrixXd>(n);
 
+
     t0.assign(size_t(nj), Vec3::Zero());
     damping.assign(size_t(nj), Vec3::Zero());
     limit.assign(size_t(nj), Vec3::Zero());
@@ -31,6 +32,7 @@ struct StablePdWork {
   Eigen::MatrixXd K;
   Eigen::VectorXd rhs, qdd;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+
 
   // per joint, child frame: the PD torque at the predicted position (joint convention), its damping per axis,
   // its clamp; whether it damps the child's absolute angular velocity (a character-frame target)
