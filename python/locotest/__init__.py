@@ -53,6 +53,18 @@ from .character_generator import make_character
 from .recording import load_recording
 from .registry import (PythonEngine, engine_info, engine_options, engines, load_engine_plugin, register_engine,
                        unregister_engine)
+from . import drake_engine as _drake_engine
+
+
+def _register_drake() -> None:
+    """The drake engine, written in Python over pydrake, where pydrake is installed (it is imported only when a
+    drake world is made)."""
+    import importlib.util
+    if importlib.util.find_spec("pydrake") is not None and "drake" not in _core.engines():
+        _drake_engine.register_drake()
+
+
+_register_drake()
 # the renderer and the exporters register themselves with the layers below them (Recording.video,
 # World.to_mjcf); both import only numpy at the top
 from . import export as _export, render as _render  # noqa: F401
