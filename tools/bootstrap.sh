@@ -48,6 +48,7 @@ esac
 SAPIEN_PIN=$(grep -o -m 1 '"sapien==[0-9][0-9.]*"' pyproject.toml | tr -d '"' || true)
 [ -n "$SAPIEN_PIN" ] || { echo "locotest: no sapien==X.Y.Z pin in pyproject.toml" >&2; exit 1; }
 .venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11==3.1.0" "$MUJOCO_PIN" "$SAPIEN_PIN" cmake ninja
-# the test suite's hooks (locotest._testing) are built here, for the tests; a plain `pip install .` leaves them out
+# the test suite's hooks (locotest._testing) are built here, for the tests; a plain `pip install .` leaves them out.
+# The drake extra is the drake engine's wheel (drake==1.51.1 with Mosek, pydot, PyYAML: docs/engines.md, ## drake)
 .venv/bin/python -m pip install -q --no-build-isolation -C cmake.define.LOCOTEST_BUILD_TESTING=ON \
-  ".[${LOCOTEST_EXTRAS:-test}]"
+  ".[${LOCOTEST_EXTRAS:-test},drake]"

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "engines.md"
+PACKAGE_PYTHON_ENGINES = ("drake",)  # registered by `import locotest` (locotest/drake_engine.py)
 BLOCK = re.compile(r"(<!-- options: (?P<name>[\w-]+) -->\n)(?P<body>.*?)(<!-- end options: (?P=name) -->)", re.S)
 
 
@@ -50,8 +51,10 @@ def main(argv=None) -> int:
     p.add_argument("--check", action="store_true")
     args = p.parse_args(argv)
     text = DOC.read_text()
-    # the built-in engines; those registered at run time (plugins, Python engines) document themselves
+    # the built-in engines and the package's own engine written in Python (drake, where pydrake is installed);
+    # those registered at run time by others (plugins, examples) document themselves
     engines = {e for e in locotest.engines() if locotest.engine_info(e)["origin"] == "built in"}
+    engines |= {e for e in PACKAGE_PYTHON_ENGINES if e in locotest.engines()}
     missing = engines - {m.group("name") for m in BLOCK.finditer(text)}
     new = render(text, engines)
     if args.check:
