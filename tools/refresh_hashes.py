@@ -27,6 +27,8 @@ CHARACTERS = ["instant", "bipv3"]
 TERRAIN = {
     "staircase": lambda t: t.staircase(steps=4, rise=0.1, run=0.3, distance=0.4),
     "slope": lambda t: t.slope(10.0, distance=0.4),
+    # down: the character starts on the plateau, a terrain box, so a short walk stands on terrain from the start
+    "slope-down": lambda t: t.slope(-10.0, distance=0.4),
 }
 
 # (name, character, style, seconds, push, terrain): 2 s walks, short enough for `make test`, long enough for three
@@ -37,6 +39,27 @@ WALKS = ([(f"{ch}-{st}", ch, st, 2.0, None, None) for ch in CHARACTERS for st in
             ("bipv3-normal-push-side", "bipv3", "normal", 2.0, (0.0, 0.0, 300.0), None),
             ("instant-normal-staircase", "instant", "normal", 2.0, None, "staircase"),
             ("bipv3-normal-slope", "bipv3", "normal", 2.0, None, "slope")])
+
+# An engine slower per step than make test affords the walks above walks fewer and shorter ones, named apart:
+# drake steps in Python at about 2 ms a step (docs/engines.md, ## drake), so its stored walks are 0.5 s each,
+# one per character, a push and one on terrain (the plateau of a slope down: a terrain box underfoot);
+# its long walks are the study tier's (tests/study/test_walking.py).
+SHORT_WALKS = {
+    "drake": [("instant-normal-0.5s", "instant", "normal", 0.5, None, None),
+              ("bipv3-normal-0.5s", "bipv3", "normal", 0.5, None, None),
+              ("instant-happy-push-0.5s", "instant", "happy", 0.5, (150.0, 0.0, -250.0), None),
+              ("instant-normal-slope-down-0.5s", "instant", "normal", 0.5, None, "slope-down")],
+}
+
+
+def walks(engine: str) -> list:
+    """The walks stored for an engine: WALKS, or its SHORT_WALKS."""
+    return SHORT_WALKS.get(engine, WALKS)
+
+
+def described(walk_list) -> dict:
+    return {name: {"character": ch, "style": st, "seconds": s, "push": list(pu) if pu else None, "terrain": te}
+            for name, ch, st, s, pu, te in walk_list}
 
 
 def walk_hash(engine: str, character: str, style: str, seconds: float, push, terrain=None) -> str:
@@ -56,7 +79,7 @@ def walk_hash(engine: str, character: str, style: str, seconds: float, push, ter
 
 
 def compute(engines) -> dict:
-    return {e: {name: walk_hash(e, *rest) for name, *rest in WALKS} for e in engines}
+    return {e: {name: walk_hash(e, *rest) for name, *rest in walks(e)} for e in engines}
 
 
 def main(argv=None) -> int:
@@ -81,11 +104,16 @@ def main(argv=None) -> int:
         print(f"hashes match ({compared} walks on {', '.join(got)})" if not bad else f"{len(bad)} hashes differ")
         return 1 if bad else 0
     stored.setdefault("engines", {}).update(got)
-    stored["walks"] = {name: {"character": ch, "style": st, "seconds": s, "push": pu, "terrain": te}
-                       for name, ch, st, s, pu, te in WALKS}
+    stored["walks"] = described(WALKS)
+    stored["short_walks"] = {e: described(w) for e, w in SHORT_WALKS.items()}
     info = locotest.build_info()
-    # the library versions the hashes belong to (a new MuJoCo, say, moves them)
-    stored["build"] = {"version": info["version"], "engines": info["engines"], "libraries": info["libraries"]}
+    # the library versions the hashes belong to (a new MuJoCo, say, moves them); an engine of the package written
+    # in Python (drake) is not in the build's list: its library is taken from the engine
+    libraries = dict(info["libraries"])
+    for e in stored["engines"]:
+        if e not in libraries and e in locotest.engines():
+            libraries[e] = locotest.engine_info(e)["library"]
+    stored["build"] = {"version": info["version"], "engines": info["engines"], "libraries": libraries}
     HASH_FILE.write_text(json.dumps(stored, indent=2, sort_keys=True) + "\n")
     print(f"wrote {HASH_FILE} for {', '.join(engines)}")
     return 0
