@@ -240,6 +240,8 @@ class MujocoPythonEngine:
         self._unusable = ""
         self._forces = np.zeros((64, 6))  # scratch: contact-frame forces of one step
         self._terrain: dict = {"ground_height": 0.0, "boxes": [], "planes": []}
+        self._record: list | None = None  # each step's applied forces, while recording (locotest bench)
+        self._record_start = None
 
     # ---- the interface ------------------------------------------------------------------------------
 
@@ -313,6 +315,10 @@ class MujocoPythonEngine:
             self._dt = dt
             self._apply_softness()
         self._apply_soft_stops(dt)
+        if self._record is not None:
+            if self._record_start is None:
+                self._record_start = (d.qpos.copy(), d.qvel.copy(), d.qacc_warmstart.copy(), d.time)
+            self._record.append(d.xfrc_applied.copy())
         watched = d.warning.number[_WATCHED].sum()
         mujoco.mj_step(m, d)
         self._read_contacts()
@@ -342,6 +348,37 @@ class MujocoPythonEngine:
         mine = np.isin(self.m.jnt_bodyid, ch.body)
         per_type = {int(mujoco.mjtJoint.mjJNT_FREE): 6, int(mujoco.mjtJoint.mjJNT_BALL): 3}
         return int(sum(per_type.get(int(t), 1) for t in self.m.jnt_type[mine]))
+
+    # ---- the bare library loop (locotest bench) ----------------------------------------------------------
+
+    def start_recording(self) -> None:
+        """Records every step's applied forces from the next step on, for :meth:`bare_replay`."""
+        self._record, self._record_start = [], None
+
+    def bare_replay(self) -> tuple[float, bool]:
+        """Steps again over the recorded steps with mj_step alone and the recorded forces, from the state the
+        recording began in: MuJoCo's own loop, the floor of a step. Returns the seconds per step and whether it
+        ends in the state the engine is in; the recording starts over from here."""
+        import time
+        if not self._record:
+            raise RuntimeError("bare_replay: nothing recorded (start_recording, then step)")
+        m, d = self.m, self.d
+        end = (d.qpos.copy(), d.qvel.copy(), d.qacc_warmstart.copy(), d.time)
+        d.qpos[:], d.qvel[:], d.qacc_warmstart[:], d.time = self._record_start
+        forces = self._record
+        t0 = time.perf_counter()
+        for x in forces:
+            d.xfrc_applied[:] = x
+            mujoco.mj_step(m, d)
+        t = (time.perf_counter() - t0) / len(forces)
+        same = bool(np.array_equal(d.qpos, end[0]) and np.array_equal(d.qvel, end[1]))
+        d.qpos[:], d.qvel[:], d.qacc_warmstart[:], d.time = end
+        d.xfrc_applied[:] = 0.0
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        self.start_recording()
+        return t, same
 
     # ---- model building ----------------------------------------------------------------------------
 

@@ -137,6 +137,93 @@ def measure_engine(engine: str, character: str, counts, thread_counts, steps: in
     return rows
 
 
+def python_engine_class(engine: str):
+    """The engine class and option declarations of an engine written in Python that offers a bare library loop
+    (``start_recording`` / ``bare_replay``): drake (the package's) and mujoco-python (the repository's example,
+    registered by ``--with-registered``); None for any other engine."""
+    if engine == "drake":
+        from .drake_engine import OPTIONS, DrakeEngine
+        return DrakeEngine, OPTIONS
+    if engine == "mujoco-python":
+        import importlib.util
+        from .cli.terrain import PYTHON_ENGINE
+        mod = sys.modules.get("locotest_mujoco_python")
+        if mod is None:
+            if not PYTHON_ENGINE.is_file():
+                return None  # the example lives in the repository: run from its root
+            spec = importlib.util.spec_from_file_location("locotest_mujoco_python", PYTHON_ENGINE)
+            mod = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(mod)
+            sys.modules["locotest_mujoco_python"] = mod
+        return mod.MujocoPythonEngine, mod.OPTIONS
+    return None
+
+
+def python_share(engine: str, character: str = "bipv3", steps: int = 500, repeats: int = 5, warmup: int = 200,
+                 style: str = "normal", dt: float = 0.0005) -> dict | None:
+    """Where the step of an engine written in Python goes: one walking character, timed in rounds of `steps`.
+
+    Each round times our step (``World.step``: controller, the C++ side of the engine interface and the
+    engine's Python methods), the time spent inside the engine's interface methods (``add_joint_torques``,
+    ``step``, ``read_bodies``, ``contacts``: its Python and the library calls it makes) and then the *bare
+    library loop* over the same steps (``bare_replay``: the library stepped again from the round's first state
+    with the recorded forces alone, e.g. pydrake's discrete update per step, no read-out; it must end in the
+    same state). ``python_share`` = (interface time - bare loop) / our step: the part of a step that is the
+    engine's Python and its conversions, not the library's work nor the controller. Medians over the rounds.
+    None for an engine without a bare loop (:func:`python_engine_class`)."""
+    found = python_engine_class(engine)
+    if found is None:
+        return None
+    cls, options = found
+    from .registry import register_engine, unregister_engine
+    made = []
+    methods = ("add_joint_torques", "step", "read_bodies", "contacts")
+
+    class Timed(cls):
+        interface_s = 0.0
+
+    for m in methods:
+        def wrap(self, *a, _orig=getattr(cls, m)):
+            t0 = time.perf_counter()
+            try:
+                return _orig(self, *a)
+            finally:
+                self.interface_s += time.perf_counter() - t0
+        setattr(Timed, m, wrap)
+
+    def factory(o):
+        made.append(Timed(o))
+        return made[-1]
+
+    name = f"scratch-{engine}-python-share"
+    register_engine(name, factory, options=options, replace=True)
+    try:
+        w = World(engine=name, dt=dt, threads=1)
+        w.add_character(character, controller=style)
+        w.step(warmup)
+        eng = made[-1]
+        ours, inside, bare, same = [], [], [], []
+        for _ in range(repeats):
+            eng.start_recording()
+            i0 = eng.interface_s
+            t0 = time.perf_counter()
+            w.step(steps)
+            ours.append((time.perf_counter() - t0) / steps)
+            inside.append((eng.interface_s - i0) / steps)
+            b, ok = eng.bare_replay()
+            bare.append(b)
+            same.append(ok)
+        ours, inside, bare = np.array(ours), np.array(inside), np.array(bare)
+        return dict(engine=engine, character=character, steps=steps, repeats=repeats,
+                    us_per_step=float(np.median(ours)) * 1e6, interface_us_per_step=float(np.median(inside)) * 1e6,
+                    bare_loop_us_per_step=float(np.median(bare)) * 1e6,
+                    over_bare_loop=float(np.median(ours / bare)),
+                    python_share=float(np.median((inside - bare) / ours)),
+                    same_motion=all(same))
+    finally:
+        unregister_engine(name)
+
+
 _HOST_SCRIPT = """
 import sys, time
 from locotest import bench

@@ -86,3 +86,23 @@ def test_table_8_is_the_bench_measurement(monkeypatch):
     assert len(calls) == 1 and calls[0][0][:2] == ("ode", "bipv3")
     assert list(t["characters"]) == [1, 2] and (t["us_per_step"] > 0).all()
     assert (t["over_bare"] > 0).all() and (t["bare_us_per_step"] > 0).all()
+
+
+@pytest.mark.parametrize("engine", ["drake", "mujoco-python"])
+def test_an_engine_written_in_python_is_split_into_its_python_and_its_library(engine):
+    # the bare library loop replays the recorded forces alone and must end where the engine is; the share in
+    # Python is what its methods spend beyond that loop (the figures themselves are timings: not checked here)
+    if engine == "drake" and "drake" not in locotest.engines():
+        pytest.skip("pydrake is not installed")
+    if engine == "mujoco-python":
+        from helpers import mujoco_python
+        mujoco_python()
+    r = bench.python_share(engine, "instant", steps=20, repeats=2, warmup=10)
+    assert r is not None and r["same_motion"], "the bare loop must replay exactly the engine's steps"
+    assert r["bare_loop_us_per_step"] > 0 and r["interface_us_per_step"] > 0
+    assert r["us_per_step"] >= r["interface_us_per_step"]
+    assert r["python_share"] < 1 and r["over_bare_loop"] > 1
+    assert engine not in [e for e in locotest.engines() if e.startswith("scratch-")]
+    assert bench.python_share("ode", "instant") is None, "a built-in engine has no Python to split off"
+    text = bench_text.to_markdown(dict(rows=[], python_share=[r]))
+    assert f"| {engine} | " in text and "share in Python" in text

@@ -15,7 +15,13 @@ HELP = "cost per step: engines x characters x threads, against the bare engine"
 
 
 def add_arguments(b) -> None:
-    b.add_argument("--engines", type=engine_list, default="all")
+    b.add_argument("--engines", type=_engines_arg, default="all")
+    b.add_argument("--with-registered", dest="with_registered", action="store_true",
+                   help="also load the example plugin (ode-plugin) and register mujoco-python (from "
+                   "examples/python_engine/mujoco_python.py, run from the repository root)")
+    b.add_argument("--python-share", dest="python_share", action="store_true",
+                   help="for each engine written in Python with a bare library loop (drake, mujoco-python): the "
+                   "share of its step spent in Python and ours / bare against the library's own loop")
     b.add_argument("--characters", type=int_list(1, 10_000), default="1,10,100",
                    help="comma-separated character counts, each >= 1")
     b.add_argument("--threads", type=int_list(1, 256, allow_all=True), default="1,all",
@@ -39,6 +45,34 @@ def add_arguments(b) -> None:
     b.add_argument("--soak", type=float_in(0, MAX_SECONDS), default=0.0,
                    help="also step one character this many wall seconds and "
                    "report RSS at start and end (e.g. 600)")
+
+
+REGISTERED_LATER = ("ode-plugin", "mujoco-python")  # what --with-registered registers (cli/terrain.py)
+
+
+def _engines_arg(s: str) -> list[str]:
+    """engine_list, but the engines --with-registered registers pass through to check(), which knows them."""
+    from argparse import ArgumentTypeError
+    try:
+        return engine_list(s)
+    except ArgumentTypeError:
+        import locotest
+        names = [e.strip() for e in s.split(",") if e.strip()]
+        if names and all(e in locotest.engines() or e in REGISTERED_LATER for e in names):
+            return names
+        raise
+
+
+def check(p, a) -> None:
+    # the engines --with-registered registers are known only once it has registered them
+    import locotest
+    if getattr(a, "with_registered", False):
+        from .terrain import registered_sources
+        registered_sources()
+    unknown = [e for e in a.engines if e not in locotest.engines()]
+    if unknown:
+        p.error(f"argument --engines: {', '.join(unknown)} need --with-registered (registered: "
+                f"{', '.join(locotest.engines())})")
 
 
 def run(a) -> dict:
@@ -92,6 +126,18 @@ def run(a) -> dict:
     if "ode-quick" in engines:
         result["ode_quickstep_rng"] = _core.engine_info("ode-quick")["details"]["quickstep_rng"]
         print(f"ode-quick quickstep RNG: {result['ode_quickstep_rng']}")
+    if getattr(a, "python_share", False):
+        result["python_share"] = []
+        print(f"\n{'engine':<14} {'us/step':>9} {'in engine':>10} {'bare loop':>10} {'ours/bare loop':>14} "
+              f"{'Python share':>12} same")
+        for e in engines:
+            r = bench.python_share(e, a.character, steps=max(100, a.steps // 4), repeats=a.repeats)
+            if r is None:
+                continue
+            result["python_share"].append(r)
+            print(f"{e:<14} {r['us_per_step']:>9.1f} {r['interface_us_per_step']:>10.1f} "
+                  f"{r['bare_loop_us_per_step']:>10.1f} {r['over_bare_loop']:>14.2f} {r['python_share']:>12.1%} "
+                  f"{'yes' if r['same_motion'] else 'NO'}")
     if getattr(a, "callgrind", False):
         result["callgrind"] = {}
         print(f"\n{'engine':<10} {'instr/step':>11} {'engine':>10} {'controller':>11} {'rest':>9}")

@@ -16,6 +16,13 @@ def to_markdown(result: dict) -> str:
                      f"{r['bare_us_per_step']:.1f} | {r['over_bare']:.3f} | {r['us_per_character']:.1f} | "
                      f"{r['scaling']:.3f} | {r['thread_speedup']:.2f} | {host_text(r)} | "
                      f"{r['steps_per_second']:.0f} |")
+    if result.get("python_share"):
+        lines += ["", "| engine written in Python | µs/step | in its methods µs/step | bare library loop µs/step "
+                  "| ours / bare loop | share in Python | same motion |", "|---|---|---|---|---|---|---|"]
+        for r in result["python_share"]:
+            lines.append(f"| {r['engine']} | {r['us_per_step']:.1f} | {r['interface_us_per_step']:.1f} | "
+                         f"{r['bare_loop_us_per_step']:.1f} | {r['over_bare_loop']:.2f} | {r['python_share']:.1%} | "
+                         f"{'yes' if r['same_motion'] else 'NO'} |")
     if result.get("callgrind"):
         lines += ["", "| engine | instructions/step | engine | controller | rest |", "|---|---|---|---|---|"]
         for e, cg in result["callgrind"].items():
@@ -56,6 +63,10 @@ def command_line(result: dict) -> str:
         parts.append(f"--steps {result['steps']}")
     if result.get("repeats", 15) != 15:
         parts.append(f"--repeats {result['repeats']}")
+    if any(r["engine"] == "mujoco-python" for r in rows):
+        parts.append("--with-registered")
+    if result.get("python_share"):
+        parts.append("--python-share")
     if result.get("callgrind"):
         parts.append("--callgrind")
     if result.get("memory"):
@@ -85,7 +96,12 @@ def results_section(result: dict, source: str | None = None, section: str = "ben
              "against several, beside what the host gave "
              "as many plain processes, each stepping one character, just before and after the engine's rounds (on "
              "a shared machine a thread speed-up means something only beside it)."
-             + (" The one-character rows are the crowds' references." if section == "bench-crowd" else ""),
+             + (" The one-character rows are the crowds' references." if section == "bench-crowd" else "")
+             + (" For the engines written in Python (`--python-share`, one character, one thread): the time spent "
+                "inside the engine's methods, and the *bare library loop*, the library stepped again over the same "
+                "steps with the recorded forces alone (pydrake's discrete update, MuJoCo's `mj_step`; it ends in the "
+                "same state); the share in Python is (in its methods − bare loop) / µs per step."
+                if result.get("python_share") else ""),
              "",
              stamp(result.get("build", {}), mach), "", to_markdown(result).rstrip(), "",
              original_cost_note()]
