@@ -27,9 +27,24 @@ def tier_of(path) -> str:
     return rel.parts[0]
 
 
+def _study_tier() -> dict:
+    """tests/conformance/tolerances.py's STUDY_TIER: per slow engine, the checks it runs in the study tier."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("_tier_tolerances", TESTS / "conformance" / "tolerances.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return {engine: names for engine, (names, _reason) in mod.STUDY_TIER.items()}
+
+
 def pytest_collection_modifyitems(config, items):
+    slow = _study_tier()
     for item in items:
-        item.add_marker(getattr(pytest.mark, tier_of(item.path)))
+        tier = tier_of(item.path)
+        item.add_marker(getattr(pytest.mark, tier))
+        # a check that steps long, on an engine slow per step, stands in the study tier for that engine
+        engine = getattr(item, "callspec", None) and item.callspec.params.get("engine")
+        if tier == "conformance" and engine in slow and getattr(item, "originalname", item.name) in slow[engine]:
+            item.add_marker(pytest.mark.study)
 
 
 @pytest.fixture(params=ENGINES)

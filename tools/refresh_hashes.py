@@ -41,7 +41,7 @@ WALKS = ([(f"{ch}-{st}", ch, st, 2.0, None, None) for ch in CHARACTERS for st in
             ("bipv3-normal-slope", "bipv3", "normal", 2.0, None, "slope")])
 
 # An engine slower per step than make test affords the walks above walks fewer and shorter ones, named apart:
-# drake steps in Python at about 2 ms a step (docs/engines.md, ## drake), so its stored walks are 0.5 s each,
+# drake steps in Python at about 1.2 ms of CPU a step (docs/engines.md, ## drake), so its stored walks are 0.5 s each,
 # one per character, a push and one on terrain (the plateau of a slope down: a terrain box underfoot);
 # its long walks are the study tier's (tests/study/test_walking.py).
 SHORT_WALKS = {

@@ -60,7 +60,6 @@ OPTIONS = [
 _APPROX = {"sap": "kSap", "tamsi": "kTamsi", "similar": "kSimilar", "lagged": "kLagged"}
 _MODEL = {"point": "kPoint", "hydroelastic": "kHydroelastic", "hydroelastic_with_fallback": "kHydroelasticWithFallback"}
 _CORNER_RADIUS = 1e-3  # m: a box corner as a sphere in the point model (its centre 1 mm inside the corner)
-_SLAB = 1.0  # m: the compliant layer of a hydroelastic half-space (the ground)
 _RECHART = 1.2  # rad: a ball joint's pitch beyond which its chart is renewed (the singularity is at pi/2)
 _HC_DEPTH = 1e-3  # m: the depth at which Hunt-Crossley's k x d xdot matches ODE's damper c xdot
 _EMPTY = np.zeros((0, 7))
@@ -393,7 +392,8 @@ class DrakeEngine:
 
     def _material(self, body: dict | None, ground: dict):
         """Proximity properties of a body's geometry (None: the ground's and the terrain's)."""
-        from pydrake.geometry import AddCompliantHydroelasticProperties, AddContactMaterial, ProximityProperties
+        from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMaterial, AddRigidHydroelasticProperties,
+                                      ProximityProperties)
         from pydrake.multibody.plant import CoulombFriction
         o, dt = self._o, self._dt
         src = ground if body is None else body
@@ -417,10 +417,13 @@ class DrakeEngine:
         AddContactMaterial(dissipation=hc, point_stiffness=2.0 * k, friction=CoulombFriction(mu, mu), properties=p)
         p.AddProperty("material", "relaxation_time", tau)
         if o["contact_model"] != "point":
-            AddCompliantHydroelasticProperties(resolution_hint=0.02, hydroelastic_modulus=float(o["hydroelastic_modulus"]),
-                                               properties=p)
             if body is None:
-                p.AddProperty("hydroelastic", "slab_thickness", _SLAB)
+                # Drake refuses contact between two compliant geometries one of which is a half-space: the
+                # ground and the terrain are rigid, the character compliant
+                AddRigidHydroelasticProperties(resolution_hint=0.02, properties=p)
+            else:
+                AddCompliantHydroelasticProperties(resolution_hint=0.02,
+                                                   hydroelastic_modulus=float(o["hydroelastic_modulus"]), properties=p)
         return p
 
     def _build(self, states: list[np.ndarray]) -> None:

@@ -31,6 +31,8 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
                          "knees and ankles (its figures are rounded to 6 digits); MuJoCo keeps the reachable part"),
         "dart": (1e-6, "reduced coordinates, as mujoco: DART keeps the reachable part of bipv3's rounded state "
                        "(measured: 6e-8)"),
+        "drake": (1e-6, "reduced coordinates, as mujoco and dart: the plant keeps the reachable part of bipv3's "
+                        "rounded state (measured: 5.9e-8)"),
         "physx": (1e-6, "float32 positions and quaternions"),
         "physx-articulation": (6e-4, "a PhysX articulation has no universal joint: the ankle is a two-axis "
                                      "spherical joint, exp(alpha a + beta b), which cannot take bipv3's recorded "
@@ -117,6 +119,10 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
         "dart": (0.2, "DART's copy of ODE's Dantzig solver, as ode, but FCL's box-box test gives fewer points (2.3 "
                       "a step over a walk, ode 3.3), so the normal force a friction row was bounded by moves "
                       "further: measured 17 % of the weight per body (0 with lcp_solver='pgs')"),
+        "drake": (0.2, "the default discrete_contact_approximation 'lagged' bounds a step's friction by mu times "
+                       "the previous step's normal force (that is what makes it convex without SAP's lift-off), so "
+                       "where a foot unloads its friction ends above mu N of the new step: measured 14.9 % of the "
+                       "weight per body on the walk ('sap' and 'tamsi' bound it by the step's own normal force)"),
     },
     "sliding_deceleration": {
         "default": (0.02, "relative: a box pushed across the ground accelerates at F / m - mu g "
@@ -187,6 +193,10 @@ TOLERANCES: dict[str, dict[str, tuple[object, str]]] = {
            "equal by default; timeconst and dampratio are set together or not at all; a ball joint as three "
            "hinges steps the driven light bodies of the check stably only with armature (docs/engines.md pairs "
            "them)"),
+        "drake": ({
+            "hydroelastic_modulus": {"contact_model": "hydroelastic"},
+        }, "the hydroelastic modulus is a property of compliant hydroelastic geometry, which the default point "
+           "contact model does not use"),
         "physx": ({
             "friction_every_iteration": {"solver": "pgs"},
             "swing_limit": {"ball_stops": "d6"},
@@ -214,11 +224,18 @@ _UNIVERSAL = ("a PhysX articulation has no universal joint: the ankle is a two-a
               "exp(alpha a + beta b) in its frame, not the original's Q(beta, b) Q(alpha, a)")
 KNOWN_FAILURES: dict[str, dict[tuple[str, object], str]] = {
     "ragdoll_energy": {
+        ("drake", "instant"): "as physx: on the default 'lagged' contact the head passes the neck's Cardan "
+                              "singularity at 1.68 s and the Euler-motor stop torques (core/soft_stops' twin, "
+                              "locotest.soft_stops) kick it from 11 to 102 rad/s (+142 J in a step, measured); "
+                              "with discrete_contact_approximation='sap' the fall does not pass there (the energy "
+                              "rises 0.19 J at most)",
         ("physx", "instant"): _SINGULAR,
         ("physx-articulation", "instant"): "as physx: the head passes the spine's Cardan singularity and the "
                                            "Euler-motor stop torques kick it (+1640 J, measured)",
     },
     "ragdoll_stops": {
+        ("drake", "instant"): "the kick of ragdoll_energy above: the head's neck goes 0.51 rad past its stops after it "
+                              "(measured)",
         ("physx", "instant"): _SINGULAR,
         ("physx-articulation", None): _UNIVERSAL + ": bipv3's ankles go 0.12 rad past the original's stops, and "
                                       "instant's ball joints 0.59 rad after the kick (measured)",
@@ -260,3 +277,24 @@ def tol(check: str, engine: str):
     """The tolerance of ``check`` for ``engine`` (its own entry, else the check's default)."""
     table = TOLERANCES[check]
     return (table[engine] if engine in table else table["default"])[0]
+
+
+# Checks an engine runs in the study tier rather than in `make test` (tests/conftest.py marks them study), each
+# engine with its reason: an engine slow per step whose share of `make test` would otherwise pass its budget.
+# ``STUDY_TIER[engine] = (test function names, reason)``; the checks still run, in `make test-all`.
+STUDY_TIER: dict[str, tuple[frozenset, str]] = {
+    "drake": (frozenset({
+        "test_ragdoll_falls_and_energy_never_grows", "test_ragdoll_joint_stops_hold_while_falling",
+        "test_ragdoll_comes_to_rest_on_the_ground_and_stays", "test_ball_joint_stops_are_soft_springs",
+        "test_pd_hold_brings_a_knocked_figure_back_to_its_pose", "test_an_option_changes_the_motion",
+        "test_a_body_other_than_the_feet_touching_terrain_is_a_fall", "test_adding_a_character_keeps_the_others_state",
+        "test_the_controller_walks_on_a_terrain_box_reading_its_forces_per_foot",
+        "test_characters_apart_in_a_shared_world_walk_as_alone", "test_characters_in_worlds_of_their_own_do_not_interact",
+        "test_a_character_dropped_onto_another_in_a_shared_world_lands_on_it", "test_same_inputs_same_bits",
+        "test_bodies_of_one_character_pass_through_each_other",
+        "test_a_character_dropped_in_a_world_of_its_own_falls_to_the_ground",
+    }), "drake is an engine written in Python over pydrake: about 1.2 ms of CPU a step (mujoco 0.1 ms), so the checks "
+        "that walk, fall or hold for seconds of simulated time, or run the option sweep, took 8 to 180 s each on the "
+        "loaded 2-core machine (the ragdoll's 7 s drop alone 184 s); the rest of the suite, the stored hashes "
+        "(SHORT_WALKS) and these in make test-all"),
+}

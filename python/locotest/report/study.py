@@ -23,10 +23,28 @@ def study_note() -> str:
     st = original()["study"]
     d = st["distance_to_ode"]
     return ("The LocoTest study ran this controller on ODE, PhysX, Bullet and Vortex and found distances to ODE "
-            f"of {d['bullet'][0]:.1e} to {d['bullet'][1]:.1e} for Bullet, {d['physx'][0]:.1e} to {d['physx'][1]:.1e} for PhysX, and "
+            f"of {d['bullet'][0]:.1e} to {d['bullet'][1]:.1e} for Bullet, {d['physx'][0]:.1e} to {d['physx'][1]:.1e} for PhysX, "
+            f"{d['vortex'][0]:.1e} to {d['vortex'][1]:.1e} for Vortex (drake stands in its place here), and "
             f"{d['ode-quick'][0]:.1e} to {d['ode-quick'][1]:.1e} for ODE-quick; "
             f"{st['us_per_step_one_character']['ode'] / 1000:.3f} ms per 0.5 ms step for one character on ODE and "
             f"{'a' if st['threads_gain'] else 'no'} gain from threads.")
+
+
+def study_row(dev: pd.DataFrame) -> pd.DataFrame:
+    """Table 5's last row: the study's published range of distances to ODE under each engine that has one, and
+    under drake Vortex's, the engine drake stands in for (data/original.json, study.stands_in_for)."""
+    st = original()["study"]
+    d, stands = st["distance_to_ode"], st.get("stands_in_for", {})
+    row = {}
+    for e in dev.columns:
+        src = stands.get(e, e)
+        if src in d:
+            lo, hi = d[src]
+            row[e] = (f"{src}: " if src != e else "") + f"{lo:.1e} to {hi:.1e}"
+        else:
+            row[e] = None
+    out = pd.DataFrame([row], index=pd.Index(["study (LocoTest)"], name=dev.index.name))
+    return pd.concat([dev.astype(object), out])
 
 
 def original_note() -> str:
@@ -83,8 +101,10 @@ def build_report(out: str | Path, quick: bool = False, character: str = "instant
     dev = ex.deviation(character, engines, styles, baseline="ode", sweep=sweep, **dev_kw)
     sections += ["## Motion deviation against ODE (Table 5)", "",
                  f"Distance of every link's centre of mass in the character root frame over {dev_kw['steps']} steps "
-                 f"from step {dev_kw['first_step']}, 30 Hz, time-aligned by step, divided by the character height.", "",
-                 markdown_table(dev, index=True, spec=".2e"), ""]
+                 f"from step {dev_kw['first_step']}, 30 Hz, time-aligned by step, divided by the character height. "
+                 "The last row is the study's published range per engine; under drake, Vortex's, whose place it "
+                 "takes.", "",
+                 markdown_table(study_row(dev), index=True, spec=".2e"), ""]
     plotting.save(plotting.deviation_heatmap(dev), out / "deviation.png")
     sections += ["![deviation](deviation.png)", ""]
 
