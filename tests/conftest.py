@@ -42,8 +42,9 @@ def pytest_collection_modifyitems(config, items):
         tier = tier_of(item.path)
         item.add_marker(getattr(pytest.mark, tier))
         # a check that steps long, on an engine slow per step, stands in the study tier for that engine
-        engine = getattr(item, "callspec", None) and item.callspec.params.get("engine")
-        if tier == "conformance" and engine in slow and getattr(item, "originalname", item.name) in slow[engine]:
+        params = item.callspec.params if hasattr(item, "callspec") else {}
+        engine = params.get("engine", params.get("t_engine"))  # test_terrain.py's fixture is t_engine
+        if tier in ("conformance", "api") and engine in slow and getattr(item, "originalname", item.name) in slow[engine]:
             item.add_marker(pytest.mark.study)
 
 

@@ -15,7 +15,8 @@ def crowd(engine, n, threads, shared=False, style="normal"):
 @pytest.mark.parametrize("engine", locotest.engines())
 def test_threads_give_the_same_bits(engine):
     a, b = crowd(engine, 6, threads=1), crowd(engine, 6, threads=2)
-    assert b.threads == 2
+    # an engine written in Python (drake) steps its worlds one at a time, under the GIL: its World takes one thread
+    assert b.threads == (2 if locotest.engine_info(engine)["concurrent"] else 1)
     a.step(1500)
     b.step(1500)
     assert a.state_hash() == b.state_hash()

@@ -279,8 +279,9 @@ def tol(check: str, engine: str):
     return (table[engine] if engine in table else table["default"])[0]
 
 
-# Checks an engine runs in the study tier rather than in `make test` (tests/conftest.py marks them study), each
-# engine with its reason: an engine slow per step whose share of `make test` would otherwise pass its budget.
+# Checks an engine runs in the study tier rather than in `make test` (tests/conftest.py marks them study; checks of
+# the conformance and api tiers parametrised by engine), each engine with its reason: an engine slow per step
+# whose share of `make test` would otherwise pass its budget.
 # ``STUDY_TIER[engine] = (test function names, reason)``; the checks still run, in `make test-all`.
 STUDY_TIER: dict[str, tuple[frozenset, str]] = {
     "drake": (frozenset({
@@ -293,8 +294,16 @@ STUDY_TIER: dict[str, tuple[frozenset, str]] = {
         "test_a_character_dropped_onto_another_in_a_shared_world_lands_on_it", "test_same_inputs_same_bits",
         "test_bodies_of_one_character_pass_through_each_other",
         "test_a_character_dropped_in_a_world_of_its_own_falls_to_the_ground",
+        # the api tier's
+        "test_a_hundred_characters_each_see_all_their_contacts", "test_a_character_allocates_at_most_one_megabyte",
+        "test_a_character_in_a_crowd_of_one_world_allocates_at_most_one_megabyte",
+        "test_reading_a_recording_never_fails_the_stepping_thread", "test_mp4_has_the_frames_size_and_duration_asked_for",
+        "test_add_character_while_another_thread_steps", "test_blocks_of_steps_match_lockstep",
+        "test_mjcf_kinematics_reproduce_a_recorded_pose", "test_two_threads_stepping_one_world_get_a_busy_error",
+        "test_each_character_walks_as_if_alone", "test_threads_give_the_same_bits",
     }), "drake is an engine written in Python over pydrake: about 1.2 ms of CPU a step (mujoco 0.1 ms), so the checks "
         "that walk, fall or hold for seconds of simulated time, or run the option sweep, took 8 to 180 s each on the "
-        "loaded 2-core machine (the ragdoll's 7 s drop alone 184 s); the rest of the suite, the stored hashes "
-        "(SHORT_WALKS) and these in make test-all"),
+        "loaded 2-core machine (the ragdoll's 7 s drop alone 184 s; in the api tier a hundred walking characters "
+        "100 s, the memory counts 85 s each); the rest of the suite and the stored hashes (SHORT_WALKS) run in make "
+        "test, these in make test-all"),
 }
