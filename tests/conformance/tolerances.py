@@ -294,6 +294,13 @@ STUDY_TIER: dict[str, tuple[frozenset, str]] = {
         "test_a_character_dropped_onto_another_in_a_shared_world_lands_on_it", "test_same_inputs_same_bits",
         "test_bodies_of_one_character_pass_through_each_other",
         "test_a_character_dropped_in_a_world_of_its_own_falls_to_the_ground",
+        # checks of a few seconds each that together passed make test's budget (measured: the 145 drake checks
+        # of make test took 45 s of CPU, 93 s on the loaded 2-core machine; make test stands at 7.7 of its 8 min)
+        "test_a_walk_touches_the_ground_with_the_feet_only", "test_hinge_and_universal_stops_are_hard",
+        "test_set_state_round_trips", "test_reset_replays_from_the_start", "test_a_box_stays_put_on_a_gentle_inclined_plane",
+        "test_a_box_dropped_on_a_terrain_box_rests_on_its_top", "test_the_ground_of_a_slope_down_lies_below",
+        "test_fix_root_holds_the_root_when_it_is_not_body_0", "test_a_box_rests_on_the_second_step_of_a_staircase",
+        "test_the_identity_pose_is_clear_of_every_stop", "test_a_number_out_of_range_is_a_value_error_naming_it",
         # the api tier's
         "test_a_hundred_characters_each_see_all_their_contacts", "test_a_character_allocates_at_most_one_megabyte",
         "test_a_character_in_a_crowd_of_one_world_allocates_at_most_one_megabyte",
@@ -301,9 +308,11 @@ STUDY_TIER: dict[str, tuple[frozenset, str]] = {
         "test_add_character_while_another_thread_steps", "test_blocks_of_steps_match_lockstep",
         "test_mjcf_kinematics_reproduce_a_recorded_pose", "test_two_threads_stepping_one_world_get_a_busy_error",
         "test_each_character_walks_as_if_alone", "test_threads_give_the_same_bits",
+        "test_bvh_round_trip_puts_every_joint_within_1mm", "test_a_tiny_body_inertia_does_not_end_the_process",
     }), "drake is an engine written in Python over pydrake: about 1.2 ms of CPU a step (mujoco 0.1 ms), so the checks "
         "that walk, fall or hold for seconds of simulated time, or run the option sweep, took 8 to 180 s each on the "
         "loaded 2-core machine (the ragdoll's 7 s drop alone 184 s; in the api tier a hundred walking characters "
-        "100 s, the memory counts 85 s each); the rest of the suite and the stored hashes (SHORT_WALKS) run in make "
-        "test, these in make test-all"),
+        "100 s, the memory counts 85 s each), and the checks of a few seconds each that together passed make test's "
+        "budget; the rest (the model, options, bad input, torque sign, contacts at rest, the sliding box, fix_root) "
+        "and the stored hashes (SHORT_WALKS) run in make test, about 14 s of CPU in all, these in make test-all"),
 }
