@@ -191,6 +191,8 @@ class World:
         """
         (n_bodies,) lowest height (m) of each body's collision shapes.
         """
+    def pd_mode(self, character: typing.SupportsInt | typing.SupportsIndex) -> str:
+        ...
     def push(self, character: typing.SupportsInt | typing.SupportsIndex, body: typing.SupportsInt | typing.SupportsIndex, force: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], torque: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], duration: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     def pushes(self) -> list:
@@ -231,6 +233,10 @@ class World:
         """
     def set_joint_torques(self, character: typing.SupportsInt | typing.SupportsIndex, torques: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None) -> None:
         ...
+    def set_pd_mode(self, character: typing.SupportsInt | typing.SupportsIndex, mode: str) -> None:
+        """
+        The PD mode of the character's controller: 'explicit', 'stable' or 'engine' (docs/controller.md#pd-modes).
+        """
     def set_state(self, character: typing.SupportsInt | typing.SupportsIndex, states: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
         ...
     def set_terrain(self, ground_height: typing.SupportsFloat | typing.SupportsIndex, boxes: collections.abc.Sequence[collections.abc.Sequence[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]]], planes: collections.abc.Sequence[collections.abc.Sequence[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]]]) -> None:

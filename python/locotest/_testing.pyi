@@ -89,6 +89,10 @@ def _pd_torque(q_r: typing.Annotated[collections.abc.Sequence[typing.SupportsFlo
     """
     Joint torque in the parent frame (joint convention).
     """
+def _reduced_dynamics(character_path: str, states: collections.abc.Sequence[typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(13)"]]) -> dict:
+    """
+    The reduced model's M, C and body Jacobians at these body states (core/reduced_model.h).
+    """
 def _shares_compiled_style(world: locotest._core.World, a: typing.SupportsInt | typing.SupportsIndex, b: typing.SupportsInt | typing.SupportsIndex) -> bool:
     """
     Whether the controllers of characters a and b of a locotest._core.World share one compiled style.
