@@ -47,6 +47,46 @@ def _time(w, steps: int, cpu: list | None = None) -> float:
     return t
 
 
+PD_COST_POINTS = (("explicit", 0.0005), ("stable", 0.0005), ("stable", 0.002), ("stable", 1 / 240), ("stable", 1 / 120),
+                  ("engine", 0.0005), ("engine", 1 / 240), ("engine", 1 / 120))
+
+
+def pd_cost(engine: str, character: str = "instant", seconds: float = 2.0, repeats: int = 3,
+            points=PD_COST_POINTS) -> list[dict]:
+    """The cost per simulated second of each PD mode and time step (docs/controller.md#pd-modes), side by side
+    in one run on one core: the normal walk of one character, the median of ``repeats`` timings of
+    ``seconds`` simulated seconds after a warm-up. Each row: wall seconds per simulated second, µs per physics
+    step (controller and stable PD included), the characters that would run in real time on one core at that
+    cost (1 / the cost; NaN where the walk fell or blew up before the timing ended, since a fallen walk's steps
+    cost less), and the ratio to explicit at 0.5 ms. A mode the engine refuses gets no row."""
+    rows = []
+    for pd, dt in points:
+        try:
+            w = World(engine=engine, dt=dt, threads=1)
+            w.add_character(character, controller="normal", pd=pd)
+        except ValueError:
+            continue
+        walked = True
+        times = []
+        try:
+            w.step(max(1, int(round(0.2 / dt))))
+            n = max(1, int(round(seconds / dt)))
+            for _ in range(repeats):
+                times.append(_time(w, n))
+            walked = not w.fallen(0)
+        except _core.SimulationDivergedError:
+            walked = False
+        per_step = float(np.median(times)) if times else float("nan")
+        per_second = per_step / dt
+        rows.append(dict(engine=engine, pd=pd, dt=dt, us_per_step=per_step * 1e6, wall_per_simulated_second=per_second,
+                         walked=walked, realtime_characters=(1.0 / per_second) if walked and per_second > 0
+                         else float("nan")))
+    base = next((r for r in rows if r["pd"] == "explicit" and r["dt"] == 0.0005), None)
+    for r in rows:
+        r["over_explicit"] = (r["wall_per_simulated_second"] / base["wall_per_simulated_second"]) if base else float("nan")
+    return rows
+
+
 def steps_per_slice(n: int, steps: int) -> int:
     """Steps per timed slice for n characters: `steps` for one, fewer for many, never under 100 (a world
     steps each character a block of steps in a row; a block that short would measure something else)."""

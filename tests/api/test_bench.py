@@ -106,3 +106,16 @@ def test_an_engine_written_in_python_is_split_into_its_python_and_its_library(en
     assert bench.python_share("ode", "instant") is None, "a built-in engine has no Python to split off"
     text = bench_text.to_markdown(dict(rows=[], python_share=[r]))
     assert f"| {engine} | " in text and "share in Python" in text
+
+
+def test_pd_cost_rows_side_by_side():
+    from locotest import bench
+    rows = bench.pd_cost("ode", seconds=0.05, repeats=1, points=(("explicit", 0.0005), ("stable", 0.002),
+                                                                 ("engine", 0.002)))
+    by = {(r["pd"], r["dt"]): r for r in rows}
+    assert by[("explicit", 0.0005)]["over_explicit"] == 1.0
+    for r in rows:
+        assert r["us_per_step"] > 0 and r["walked"] and r["realtime_characters"] > 0
+    # bullet has no drive: its engine mode gets no row
+    assert all(r["pd"] != "engine" for r in bench.pd_cost("bullet", seconds=0.02, repeats=1,
+                                                           points=(("engine", 0.002),)))

@@ -22,6 +22,8 @@ def add_arguments(b) -> None:
     b.add_argument("--python-share", dest="python_share", action="store_true",
                    help="for each engine written in Python with a bare library loop (drake, mujoco-python): the "
                    "share of its step spent in Python and ours / bare against the library's own loop")
+    b.add_argument("--pd-modes", dest="pd_modes", action="store_true",
+                   help="also the cost per simulated second of each PD mode and time step (docs/controller.md#pd-modes)")
     b.add_argument("--characters", type=int_list(1, 10_000), default="1,10,100",
                    help="comma-separated character counts, each >= 1")
     b.add_argument("--threads", type=int_list(1, 256, allow_all=True), default="1,all",
@@ -126,6 +128,16 @@ def run(a) -> dict:
     if "ode-quick" in engines:
         result["ode_quickstep_rng"] = _core.engine_info("ode-quick")["details"]["quickstep_rng"]
         print(f"ode-quick quickstep RNG: {result['ode_quickstep_rng']}")
+    if getattr(a, "pd_modes", False):
+        result["pd_cost"] = []
+        print(f"\n{'engine':<18} {'pd':<8} {'dt ms':>6} {'us/step':>9} {'s per sim s':>11} {'/ explicit 0.5':>14} "
+              f"{'real-time chars':>15} walked")
+        for e in engines:
+            for r in bench.pd_cost(e, "instant", repeats=min(a.repeats, 3)):
+                result["pd_cost"].append(r)
+                print(f"{e:<18} {r['pd']:<8} {r['dt'] * 1e3:>6.2f} {r['us_per_step']:>9.1f} "
+                      f"{r['wall_per_simulated_second']:>11.4f} {r['over_explicit']:>14.3f} "
+                      f"{r['realtime_characters']:>15.1f} {'yes' if r['walked'] else 'no'}")
     if getattr(a, "python_share", False):
         result["python_share"] = []
         print(f"\n{'engine':<14} {'us/step':>9} {'in engine':>10} {'bare loop':>10} {'ours/bare loop':>14} "
