@@ -222,11 +222,19 @@ PYBIND11_MODULE(_testing, m) {
         }
         std::vector<int> dof_joint;
         for (const auto& d : layout.dofs) dof_joint.push_back(d.joint);
+        // per body: its acceleration when every qdd is zero (angular, then CM linear), world frame
+        std::vector<std::array<double, 6>> bias_acc;
+        for (size_t b = 0; b < model.bodies.size(); ++b) {
+          const Vec3& a = dyn.bias_angular_acceleration(int(b));
+          const Vec3& l = dyn.bias_linear_acceleration(int(b));
+          bias_acc.push_back({a.x(), a.y(), a.z(), l.x(), l.y(), l.z()});
+        }
         py::dict out;
         out["M"] = M;
         out["C"] = C;
         out["J"] = J;
         out["dof_joint"] = dof_joint;
+        out["bias_acceleration"] = bias_acc;
         return out;
       },
       py::arg("character_path"), py::arg("states"),

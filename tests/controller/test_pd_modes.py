@@ -102,3 +102,57 @@ def test_reduced_model_mass_matrix_and_gravity():
     J0 = np.asarray(d0["J"])
     weight = sum(J0[b][3:].T @ (m[b] * np.array([0.0, -9.8, 0.0])) for b in range(len(states)))
     assert np.allclose(np.asarray(d0["C"]), -weight, rtol=0, atol=1e-9 * np.abs(weight).max())
+
+
+def test_reduced_model_matches_mujoco():
+    """The same character in MuJoCo (World.to_mjcf), a random state with velocities: the reduced model's M,
+    carried into MuJoCo's coordinates by the Jacobians, equals mj_fullM; and the body accelerations its M and C
+    give under gravity alone equal MuJoCo's forward dynamics (constraints off), which checks C without
+    depending on either model's coordinates."""
+    mujoco = pytest.importorskip("mujoco")
+    w = locotest.World("ode")
+    c = w.add_character("instant")
+    m = mujoco.MjModel.from_xml_string(w.to_mjcf(c, up="y"))
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    d = mujoco.MjData(m)
+    ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in w.body_names(c)]
+    rng = np.random.default_rng(3)
+    d.qpos[:] = m.qpos0
+    d.qpos[:3] = [0.0, 5.0, 0.0]
+    q = rng.normal(size=4)
+    d.qpos[3:7] = q / np.linalg.norm(q)
+    d.qpos[7:] += rng.normal(scale=0.3, size=m.nq - 7)
+    d.qvel[:] = rng.normal(size=m.nv)
+    mujoco.mj_forward(m, d)
+    mujoco.mj_rnePostConstraint(m, d)
+    rows = []
+    for b in ids:
+        v = np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, v, 0)
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, d.ximat[b])
+        assert np.allclose(d.xipos[b], d.xpos[b], atol=1e-12)  # body frames at the CM, as locotest's
+        rows.append(list(d.xipos[b]) + list(quat) + list(v[3:]) + list(v[:3]))
+    r = _testing._reduced_dynamics(character_path("instant"), rows)
+    M, J, C = np.asarray(r["M"]), np.asarray(r["J"]), np.asarray(r["C"])
+    ours_J = np.concatenate(list(J))
+    theirs_J = []
+    for b in ids:
+        jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mujoco.mj_jacBodyCom(m, d, jp, jr, b)
+        theirs_J.append(np.vstack([jr, jp]))
+    theirs_J = np.concatenate(theirs_J)
+    T, *_ = np.linalg.lstsq(ours_J, theirs_J, rcond=None)  # their rates -> ours
+    assert np.abs(ours_J @ T - theirs_J).max() < 1e-10
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    full -= np.diag(m.dof_armature)
+    assert np.abs(T.T @ M @ T - full).max() <= 1e-9 * np.abs(full).max()
+    qdd = np.linalg.solve(M, -C)
+    bias = np.asarray(r["bias_acceleration"])
+    for i, b in enumerate(ids):
+        acc = np.zeros(6)
+        mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_BODY, b, acc, 0)
+        ours = J[i] @ qdd + bias[i]
+        ours[3:] -= np.asarray(m.opt.gravity)  # MuJoCo's body accelerations are reported with gravity taken out
+        assert np.abs(ours - acc).max() <= 1e-9 * np.abs(acc).max()
