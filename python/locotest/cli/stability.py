@@ -17,6 +17,8 @@ def add_arguments(s) -> None:
                    help="bisection resolution (ms), [0.001, 100]")
     s.add_argument("--dt-max", dest="dt_max", type=float_in(STABILITY_DT0_MS, 1000, low_open=True), default=32.0,
                    help=f"search limit (ms), above the first probe's {STABILITY_DT0_MS} ms, at most 1000")
+    s.add_argument("--pd", choices=("explicit", "stable", "engine"), default="explicit",
+                   help="the controller's PD mode (docs/controller.md#pd-modes)")
 
 
 def check(p, a) -> None:
@@ -31,6 +33,6 @@ def run(a) -> None:
     with make_sweep(a) as sweep:
         df = ex.timestep_stability(a.character, engines_arg(a.engines), seconds=a.seconds,
                                    resolution=a.resolution * 1e-3, dt0=STABILITY_DT0_MS * 1e-3,
-                                   dt_max=a.dt_max * 1e-3, sweep=sweep)
+                                   dt_max=a.dt_max * 1e-3, sweep=sweep, pd_mode=a.pd)
         save_runs(sweep, a)
     show(df, a)

@@ -139,23 +139,25 @@ def search_bound(job: dict) -> dict:
 def timestep_stability(character: str = "instant", engines: Sequence[str] | None = None, style: str = "normal",
                        seconds: float = 20.0, dt0: float = 0.0005, dt_max: float = 0.032,
                        resolution: float = 0.0001, within: float = 0.1,
-                       sweep: Sweep | None = None) -> pd.DataFrame:
+                       sweep: Sweep | None = None, pd_mode: str = "explicit") -> pd.DataFrame:
     """Table 6, per engine: bound1 the largest dt with no blow-up (a non-finite state or a body over
     100 m/s) during the walk, bound2 the largest dt at which the character walks ``seconds`` without
     falling, bound3 the largest dt whose walk stays within ``within`` (the study's distance) of the
-    ``dt0`` walk. Found by :func:`search_bound` to ``resolution`` seconds."""
+    ``dt0`` walk (in the same PD mode). Found by :func:`search_bound` to ``resolution`` seconds. ``pd_mode``
+    is the controller's PD mode (docs/controller.md#pd-modes); the row says which."""
     engines = _engines(engines)
     # the motion bound compares ten steps from the fifth, or as many as a shorter probe walk holds
     compare = (5, max(2, min(10, int(seconds / 0.6) - 7)))
     # a blow-up often follows a fall, so the stability probe keeps running after the character falls
-    jobs = [dict(walk=walk_config(e, character, style, seconds, stop_on_fall=(b != "stable")), bound=b, dt0=dt0,
+    jobs = [dict(walk=walk_config(e, character, style, seconds, stop_on_fall=(b != "stable"), pd=pd_mode), bound=b,
+                 dt0=dt0,
                  dt_max=dt_max,
                  resolution=resolution, reference_dt=dt0, within=within, compare=compare)
             for e in engines for b in ("stable", "upright", "motion")]
     out = _sweep(sweep).run(search_bound, jobs, "dt bounds")
     rows = {}
     for j, r in zip(jobs, out):
-        row = rows.setdefault(j["walk"]["engine"], dict(engine=j["walk"]["engine"], character=character))
+        row = rows.setdefault(j["walk"]["engine"], dict(engine=j["walk"]["engine"], character=character, pd=pd_mode))
         key = {"stable": "bound1_stable_ms", "upright": "bound2_no_fall_ms", "motion": "bound3_motion_ms"}[j["bound"]]
         row[key] = r["bound_dt"] * 1e3
         row[key.replace("_ms", "_capped")] = bool(r.get("capped", False))
