@@ -41,9 +41,32 @@ echo "locotest: building the extension with -fsanitize=${flags#-fsanitize=} into
   -C cmake.define.CMAKE_C_FLAGS="$flags" -C cmake.define.CMAKE_CXX_FLAGS="$flags" \
   -C cmake.define.CMAKE_SHARED_LINKER_FLAGS="$flags" -C cmake.define.CMAKE_MODULE_LINKER_FLAGS="$flags" .
 
-# the extension finds libmujoco at $ORIGIN/../mujoco, where the mujoco wheel sits beside it in .venv
-mujoco_dir=$(.venv/bin/python -c "import mujoco, os; print(os.path.dirname(mujoco.__file__))")
-ln -sfn "$mujoco_dir" "$site/mujoco"
+# The engines' wheel-borne libraries (libmujoco, PhysX's libsapien.so and theirs) are found, as in the normal
+# install, through the run path each engine folder declares (INSTALL_RPATH in cpp/locotest/engines/*/CMakeLists.txt,
+# "$ORIGIN/../<package>/..."): it names packages installed beside locotest in .venv's site-packages, so each
+# package a run path of the built extensions names is linked beside it in $site. Nothing here names an engine.
+venv_site=$(.venv/bin/python -c "import sysconfig; print(sysconfig.get_paths()['platlib'])")
+venv_purelib=$(.venv/bin/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
+packages=$(for so in "$site"/locotest/*.so; do
+             readelf -d "$so" | sed -n 's/.*(R[UN]*PATH).*\[\(.*\)\]$/\1/p' | tr ':' '\n'
+           done | sed -n 's|^\$ORIGIN/\.\./\([^/]*\).*|\1|p' | sort -u)
+for pkg in $packages; do
+  if [ -e "$venv_site/$pkg" ]; then ln -sfn "$venv_site/$pkg" "$site/$pkg"
+  elif [ -e "$venv_purelib/$pkg" ]; then ln -sfn "$venv_purelib/$pkg" "$site/$pkg"
+  else echo "locotest: the extension's run path names $pkg, which is not installed in .venv (make install)" >&2; exit 1
+  fi
+done
+echo "locotest: linked beside the sanitized extension, from .venv, as its run path asks: ${packages//$'\n'/ }"
+# each library the extensions name themselves must now be found (what those load in turn, the engines' preload
+# lists see to: cpp/locotest/engines/*/preload)
+missing=$(for so in "$site"/locotest/*.so; do
+            for lib in $(readelf -d "$so" | sed -n 's/.*(NEEDED).*\[\(.*\)\]$/\1/p'); do
+              ldd "$so" | grep -q "^\s*$lib => not found" && echo "  $so: $lib"
+            done
+          done || true)
+if [ -n "$missing" ]; then
+  echo "locotest: libraries the sanitized extension needs are not found:" >&2; echo "$missing" >&2; exit 1
+fi
 
 preload=""
 for lib in $runtimes; do
@@ -52,26 +75,53 @@ for lib in $runtimes; do
   preload="$preload:$path"
 done
 preload=${preload#:}
+# libubsan's reports to a file as well: tools/sanitizer_python/sitecustomize.py (GCC's libubsan beside libasan
+# leaves UBSAN_OPTIONS' log_path unopened)
+if [ "$mode" = address ]; then
+  export LOCOTEST_UBSAN_RUNTIME=$(${CXX:-g++} -print-file-name=libubsan.so)
+  export LOCOTEST_UBSAN_LOG_PATH=$PWD/$reports/ubsan
+fi
 
 # Python itself is not built with the sanitizer: its own allocations are not leaks to report
 export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1:log_path=$PWD/$reports/asan:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:log_path=$PWD/$reports/ubsan:${UBSAN_OPTIONS:-}"
 export TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:log_path=$PWD/$reports/tsan:suppressions=$PWD/tools/tsan.supp:${TSAN_OPTIONS:-}"
-export PYTHONPATH="$PWD/$site${PYTHONPATH:+:$PYTHONPATH}"
+# tools/sanitizer_python/pytest_last_test.py (-p pytest_last_test) keeps the running test in $last, so that an interpreter that
+# dies without a report is named with its test; unbuffered, so pytest's own lines up to then are not lost
+last=$root/last-test
+rm -f "$last"
+export LOCOTEST_LAST_TEST=$PWD/$last
+export PYTHONPATH="$PWD/$site:$PWD/tools/sanitizer_python${PYTHONPATH:+:$PYTHONPATH}"
+export PYTHONUNBUFFERED=1
 export LOCOTEST_SANITIZER=$mode
 
 tests=("$@")
 [ ${#tests[@]} -gt 0 ] || tests=("${default_tests[@]}")
 echo "locotest: pytest ${tests[*]} under $mode sanitizer"
 status=0
+start=$(date +%s)
 # setarch -R: ThreadSanitizer cannot map its shadow memory under the kernel's full address randomisation
-LD_PRELOAD="$preload" setarch "$(uname -m)" -R .venv/bin/python -m pytest -q -p no:cacheprovider -m "not study" \
-  "${tests[@]}" || status=$?
+LD_PRELOAD="$preload" setarch "$(uname -m)" -R .venv/bin/python -m pytest -q -rs -p no:cacheprovider -p pytest_last_test \
+  -m "not study" "${tests[@]}" || status=$?
+took=$(( $(date +%s) - start ))
 
 n=$(find "$reports" -type f | wc -l)
-echo "locotest: $mode sanitizer: $n report file(s) in $reports; pytest exit status $status"
+echo "locotest: $mode sanitizer: $n report file(s) in $reports; pytest exit status $status; $((took / 60)) min $((took % 60)) s"
 if [ "$n" -gt 0 ]; then
   grep -h -m 3 -E "ERROR: AddressSanitizer|runtime error|WARNING: ThreadSanitizer|SUMMARY" "$reports"/* | head -20
   exit 1
+fi
+# an interpreter that ended without pytest's own end of session (or with another status than pytest gave) died
+where=$(cat "$last" 2>/dev/null || true)
+if [ "$where" != "finished $status" ] && { [ "$status" -ne 0 ] || [ -n "$where" ]; }; then
+  case "$where" in
+    "running "*) what="in the test ${where#running }" ;;
+    "between tests, after "*) what="between tests, after ${where#between tests, after }" ;;
+    "finished "*) what="after pytest's session ended with status ${where#finished } (at exit)" ;;
+    collecting) what="while pytest collected the tests" ;;
+    *) what="before pytest's session started" ;;
+  esac
+  echo "locotest: FAILED: the Python interpreter died $what, exit status $status, with no sanitizer report" >&2
+  [ "$status" -ne 0 ] || status=1
 fi
 exit $status
