@@ -17,12 +17,14 @@ case "$mode" in
     flags="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined"
     runtimes="libasan.so libubsan.so"
     default_tests=(tests/api/test_errors.py tests/api/test_input_safety.py tests/controller/test_controller_files.py
-                   tests/api/test_fuzz.py tests/api/test_threads.py tests/conformance/)
+                   tests/api/test_fuzz.py tests/study/test_fuzz_long.py tests/api/test_threads.py tests/conformance/)
     ;;
   thread)
     flags="-fsanitize=thread -fno-omit-frame-pointer"
     runtimes="libtsan.so"
-    default_tests=(tests/api/test_threads.py)
+    default_tests=(tests/api/test_threads.py
+                   "tests/api/test_safety_runtime.py::test_reading_a_recording_never_fails_the_stepping_thread"
+                   "tests/api/test_safety_runtime.py::test_reading_a_recording_never_fails_the_stepping_thread_many_times")
     ;;
   *) echo "usage: tools/sanitize.sh address|thread [pytest arguments]" >&2; exit 2 ;;
 esac
@@ -95,14 +97,17 @@ export PYTHONPATH="$PWD/$site:$PWD/tools/sanitizer_python${PYTHONPATH:+:$PYTHONP
 export PYTHONUNBUFFERED=1
 export LOCOTEST_SANITIZER=$mode
 
+# the default lists name the one study test they run (the 1,000 fuzz cases); arguments of your own run what
+# `make test` runs of them unless they give their own -m
 tests=("$@")
-[ ${#tests[@]} -gt 0 ] || tests=("${default_tests[@]}")
+markers="not study"
+[ ${#tests[@]} -gt 0 ] || { tests=("${default_tests[@]}"); markers=""; }
 echo "locotest: pytest ${tests[*]} under $mode sanitizer"
 status=0
 start=$(date +%s)
 # setarch -R: ThreadSanitizer cannot map its shadow memory under the kernel's full address randomisation
 LD_PRELOAD="$preload" setarch "$(uname -m)" -R .venv/bin/python -m pytest -q -rs -p no:cacheprovider -p pytest_last_test \
-  -m "not study" "${tests[@]}" || status=$?
+  -m "$markers" "${tests[@]}" || status=$?
 took=$(( $(date +%s) - start ))
 
 n=$(find "$reports" -type f | wc -l)

@@ -22,3 +22,9 @@ locotest_add_engine(ID PHYSX
     INSTALL_RPATH "$ORIGIN/../sapien.libs" "$ORIGIN/../sapien/oidn_library")
 # SAPIEN's headers use C++20 (std::derived_from, std::numbers); only this adapter is compiled as C++20
 set_target_properties(locotest_engine_physx PROPERTIES CXX_STANDARD 20 CXX_STANDARD_REQUIRED ON)
+# PhysX 5 is built without RTTI: its objects' vtables carry no type information, so UndefinedBehaviorSanitizer's
+# vptr check (part of -fsanitize=undefined, tools/sanitize.sh) reports every call this adapter makes on a PhysX
+# object ("object has invalid vptr") and ends the process. That one check is left out of this adapter alone.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=[^ ]*undefined")
+  target_compile_options(locotest_engine_physx PRIVATE -fno-sanitize=vptr)
+endif()
