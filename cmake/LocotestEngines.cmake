@@ -5,6 +5,7 @@
 #   CMakeLists.txt   its target: locotest_add_engine(), or locotest_skip_engine() when the option is off
 #   debian-packages  the Debian packages it needs, one a line (tools/bootstrap.sh installs them)
 #   preload          the shared libraries Python loads before locotest._core, one a line (locotest/__init__.py)
+#   tsan.supp        ThreadSanitizer suppressions for reports inside the engine's own library (tools/sanitize.sh)
 # The registration file that names every built-in engine is generated from the folders at configure time
 # (cmake/builtin_engines.cc.in), so adding an engine touches its folder alone (docs/engines.md).
 

@@ -87,7 +87,9 @@ fi
 # Python itself is not built with the sanitizer: its own allocations are not leaks to report
 export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1:log_path=$PWD/$reports/asan:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:log_path=$PWD/$reports/ubsan:${UBSAN_OPTIONS:-}"
-export TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:log_path=$PWD/$reports/tsan:suppressions=$PWD/tools/tsan.supp:${TSAN_OPTIONS:-}"
+# TSan's suppressions: tools/tsan.supp's and each engine folder's own (cpp/locotest/engines/*/tsan.supp)
+cat tools/tsan.supp cpp/locotest/engines/*/tsan.supp > "$root/tsan.supp" 2>/dev/null || true
+export TSAN_OPTIONS="halt_on_error=0:second_deadlock_stack=1:log_path=$PWD/$reports/tsan:suppressions=$PWD/$root/tsan.supp:${TSAN_OPTIONS:-}"
 # tools/sanitizer_python/pytest_last_test.py (-p pytest_last_test) keeps the running test in $last, so that an interpreter that
 # dies without a report is named with its test; unbuffered, so pytest's own lines up to then are not lost
 last=$root/last-test
