@@ -30,7 +30,8 @@ fuzz: $(STAMP)
 	.venv/bin/python tools/fuzz.py --cases $(FUZZ_CASES) --out $(OUT)/fuzz
 
 # the extension built with AddressSanitizer + UndefinedBehaviorSanitizer (ThreadSanitizer) in build/sanitize-*,
-# the tests run under it; the normal install is left alone (tools/sanitize.sh)
+# the tests run under it on every engine; the normal install is left alone (tools/sanitize.sh). Run both before
+# resolving any change to C++ (README, Tests)
 sanitize: $(STAMP)
 	bash tools/sanitize.sh address
 

@@ -5,8 +5,10 @@
 #   tools/sanitize.sh address [pytest args]   AddressSanitizer + UndefinedBehaviorSanitizer (`make sanitize`)
 #   tools/sanitize.sh thread  [pytest args]   ThreadSanitizer (`make sanitize-thread`)
 #
-# Reports go to build/sanitize-<mode>/reports/ (one file per process that found something); the script counts
-# them, prints the first, and exits 1 if there is any (or if the tests fail).
+# Needs `make install` first (the engines' wheels are used from .venv). Reports go to build/sanitize-<mode>/reports/
+# (one file per process that found something); the script counts them, prints the first, and exits 1 if there is
+# any, if the tests fail, or if the interpreter dies without a report (it then names the test it died in).
+# docs/fuzzing.md#sanitizers says what runs and why.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mode=${1:-address}
@@ -37,7 +39,8 @@ rm -rf "$reports"
 mkdir -p "$reports"
 
 echo "locotest: building the extension with -fsanitize=${flags#-fsanitize=} into $site"
-# RelWithDebInfo: optimised, with line numbers in the reports; the compiler cache serves a rebuild
+# RelWithDebInfo: optimised, with line numbers in the reports; the build folder ($root/cmake) is kept, so a
+# rebuild compiles only what changed
 .venv/bin/python -m pip install -q --no-build-isolation --no-deps --upgrade --target "$site" \
   -C build-dir="$root/cmake" -C cmake.build-type=RelWithDebInfo -C cmake.define.LOCOTEST_BUILD_TESTING=ON \
   -C cmake.define.CMAKE_C_FLAGS="$flags" -C cmake.define.CMAKE_CXX_FLAGS="$flags" \
