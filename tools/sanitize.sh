@@ -41,10 +41,12 @@ mkdir -p "$reports"
 echo "locotest: building the extension with -fsanitize=${flags#-fsanitize=} into $site"
 # RelWithDebInfo: optimised, with line numbers in the reports; the build folder ($root/cmake) is kept, so a
 # rebuild compiles only what changed
+build_start=$(date +%s)
 .venv/bin/python -m pip install -q --no-build-isolation --no-deps --upgrade --target "$site" \
   -C build-dir="$root/cmake" -C cmake.build-type=RelWithDebInfo -C cmake.define.LOCOTEST_BUILD_TESTING=ON \
   -C cmake.define.CMAKE_C_FLAGS="$flags" -C cmake.define.CMAKE_CXX_FLAGS="$flags" \
   -C cmake.define.CMAKE_SHARED_LINKER_FLAGS="$flags" -C cmake.define.CMAKE_MODULE_LINKER_FLAGS="$flags" .
+build_took=$(( $(date +%s) - build_start ))
 
 # The engines' wheel-borne libraries (libmujoco, PhysX's libsapien.so and theirs) are found, as in the normal
 # install, through the run path each engine folder declares (INSTALL_RPATH in cpp/locotest/engines/*/CMakeLists.txt,
@@ -133,5 +135,23 @@ if [ "$where" != "finished $status" ] && { [ "$status" -ne 0 ] || [ -n "$where" 
   esac
   echo "locotest: FAILED: the Python interpreter died $what, exit status $status, with no sanitizer report" >&2
   [ "$status" -ne 0 ] || status=1
+fi
+# a clean run of the default lists writes its times into docs/results.md (section sanitize-<mode>), stamped with
+# the build and the machine, with the normal install's Python (not under the sanitizer)
+if [ "$status" -eq 0 ] && [ ${#@} -eq 0 ]; then
+  env -u PYTHONPATH -u LD_PRELOAD .venv/bin/python - "$mode" "$build_took" "$took" "${tests[*]}" <<'PY' || true
+import sys
+from locotest import build_info
+from locotest.results import machine, stamp, write_section
+mode, build, run, tests = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+name = {"address": "AddressSanitizer + UndefinedBehaviorSanitizer", "thread": "ThreadSanitizer"}[mode]
+body = [f"## Sanitizer run: {name}", "", stamp(build_info(), machine()), "",
+        f"Written by `make {'sanitize' if mode == 'address' else 'sanitize-thread'}` (tools/sanitize.sh {mode}) at the "
+        "end of a clean run: 0 report files, pytest exit 0.", "",
+        "| step | wall time |", "|---|---|",
+        f"| building the sanitized extension (a rebuild compiles only what changed) | {build / 60:.1f} min |",
+        f"| the tests under the sanitizer | {run / 60:.1f} min |", "", f"Tests: `{tests}`."]
+write_section(f"sanitize-{mode}", "\n".join(body))
+PY
 fi
 exit $status

@@ -115,6 +115,9 @@ LIBRARY_ALLOCATES = {
                     "2000 steps of a walking bipv3 with the default sweep and prune, from AABBManager::"
                     "processBPCreatedPair and processBPDeletedPair; with box pruning, SAPIEN's choice, 1 more every step)"),
     "physx-articulation": (0.05, "the same broad phase as physx (measured: 31 calls in 2000 steps)"),
+    "drake": (2500, "an engine written in Python: pydrake returns new objects and arrays for every pose, velocity and "
+                    "contact result it is asked for, and the engine's numpy adds temporaries (measured: 1,696 calls per "
+                    "step of a walking bipv3, 1,828 on the staircase); the C++ controller around it allocates nothing"),
 }
 
 

@@ -14,7 +14,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = ROOT / "python" / "locotest"
 LAYERS = [
-    {"_core", "_testing", "data", "terrain", "character_generator", "registry"},
+    {"_core", "_testing", "data", "terrain", "character_generator", "registry", "soft_stops"},
+    {"drake_engine"},
     {"recording", "recording_file"},
     {"world"},
     {"analysis", "scene", "gait"},

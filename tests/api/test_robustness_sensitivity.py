@@ -135,8 +135,9 @@ def test_knobs_come_from_the_registry():
     for e in locotest.engines():
         ks = kn.engine_knobs(e)
         names = [k.name for k in ks]
-        assert names[0] == "dt" and "friction" in names, e
         declared = {o["name"] for o in locotest.engine_options(e)}
+        # every engine that declares the shared friction option has it as a knob (drake has its own friction_scale)
+        assert names[0] == "dt" and ("friction" in names) == ("friction" in declared), e
         assert set(names) - {"dt"} <= declared
         for k in ks:
             assert k.low < k.high and k.low <= k.default <= k.high

@@ -18,7 +18,7 @@
 #include "locotest/controller/pd_mode.h"
 #include "locotest/core/contact.h"
 #include "locotest/core/math.h"
-#include "locotest/engine/engine.h"
+#include "locotest/core/joint_drive_target.h"
 
 namespace locotest {
 

@@ -10,6 +10,7 @@
 
 #include "locotest/core/character_model.h"
 #include "locotest/core/contact.h"
+#include "locotest/core/joint_drive_target.h"
 #include "locotest/core/terrain.h"
 #include "locotest/engine/options.h"
 
@@ -19,20 +20,6 @@ namespace locotest {
 class SimulationDiverged : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
-};
-
-/// One joint's drive for the next step only, for an engine's own implicit PD (the controller's pd="engine"
-/// mode, docs/controller.md#pd-modes). The engine applies to the child (the reaction to the parent) the torque
-///   kp * e + kd * (target_velocity - w_r),  per child-frame axis,
-/// where e is the rotation vector of q_r* target (q_r = q_p* q_c, the child-frame error the controller's PD law
-/// uses) and w_r the child's angular velocity relative to the parent in the child frame, both taken at the end
-/// of the step as far as the engine's drive is implicit (docs/engines.md says how far, per engine).
-struct JointDrive {
-  bool active = false;  ///< false: no drive on this joint this step
-  Quat target = Quat::Identity();
-  Vec3 target_velocity = Vec3::Zero();
-  Vec3 kp = Vec3::Zero(), kd = Vec3::Zero();  ///< N m / rad and N m s / rad, per child-frame axis
-  Vec3 torque_limit = Vec3::Constant(std::numeric_limits<double>::infinity());  ///< N m, per child-frame axis
 };
 
 struct EngineInfo {
