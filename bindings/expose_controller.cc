@@ -3,6 +3,9 @@
 // locotest._testing (bindings/testing/).
 #include <pybind11/pybind11.h>
 
+#include <cmath>
+#include <stdexcept>
+
 #include "controller_handle.h"
 #include "expose.h"
 #include "locotest/controller/walk_controller.h"
@@ -71,7 +74,26 @@ void expose_controller(py::module_& m) {
            },
            py::arg("lean_sagittal"), py::arg("lean_coronal"), py::arg("twist"))
       .def("set_knee_bend", set(&WalkController::set_knee_bend), py::arg("angle"))
-      .def("set_duck_foot", set(&WalkController::set_duck_foot), py::arg("angle"));
+      .def("set_duck_foot", set(&WalkController::set_duck_foot), py::arg("angle"))
+      // the terrain adaptations' numbers (docs/controller.md#terrain); World.add_character(terrain_adaptation=)
+      // picks them by name
+      .def("_set_terrain_adaptation",
+           [](const ControllerHandle& h, bool swing_from_ground, double lean_per_slope, double slope_force) {
+             if (!std::isfinite(lean_per_slope) || !std::isfinite(slope_force))
+               throw std::invalid_argument("terrain adaptation: lean_per_slope and slope_force must be finite");
+             World::Use use(h.world(), "changing a controller");
+             h.get().set_terrain_adaptation(TerrainAdaptation{swing_from_ground, lean_per_slope, slope_force});
+           },
+           py::arg("swing_from_ground"), py::arg("lean_per_slope"), py::arg("slope_force"))
+      .def_property_readonly("_terrain_adaptation", [](const ControllerHandle& h) {
+        World::Use use(h.world(), "reading a controller");
+        const TerrainAdaptation& a = h.get().terrain_adaptation();
+        py::dict d;
+        d["swing_from_ground"] = a.swing_from_ground;
+        d["lean_per_slope"] = a.lean_per_slope;
+        d["slope_force"] = a.slope_force;
+        return d;
+      });
 }
 
 }  // namespace locotest

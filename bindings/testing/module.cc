@@ -224,6 +224,41 @@ PYBIND11_MODULE(_testing, m) {
       .def_property_readonly("turning", [](ControllerProbe& p) { return p.controller().turning(); });
 
   m.def(
+      "_traced_steps",
+      [](World& w, int c, int n) {
+        WalkController* ctrl = w.controller(c);
+        if (!ctrl) throw std::invalid_argument("_traced_steps: the character needs a controller");
+        if (n < 0 || n > 100000) throw std::invalid_argument("_traced_steps: n must be in [0, 100000]");
+        WalkControllerTrace t;
+        ctrl->set_trace(&t);
+        py::list out;
+        try {
+          for (int i = 0; i < n; ++i) {
+            w.step(1);
+            py::dict d;
+            d["phase"] = t.phase_used;
+            d["unplanned_height"] = t.unplanned_height;
+            d["unplanned_probe"] = from_vec(t.unplanned_probe);
+            d["panic_height"] = t.panic_height;
+            d["height_curve_value"] = t.height_curve_value;
+            d["target_now_world"] = from_vec(t.target_now_world);
+            d["style_delta"] = from_vec(t.style_delta);
+            d["terrain_lean"] = t.terrain_lean;
+            d["slope_force"] = t.slope_force;
+            out.append(d);
+          }
+        } catch (...) {
+          ctrl->set_trace(nullptr);
+          throw;
+        }
+        ctrl->set_trace(nullptr);
+        return out;
+      },
+      py::arg("world"), py::arg("character"), py::arg("n"),
+      "Steps a locotest._core.World n times with a trace on character c's controller; per step, what it traced\n"
+      "of the swing-foot target and the terrain terms (unplanned_height, unplanned_probe, ...).");
+
+  m.def(
       "_shares_compiled_style",
       [](World& w, int a, int b) {
         const WalkController* ca = w.controller(a);

@@ -212,6 +212,7 @@ void World::set_controller(int c, const ControllerSpec& spec) {
     style = CompiledStyle::compile(d.model, spec);
   }
   auto next = std::make_unique<WalkController>(std::move(style));
+  next->set_terrain(&terrain_);  // the world oracle (docs/controller.md#terrain); none on flat ground
   next->reset(d.state.data());
   controller = std::move(next);
   ++chars_[c].controller_serial;

@@ -15,11 +15,16 @@ class WalkController:
     """
     The walking controller of one character: style parameters and FSM state.
     """
+    def _set_terrain_adaptation(self, swing_from_ground: bool, lean_per_slope: typing.SupportsFloat | typing.SupportsIndex, slope_force: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
     def set_duck_foot(self, angle: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     def set_knee_bend(self, angle: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     def set_upper_body_pose(self, lean_sagittal: typing.SupportsFloat | typing.SupportsIndex, lean_coronal: typing.SupportsFloat | typing.SupportsIndex, twist: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def _terrain_adaptation(self) -> dict:
         ...
     @property
     def cycle(self) -> int:

@@ -93,6 +93,11 @@ def _shares_compiled_style(world: locotest._core.World, a: typing.SupportsInt | 
     """
     Whether the controllers of characters a and b of a locotest._core.World share one compiled style.
     """
+def _traced_steps(world: locotest._core.World, character: typing.SupportsInt | typing.SupportsIndex, n: typing.SupportsInt | typing.SupportsIndex) -> list:
+    """
+    Steps a locotest._core.World n times with a trace on character c's controller; per step, what it traced
+    of the swing-foot target and the terrain terms (unplanned_height, unplanned_probe, ...).
+    """
 def _two_link_ik(hip: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], target: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], normal: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], thigh: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], shin: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"], knee_axis: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"]) -> tuple[typing.Annotated[list[float], "FixedSize(4)"], typing.Annotated[list[float], "FixedSize(4)"], typing.Annotated[list[float], "FixedSize(3)"]]:
     """
     (q_hip wxyz, q_knee wxyz, knee position).

@@ -90,6 +90,7 @@ class Recording:
         self.start_time = world.time
         # the ground it walked on and the gravity it fell under, as the world simulated them
         self.terrain = world.terrain
+        self.terrain_adaptation = world.terrain_adaptation(character)
         self.gravity = _gravity(world.options)
         self._cache: dict[str, np.ndarray] | None = None
         self._cache_frames = -1
@@ -107,6 +108,7 @@ class Recording:
         rec._pushes = [dict(p) for p in meta["pushes"]]
         # optional: a file written before they were kept has neither (None: not known; drawn as flat ground)
         rec.terrain = None if meta.get("terrain") is None else _terrain.Terrain.from_dict(meta["terrain"])
+        rec.terrain_adaptation = meta.get("terrain_adaptation")  # None: a file written before it was kept
         g = meta.get("gravity")  # checked by the reader: 3 finite numbers
         rec.gravity = None if g is None else [float(x) for x in g]
         rec._core, rec._id = None, -1
@@ -140,14 +142,16 @@ class Recording:
 
     def metadata(self) -> dict[str, Any]:
         """What the frames do not say: engine, dt, rate, names, the character model, the pushes, the terrain
-        (``Terrain.to_dict``) and the gravity vector (m/s^2, y up) (JSON-able; terrain and gravity are None
-        for a file that did not keep them)."""
+        (``Terrain.to_dict``), the gravity vector (m/s^2, y up) and the controller's terrain adaptation
+        (``World.add_character(terrain_adaptation=...)``) (JSON-able; terrain, gravity and terrain adaptation
+        are None for a file that did not keep them)."""
         pushes = [{k: v for k, v in p.items() if k != "character"} for p in self.pushes]
         return dict(character=self.character, hz=float(self.hz), engine=self.engine, dt=float(self.dt),
                     body_names=list(self.body_names), joint_names=list(self.joint_names), height=float(self.height),
                     character_name=self.character_name, model=self.model, start_time=float(self.start_time),
                     pushes=pushes, terrain=None if self.terrain is None else self.terrain.to_dict(),
-                    gravity=None if self.gravity is None else [float(g) for g in self.gravity])
+                    gravity=None if self.gravity is None else [float(g) for g in self.gravity],
+                    terrain_adaptation=self.terrain_adaptation)
 
     def save(self, path) -> "Path":
         """Writes the frames and the metadata to an NPZ file (docs/visualisation.md#recording-files).

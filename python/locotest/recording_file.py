@@ -42,7 +42,7 @@ QUAT_TOLERANCE = 1e-4           # | |q| - 1 | of a recorded orientation
 REQUIRED_META = ("format", "version", "engine", "dt", "hz", "character", "character_name", "body_names",
                  "joint_names", "height", "start_time", "model", "pushes")
 # written by some versions of Recording.save, read by the ones that know them
-OPTIONAL_META = ("terrain", "gravity")
+OPTIONAL_META = ("terrain", "gravity", "terrain_adaptation")
 PUSH_KEYS = ("body", "force", "torque", "start", "duration")
 
 
@@ -435,4 +435,9 @@ def read_recording_file(path: Path) -> tuple[dict[str, np.ndarray], dict[str, An
                 isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in gravity)):
             r.fail("meta.gravity", f"expected 3 finite numbers (m/s^2), got {str(gravity)[:60]}")
         checked["gravity"] = [float(x) for x in gravity]
+    adaptation = meta.get("terrain_adaptation")
+    if adaptation is not None:
+        if not isinstance(adaptation, str) or not adaptation.isidentifier() or len(adaptation) > 40:
+            r.fail("meta.terrain_adaptation", f"expected a name such as 'off', got {str(adaptation)[:60]}")
+        checked["terrain_adaptation"] = adaptation
     return arrays, checked

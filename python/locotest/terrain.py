@@ -1,4 +1,5 @@
-"""Ground that is not flat: slopes, a staircase, boxes and inclined planes, on every engine.
+"""Ground that is not flat: slopes, a staircase, boxes, inclined planes, rough ground, a single step and stepping
+stones, on every engine.
 
 Each function returns a :class:`TerrainPiece`; give one or a list to ``World(..., terrain=...)`` or to
 ``World.add_terrain`` before the first character::
@@ -24,6 +25,8 @@ from typing import Iterable, Sequence
 import numpy as np
 
 MAX_SLOPE_DEG = 60.0
+# the pieces' kinds (TerrainPiece.kind)
+KINDS = ("slope", "staircase", "box", "plane", "rough", "single_step", "stepping_stones", "flat")
 _RAMP_THICKNESS = 1.0   # m, perpendicular to a ramp's top face
 _BEHIND = 10.0          # m of plateau behind the start of a slope down
 _BELOW = 1.0            # m a plateau or a step reaches below the lowest ground it meets
@@ -34,7 +37,8 @@ class TerrainPiece:
     """Static geometry in the engine's primitives.
 
     Attributes:
-        kind: 'slope', 'staircase', 'box', 'plane' or 'flat'.
+        kind: one of :data:`KINDS`: 'slope', 'staircase', 'box', 'plane', 'rough', 'single_step',
+            'stepping_stones' or 'flat'.
         params: the arguments it was made from.
         boxes: each (center (3,), orientation (w, x, y, z), size (3,) full lengths), world frame, m.
         planes: each (normal (3,) unit, point (3,)); the half-space below the plane is solid.
@@ -128,8 +132,8 @@ def _piece_from(d, where: str) -> TerrainPiece:
     if not isinstance(d, dict):
         raise ValueError(f"{where}: expected an object, got {_short(d)}")
     kind, params, gh = d.get("kind"), d.get("params", {}), d.get("ground_height", 0.0)
-    if kind not in ("slope", "staircase", "box", "plane", "flat"):
-        raise ValueError(f"{where}.kind: expected slope, staircase, box, plane or flat, got {_short(kind)}")
+    if kind not in KINDS:
+        raise ValueError(f"{where}.kind: expected {', '.join(KINDS[:-1])} or {KINDS[-1]}, got {_short(kind)}")
     if not isinstance(params, dict):
         raise ValueError(f"{where}.params: expected an object, got {_short(params)}")
     if isinstance(gh, bool) or not isinstance(gh, numbers.Real) or not math.isfinite(gh):
@@ -326,6 +330,121 @@ def plane(angle_deg: float, heading_deg: float = 0.0, distance: float = 1.0) -> 
                         planes=((tuple(n), tuple(d * fwd)),))
 
 
+def rough(height: float = 0.02, seed: int = 0, distance: float = 1.0, length: float = 10.0, width: float = 1.5,
+          cell: float = 0.3, heading_deg: float = 0.0) -> TerrainPiece:
+    """Seeded random rough ground: from `distance` ahead, `length` metres of square cells `cell` wide, each a box
+    whose top lies at a height drawn uniformly from [-height, +height] (numpy's ``default_rng(seed)``), then
+    flat ground at 0 again. The start is a plateau at 0 (reaching 10 m behind the origin); the ground plane lies
+    `height` below, so a cell may be lower than the start.
+
+    Args:
+        height: the largest step above or below 0, metres, in (0, 0.2].
+        seed: the random generator's seed, an integer >= 0; the same seed gives the same ground.
+        distance: where the rough cells begin, metres along the heading from the origin, in [0, 1000].
+        length: how far they reach, metres, in (0, 100].
+        width: across the heading, metres, in (0, 20].
+        cell: a cell's side, metres, in [0.05, 5]; at most 4000 cells in all.
+        heading_deg: the direction the ground is laid along (degrees about +y).
+
+    Raises:
+        ValueError: a value out of its range, or more than 4000 cells.
+    """
+    params = dict(height=height, seed=seed, distance=distance, length=length, width=width, cell=cell,
+                  heading_deg=heading_deg)
+    h = _number(height, "height", 0, 0.2, lo_open=True)
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    d = _number(distance, "distance", 0, 1000)
+    L = _number(length, "length", 0, 100, lo_open=True)
+    W = _number(width, "width", 0, 20, lo_open=True)
+    c = _number(cell, "cell", 0.05, 5)
+    psi = math.radians(_number(heading_deg, "heading_deg", -360, 360))
+    rows, cols = max(1, int(math.ceil(L / c - 1e-9))), max(1, int(math.ceil(W / c - 1e-9)))
+    if rows * cols > 4000:
+        raise ValueError(f"rough: {rows} x {cols} = {rows * cols} cells; at most 4000 (a larger cell or a smaller "
+                         "length or width)")
+    tops = np.random.default_rng(int(seed)).uniform(-h, h, size=(rows, cols))
+    fwd, lat = _frame(psi)
+    low = -h - _BELOW
+    boxes = [_box(psi, -_BEHIND, d, low, 0.0, W), _box(psi, d + rows * c, d + rows * c + _BEHIND, low, 0.0, W)]
+    for i in range(rows):
+        for j in range(cols):
+            s0 = d + i * c
+            centre = (s0 + 0.5 * c) * fwd + (-0.5 * W + (j + 0.5) * (W / cols)) * lat
+            centre[1] = 0.5 * (low + tops[i, j])
+            boxes.append((tuple(centre), tuple(_yaw(psi)), (W / cols, tops[i, j] - low, c)))
+    return TerrainPiece("rough", params, boxes=tuple(boxes), ground_height=-h)
+
+
+def single_step(rise: float = 0.1, distance: float = 2.0, length: float = 1.5, width: float = 2.0,
+                heading_deg: float = 0.0) -> TerrainPiece:
+    """One step up and, `length` metres on, one step down: a level block `rise` high from `distance` ahead.
+
+    Args:
+        rise: the block's height, metres, in (0, 0.5].
+        distance: where it begins, metres along the heading from the origin, in [0, 1000].
+        length: its depth along the heading, metres, in [0.05, 100].
+        width: across the heading, metres, in (0, 100].
+        heading_deg: the direction it faces (degrees about +y).
+
+    Raises:
+        ValueError: a value out of its range.
+    """
+    params = dict(rise=rise, distance=distance, length=length, width=width, heading_deg=heading_deg)
+    r = _number(rise, "rise", 0, 0.5, lo_open=True)
+    d = _number(distance, "distance", 0, 1000)
+    L = _number(length, "length", 0.05, 100)
+    W = _number(width, "width", 0, 100, lo_open=True)
+    psi = math.radians(_number(heading_deg, "heading_deg", -360, 360))
+    return TerrainPiece("single_step", params, boxes=(_box(psi, d, d + L, -_BELOW, r, W),))
+
+
+def stepping_stones(count: int = 8, size: float = 0.35, gap: float = 0.1, depth: float = 0.3,
+                    distance: float = 2.0, width: float = 1.0, heading_deg: float = 0.0,
+                    landing: float = 10.0) -> TerrainPiece:
+    """Stepping stones with gaps: a plateau at 0 from 10 m behind the origin to `distance`, then `count` stones
+    `size` deep (along the heading) and `width` wide with their tops at 0, each `gap` metres after the last, over
+    a pit `depth` deep (the ground plane), then a landing at 0 `landing` metres long. The first gap lies between
+    the plateau and the first stone.
+
+    Args:
+        count: how many stones, 1 to 100.
+        size: a stone's depth along the heading, metres, in [0.05, 5].
+        gap: the gap between two stones, metres, in (0, 2].
+        depth: how far the pit lies below the stones' tops, metres, in (0, 10].
+        distance: where the first gap begins, metres along the heading from the origin, in [0, 1000].
+        width: the stones' and the plateaus' width, across the heading, metres, in (0, 100].
+        heading_deg: the direction the stones lead (degrees about +y).
+        landing: the landing's depth beyond the last gap, metres, in (0, 1000].
+
+    Raises:
+        ValueError: a value out of its range.
+    """
+    params = dict(count=count, size=size, gap=gap, depth=depth, distance=distance, width=width,
+                  heading_deg=heading_deg, landing=landing)
+    if isinstance(count, bool) or not isinstance(count, numbers.Integral):
+        raise TypeError(f"count must be an integer, got {type(count).__name__}")
+    if not 1 <= count <= 100:
+        raise ValueError(f"count must be in [1, 100], got {count}")
+    sz = _number(size, "size", 0.05, 5)
+    g = _number(gap, "gap", 0, 2, lo_open=True)
+    dp = _number(depth, "depth", 0, 10, lo_open=True)
+    d = _number(distance, "distance", 0, 1000)
+    W = _number(width, "width", 0, 100, lo_open=True)
+    psi = math.radians(_number(heading_deg, "heading_deg", -360, 360))
+    extra = _number(landing, "landing", 0, 1000, lo_open=True)
+    low = -dp - _BELOW
+    boxes = [_box(psi, -_BEHIND, d, low, 0.0, W)]
+    s0 = d
+    for _ in range(int(count)):
+        s0 += g
+        boxes.append(_box(psi, s0, s0 + sz, low, 0.0, W))
+        s0 += sz
+    s0 += g
+    boxes.append(_box(psi, s0, s0 + extra, low, 0.0, W))
+    return TerrainPiece("stepping_stones", params, boxes=tuple(boxes), ground_height=-dp)
+
+
 def as_terrain(terrain: TerrainPiece | Iterable[TerrainPiece] | Terrain | None) -> Terrain:
     """A Terrain from a piece, a list of pieces, a Terrain or None (flat ground)."""
     if terrain is None:
@@ -346,4 +465,5 @@ def as_terrain(terrain: TerrainPiece | Iterable[TerrainPiece] | Terrain | None) 
     return Terrain(pieces)
 
 
-__all__ = ["TerrainPiece", "Terrain", "slope", "staircase", "box", "plane", "as_terrain", "MAX_SLOPE_DEG"]
+__all__ = ["TerrainPiece", "Terrain", "slope", "staircase", "box", "plane", "rough", "single_step", "stepping_stones",
+           "as_terrain", "MAX_SLOPE_DEG", "KINDS"]

@@ -19,6 +19,14 @@ from .recording import Recording
 
 DEFAULT_GAIN_RULE = "proportional"
 
+# World.add_character(terrain_adaptation=...): the controller's terrain adaptations by name
+# (docs/controller.md#terrain), as the numbers of the core's TerrainAdaptation; "off" is the original controller
+TERRAIN_ADAPTATIONS = {
+    "off": dict(swing_from_ground=False, lean_per_slope=0.0, slope_force=0.0),
+    "swing": dict(swing_from_ground=True, lean_per_slope=0.0, slope_force=0.0),
+    "full": dict(swing_from_ground=True, lean_per_slope=0.5, slope_force=1.0),
+}
+
 # what World.to_mjcf writes with: locotest.export registers its model_to_mjcf when the package is imported (the
 # World sits below the exporters and never imports them)
 _mjcf_writer = None
@@ -93,6 +101,13 @@ class RunResult:
 _SETTINGS = ("max_speed", "fall_height")
 
 
+def _check_adaptation(name, controller) -> None:
+    if not isinstance(name, str) or name not in TERRAIN_ADAPTATIONS:
+        raise ValueError(f"unknown terrain_adaptation {name!r}; expected one of: {', '.join(TERRAIN_ADAPTATIONS)}")
+    if name != "off" and controller is None:
+        raise ValueError(f"terrain_adaptation={name!r} needs a controller (a walking style); a ragdoll takes only 'off'")
+
+
 def _check_int(value, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise TypeError(f"{what} must be an integer, got {type(value).__name__}")
@@ -138,6 +153,7 @@ class World:
         self._threads = 0 if threads is None else _check_int(threads, "threads")
         self._shared = bool(shared_world)
         self._terrain = _terrain.Terrain()
+        self._adaptations: dict[int, str] = {}  # per character, add_character's terrain_adaptation
         self._core = _core.World(self._engine, self._dt, self._options, self._threads, self._shared)
         if terrain is not None:
             self.add_terrain(terrain)
@@ -203,7 +219,8 @@ class World:
     def add_character(self, name: str = "instant", position: Sequence[float] | None = None, heading: float = 0.0,
                       controller: str | None = None, start: str = "default",
                       offset: Sequence[float] | None = None, gain_scale: float | str | None = "auto",
-                      gain_rule: str = DEFAULT_GAIN_RULE) -> int:
+                      gain_rule: str = DEFAULT_GAIN_RULE,
+                      terrain_adaptation: str = "off") -> int:
         """Adds a character and returns its handle.
 
         Args:
@@ -223,11 +240,18 @@ class World:
             gain_rule: how the factor applies (``locotest.character_generator.scale_gains``):
                 ``"proportional"`` (kp and kd times the factor) or ``"editor"`` (kp times the factor,
                 kd = 2 sqrt(kp)); the root and toe joints are left as written either way.
+            terrain_adaptation: what the controller does about terrain beyond the original's unplanned-for
+                height (docs/controller.md#terrain): ``"off"`` (the original controller), ``"swing"``
+                (swing-foot heights from the ground under the foot's start and foothold) or ``"full"``
+                (``"swing"``, and torso lean and a virtual-force term on slopes). None of it runs on flat
+                ground; a recording keeps the setting (``Recording.terrain_adaptation``).
 
         Raises:
             ValueError: unknown character or style, a malformed file (the message names file and field), a
-                gain_scale that is not "auto", None or a positive number, an unknown gain_rule.
+                gain_scale that is not "auto", None or a positive number, an unknown gain_rule or
+                terrain_adaptation (or one other than "off" without a controller).
         """
+        _check_adaptation(terrain_adaptation, controller)
         if start not in ("default", "identity"):
             raise ValueError(f"start must be 'default' or 'identity', got {start!r}")
         if not (gain_scale is None or gain_scale == "auto" or (
@@ -250,7 +274,18 @@ class World:
                 spec = scale_gains(json.loads(Path(ctl_path).read_text()), factor, gain_rule)
                 self._core.set_controller_text(h, json.dumps(spec), f"{ctl_path} (gains scaled by {factor:g}, "
                                                                     f"{gain_rule} rule)")
+        self._set_adaptation(h, terrain_adaptation)
         return h
+
+    def _set_adaptation(self, character: int, name: str) -> None:
+        if name != "off":
+            self._core.controller(character)._set_terrain_adaptation(**TERRAIN_ADAPTATIONS[name])
+        self._adaptations[character] = name
+
+    def terrain_adaptation(self, character: int) -> str:
+        """The terrain adaptation the character's controller was given (``add_character``): ``"off"``,
+        ``"swing"`` or ``"full"``; ``"off"`` for a character without a controller."""
+        return self._adaptations.get(_check_int(character, "character"), "off")
 
     def reset(self) -> None:
         """Back to time 0, in the core: fresh engine worlds with the same characters, start poses and
@@ -259,8 +294,10 @@ class World:
         Recordings taken before the reset stay readable and keep the frames they had; they belong to the
         world before the reset and are written no more, so stopping one does not touch a recording of the new
         world. Controllers taken before are stale (take them anew). The world's settings (``max_speed``,
-        ``fall_height``) and its terrain are kept."""
+        ``fall_height``), its terrain and the characters' terrain adaptations are kept."""
         self._core.reset()
+        for c, name in self._adaptations.items():
+            self._set_adaptation(c, name)
 
     @property
     def pushes(self) -> list[dict[str, Any]]:

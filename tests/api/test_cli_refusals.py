@@ -173,6 +173,8 @@ def test_a_render_that_fails_part_way_leaves_no_partial_file_and_keeps_an_old_on
     ("proportions --heights 0.3", "argument --heights/--legs: height factor 0.3"),
     ("proportions --gain-scale -1", "argument --gain-scale: expected auto, none or a number > 0"),
     ("terrain --engines ode-plugin", "argument --engines: unknown engine(s) ode-plugin"),
+    ("terrain --adaptations off,on", "argument --adaptations: unknown adaptation(s) on; expected a comma-separated "
+     "list of off, swing, full"),
     ("make-character /no/such/folder/c.json", "argument path: no folder"),
 ])
 def test_options_a_run_would_reject_are_refused_before_it(argv, message, no_work, capsys, tmp_path):

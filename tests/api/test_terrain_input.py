@@ -58,10 +58,53 @@ def test_an_inclined_plane_meets_the_ground_at_its_distance():
     (lambda: T.plane(-10.0), r"angle_deg must be a finite number in \(0, 60\], got -10.0"),
     (lambda: T.box(size=(1, 0, 1), position=(0, 0, 3)), r"size\[y\] must be a finite number in \(0, 1000\], got 0"),
     (lambda: T.box(size=(1, 1, 1), position=(0, float("nan"), 3)), r"position\[y\] must be a finite number"),
+    (lambda: T.rough(height=0.0), r"height must be a finite number in \(0, 0.2\], got 0.0"),
+    (lambda: T.rough(height=0.5), r"height must be a finite number in \(0, 0.2\], got 0.5"),
+    (lambda: T.rough(seed=-1), r"seed must be an integer >= 0, got -1"),
+    (lambda: T.rough(seed=1.5), r"seed must be an integer >= 0, got 1.5"),
+    (lambda: T.rough(cell=0.01), r"cell must be a finite number in \[0.05, 5\], got 0.01"),
+    (lambda: T.rough(length=100, width=20, cell=0.1), r"rough: 1000 x 200 = 200000 cells; at most 4000"),
+    (lambda: T.single_step(rise=-0.1), r"rise must be a finite number in \(0, 0.5\], got -0.1"),
+    (lambda: T.single_step(length=float("inf")), r"length must be a finite number in \[0.05, 100\], got inf"),
+    (lambda: T.stepping_stones(count=0), r"count must be in \[1, 100\], got 0"),
+    (lambda: T.stepping_stones(gap=0.0), r"gap must be a finite number in \(0, 2\], got 0.0"),
+    (lambda: T.stepping_stones(depth=float("nan")), r"depth must be a finite number in \(0, 10\], got nan"),
+    (lambda: T.stepping_stones(size=0.01), r"size must be a finite number in \[0.05, 5\], got 0.01"),
 ])
 def test_bad_pieces_are_refused_naming_the_argument_value_and_range(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+def test_rough_ground_is_seeded_and_bounded():
+    r = T.rough(height=0.02, seed=7, distance=1.0, length=3.0, width=1.2, cell=0.3)
+    assert r.height_at(0.0, 0.0) == 0.0 and r.height_at(0.0, -9.0) == 0.0  # the start plateau
+    assert r.height_at(0.0, 4.5) == 0.0  # flat again beyond it
+    assert r.ground_height == -0.02
+    tops = [r.height_at(x, z) for x in np.linspace(-0.55, 0.55, 4) for z in np.arange(1.15, 4.0, 0.3)]
+    assert len(r.boxes) == 2 + 10 * 4
+    assert max(tops) <= 0.02 and min(tops) >= -0.02 and np.std(tops) > 0.005
+    assert r == T.rough(height=0.02, seed=7, distance=1.0, length=3.0, width=1.2, cell=0.3)  # the same seed
+    assert r.boxes != T.rough(height=0.02, seed=8, distance=1.0, length=3.0, width=1.2, cell=0.3).boxes
+
+
+def test_a_single_step_goes_up_and_down():
+    s = T.single_step(rise=0.12, distance=2.0, length=1.0)
+    assert [s.height_at(0.0, z) for z in (1.9, 2.1, 2.9, 3.1)] == pytest.approx([0, 0.12, 0.12, 0])
+
+
+def test_stepping_stones_lie_over_a_pit():
+    st = T.stepping_stones(count=3, size=0.4, gap=0.2, depth=0.3, distance=2.0, landing=5.0)
+    # plateau to 2.0, gap, stone 2.2-2.6, gap, stone 2.8-3.2, gap, stone 3.4-3.8, gap, landing from 4.0
+    zs = (1.9, 2.1, 2.4, 2.7, 3.0, 3.3, 3.6, 3.9, 4.5, 9.5)
+    assert [st.height_at(0.0, z) for z in zs] == pytest.approx([0, -0.3, 0, -0.3, 0, -0.3, 0, -0.3, 0, -0.3])
+
+
+def test_the_new_pieces_round_trip_through_their_dict():
+    pieces = [T.rough(seed=2, length=2.0), T.single_step(), T.stepping_stones(count=2)]
+    back = T.Terrain.from_dict(T.Terrain(pieces).to_dict())
+    assert [p.kind for p in back.pieces] == ["rough", "single_step", "stepping_stones"]
+    assert back.core_args() == T.Terrain(pieces).core_args()
 
 
 def test_a_non_piece_is_a_type_error():
@@ -170,10 +213,13 @@ def test_the_terrain_experiment_reports_outcome_and_place():
     df = tx.terrain_outcomes(["ode"], slopes=(0.0, 10.0), step_heights=(0.0,), seconds=6.0,
                              sweep=Sweep(cache_dir=None, processes=1, progress=False))
     assert list(df["terrain"]) == ["flat", "slope +10 deg", "stairs 4 x 0.1 m / 0.3 m"]
+    assert list(df["adaptation"]) == ["off"] * 3
     flat, up, stairs = (df.iloc[i] for i in range(3))
     assert flat["outcome"] == "walks" and flat["where"] == "flat ground" and flat["progress"] > 3.0
-    # measured: the climb falls 1.6 m up the ramp at 3.5 s (the swing heights are world heights)
-    assert up["outcome"] == "falls" and 1.0 < up["fall_time"] < 6.0 and "up the ramp" in up["where"]
+    # measured: with the original's unplanned-for height (1.5 x the ground ahead) the climb stalls 0.7 m up the
+    # ramp, lifting its feet ever higher (without it, it fell 1.6 m up at 3.5 s)
+    assert up["outcome"] == "stalls" and up["walks"] and "up the ramp" in up["where"]
+    assert up["progress"] < 0.5 * flat["progress"]
     assert stairs["outcome"] == "falls" and stairs["where"] in ("before the stairs", "step 1 of 4")
     assert (df["wall_s"] > 0).all()
     from locotest.report import terrain as terrain_text

@@ -102,6 +102,31 @@ def test_a_box_rests_on_the_second_step_of_a_staircase(t_engine, tmp_path):
     assert w.terrain_height(0.0, 2.6) == pytest.approx(0.24)
 
 
+@pytest.mark.parametrize("piece, z", [
+    (T.rough(height=0.02, seed=3, distance=1.0, length=2.0, width=1.2, cell=0.4), 2.4),
+    (T.single_step(rise=0.1, distance=2.0, length=1.0), 2.5),
+    (T.stepping_stones(count=3, size=0.4, gap=0.15, depth=0.3, distance=2.0), 2.35),
+], ids=["rough", "single_step", "stepping_stones"])
+def test_a_box_rests_on_the_new_pieces_where_their_height_says(t_engine, tmp_path, piece, z):
+    # the middle of a rough cell, the top of the single step, the first stepping stone
+    top = piece.height_at(0.0, z)
+    w, c = _settle_box(t_engine, tmp_path, piece, position=(0.0, top + 0.04, z), seconds=0.5)
+    assert w.terrain_height(0.0, z) == pytest.approx(top)
+    y = float(w.body_positions(c)[0, 1])
+    assert y == pytest.approx(top + _half(w, c), abs=tol("terrain_rest_height", t_engine)), (
+        f"{t_engine}: the box rests at {y:.4f} m on {piece.kind}, the top there + half its height is "
+        f"{top + _half(w, c):.4f} m")
+    assert len(w.contacts(c)["body"]) > 0, f"{t_engine}: no contact reported on {piece.kind}"
+
+
+def test_a_box_falls_into_the_gap_between_stepping_stones(t_engine, tmp_path):
+    stones = T.stepping_stones(count=2, size=0.4, gap=0.4, depth=0.3, distance=2.0)
+    w, c = _settle_box(t_engine, tmp_path, stones, position=(0.0, 0.04, 2.2), seconds=1.0)
+    y = float(w.body_positions(c)[0, 1])
+    assert y == pytest.approx(-0.3 + _half(w, c), abs=tol("terrain_rest_height", t_engine)), (
+        f"{t_engine}: the box dropped into the gap rests at {y:.4f} m, not on the pit's floor")
+
+
 def test_a_box_stays_put_on_a_gentle_inclined_plane(t_engine, tmp_path):
     # 10 degrees, well inside the friction cone (mu = 0.8 > tan 10 = 0.18): the box sticks where it is set
     angle = math.radians(10.0)

@@ -2,6 +2,7 @@
 // and the state the last post-step refreshed, and writes the plan where the PoseController reads it.
 #include "locotest/controller/behaviour_controller.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "locotest/controller/control_math.h"
@@ -40,6 +41,11 @@ constexpr double kBadSide = 1.5, kBadSideTurn = 1.4, kBadSideVelocityFactor = 2.
 constexpr double kTooFastFactor = 1.5, kTooFastMinSpeed = 0.5, kDurationShrink = 0.99;
 constexpr double kTurnLeanSagittal = 0.01, kTurnLeanCoronalDivisor = 10.0;
 constexpr double kFootAnglePhaseOffset = 0.2, kVelocityBlendOffset = 0.3;
+// the unplanned-for height (docs/controller.md#terrain): 1.5 x the terrain height 0.1 s ahead of the swing foot
+constexpr double kUnplannedGain = 1.5, kUnplannedLookAhead = 0.1;
+// the slope adaptations: the ground's slope along the heading over +-0.3 m about the COM, at most 0.5 rad
+// (kGravity: the original world's gravity)
+constexpr double kSlopeHalfBase = 0.3, kMaxSlope = 0.5;
 
 Quat yaw_quat(double a) { return axis_angle(a, Vec3::UnitY()); }
 
@@ -134,7 +140,7 @@ bool BehaviourController::leg_crossing(const WalkControllerState& s, const BodyS
 // where the swing foot should be at `phase` (character frame, relative to `com`):
 // docs/controller.md#swing-foot-placement
 Vec3 BehaviourController::swing_estimate(WalkControllerState& s, const BodyState* bodies, const Vec3& com, double phase,
-                                         SwingEstimateTrace* tr) const {
+                                         SwingEstimateTrace* tr, Vec3* step_out) const {
   const int st = s.stance;
   const Vec3& v = s.v;
   const double h = std::abs(s.com.y() - bodies[style_->foot[st]].position.y());
@@ -147,6 +153,7 @@ Vec3 BehaviourController::swing_estimate(WalkControllerState& s, const BodyState
   const double lim = kStepClampFraction * kLegLength;
   step.x() = clampd(step.x(), -lim, lim);
   step.z() = clampd(step.z(), -lim, lim);
+  if (step_out) *step_out = step;
 
   const Vec3 initial = rotate_inv(s.heading_frame, s.swing_start - com);
   const double t = clampd((1 - phase) * (1 - phase), 0.0, 1.0);
@@ -188,25 +195,60 @@ void BehaviourController::step(WalkControllerState& s, PoseController& pose, con
   const bool refresh_start = phase <= kSwingStartRefreshPhase;
   if (refresh_start) s.swing_start = pose.joint_position_from_child(bodies, style_->ankle[sw]);
 
-  const Vec3 now = swing_estimate(s, bodies, s.com, phase, trace_ ? &trace_->estimate[0] : nullptr);
+  Vec3 step = Vec3::Zero();
+  const Vec3 now = swing_estimate(s, bodies, s.com, phase, trace_ ? &trace_->estimate[0] : nullptr, &step);
   const Vec3 ahead = swing_estimate(s, bodies, s.com + kLookAhead * s.com_velocity, phase + kLookAhead,
                                     trace_ ? &trace_->estimate[1] : nullptr);
   s.swing_sagittal = {Knot{phase, now.z()}, Knot{phase + kLookAhead, ahead.z()}};
   s.swing_coronal = {Knot{phase, now.x()}, Knot{phase + kLookAhead, ahead.x()}};
 
+  // on terrain only: the unplanned-for height and the adaptations (on flat ground none of it runs)
+  if (terrain_) terrain_plan(s, pose, bodies, s.com + rotate(s.heading_frame, step));
+
   const WalkRequests& rq = s.requests;
-  set_pose_offsets(s, pose, rq.lean_sagittal, rq.lean_coronal, rq.twist);
+  set_pose_offsets(s, pose, terrain_lean_ != 0.0 ? rq.lean_sagittal + terrain_lean_ : rq.lean_sagittal,
+                   rq.lean_coronal, rq.twist);
   if (style_->stance_knee_traj >= 0 && style_->trajectories[style_->stance_knee_traj].n > 0)
     pose.set_offset(style_->trajectories[style_->stance_knee_traj].first, rq.knee_bend);
   s.leg_plane_angle = st == 0 ? -rq.duck_foot : rq.duck_foot;
   s.desired_heading = s.settled_heading;
   s.desired_sagittal_speed = rq.speed;
   s.desired_coronal_speed = rq.sideways_speed;
-  // panic height (flat ground: no unplanned-for height), docs/controller.md#behaviour-plan
+  // panic height, docs/controller.md#behaviour-plan
   pose.set_panic_height(kPanicHeight * (4 * phase - 4 * phase * phase) * panic_level(s));
   if (s.turning) turn_step(s, pose);
 
   if (trace_) trace_plan(s, pose, swing_start_before, refresh_start);
+}
+
+// the unplanned-for height of the original (docs/controller.md#terrain): 1.5 x the height its world oracle gives
+// at the swing foot's centre of mass 0.1 s ahead (its position plus 0.1 s of its velocity); with the
+// swing_from_ground adaptation, the ground under the swing start and the predicted foothold instead; the
+// slope adaptations' lean and force
+void BehaviourController::terrain_plan(const WalkControllerState& s, PoseController& pose, const BodyState* bodies,
+                                       const Vec3& foothold) {
+  const BodyState& foot = bodies[style_->foot[1 - s.stance]];
+  unplanned_probe_ = foot.position + kUnplannedLookAhead * foot.velocity;
+  const double ahead = terrain_->height_at(unplanned_probe_.x(), unplanned_probe_.z());
+  double h = kUnplannedGain * ahead;
+  if (adaptation_.swing_from_ground) {
+    const double phase = clampd(s.phase, 0.0, 1.0);
+    const double start = terrain_->height_at(s.swing_start.x(), s.swing_start.z());
+    const double land = terrain_->height_at(foothold.x(), foothold.z());
+    h = std::max((1 - phase) * start + phase * land, ahead);
+  }
+  pose.set_unplanned_height(h);
+  terrain_lean_ = 0.0;
+  double force = 0.0;
+  if (adaptation_.lean_per_slope != 0.0 || adaptation_.slope_force != 0.0) {
+    const Vec3 fwd = rotate(s.heading_frame, Vec3::UnitZ());
+    const Vec3 a = s.com + kSlopeHalfBase * fwd, b = s.com - kSlopeHalfBase * fwd;
+    const double rise = terrain_->height_at(a.x(), a.z()) - terrain_->height_at(b.x(), b.z());
+    const double slope = clampd(std::atan2(rise, 2 * kSlopeHalfBase), -kMaxSlope, kMaxSlope);
+    terrain_lean_ = adaptation_.lean_per_slope * slope;
+    force = adaptation_.slope_force * style_->total_mass * kGravity * std::sin(slope);
+  }
+  pose.set_slope_force(force);
 }
 
 // at every stance change (and once at start-up), docs/controller.md#transition-plan

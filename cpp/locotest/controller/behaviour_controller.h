@@ -8,8 +8,10 @@
 #include "locotest/controller/compiled_style.h"
 #include "locotest/controller/controller_trace.h"
 #include "locotest/controller/pose_controller.h"
+#include "locotest/controller/terrain_adaptation.h"
 #include "locotest/controller/walk_state.h"
 #include "locotest/core/math.h"
+#include "locotest/core/terrain.h"
 
 namespace locotest {
 
@@ -30,9 +32,18 @@ class BehaviourController {
   /// Attaches a trace (nullptr detaches); sized by the caller.
   void set_trace(WalkControllerTrace* trace) { trace_ = trace; }
 
+  /// The world oracle (docs/controller.md#terrain): the terrain whose height the unplanned-for height and
+  /// the adaptations read; nullptr or the empty terrain is flat ground, where neither runs. Not owned.
+  void set_terrain(const Terrain* terrain) { terrain_ = terrain && !terrain->empty() ? terrain : nullptr; }
+  void set_terrain_adaptation(const TerrainAdaptation& a) { adaptation_ = a; }
+  const TerrainAdaptation& terrain_adaptation() const { return adaptation_; }
+
  private:
   Vec3 swing_estimate(WalkControllerState& s, const BodyState* bodies, const Vec3& com, double phase,
-                      SwingEstimateTrace* tr) const;
+                      SwingEstimateTrace* tr, Vec3* step_out = nullptr) const;
+  // on terrain: the height added to the swing-foot target, and the adaptations' lean and force
+  void terrain_plan(const WalkControllerState& s, PoseController& pose, const BodyState* bodies,
+                    const Vec3& foothold);
   double coronal_step(WalkControllerState& s, double step_x) const;
   double panic_level(const WalkControllerState& s) const;
   bool leg_crossing(const WalkControllerState& s, const BodyState* bodies, const Vec3& step) const;
@@ -46,6 +57,10 @@ class BehaviourController {
 
   const CompiledStyle* style_;
   WalkControllerTrace* trace_ = nullptr;
+  const Terrain* terrain_ = nullptr;
+  TerrainAdaptation adaptation_;
+  double terrain_lean_ = 0.0;  // the adaptation's sagittal lean of this step
+  Vec3 unplanned_probe_ = Vec3::Zero();  // where the unplanned-for height was read (trace)
 };
 
 }  // namespace locotest

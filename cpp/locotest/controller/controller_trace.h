@@ -53,6 +53,10 @@ struct WalkControllerTrace {
   SwingEstimateTrace estimate[2];
   Knot swing_sagittal[2], swing_coronal[2], swing_height[3];
   double coronal_com_offset = 0, panic_height = 0, unplanned_height = 0;
+  // on terrain (docs/controller.md#terrain): where the unplanned-for height was read (the swing foot's centre of
+  // mass 0.1 s ahead), the adaptations' sagittal lean and virtual-force term
+  Vec3 unplanned_probe = Vec3::Zero();
+  double terrain_lean = 0, slope_force = 0;
   Vec3 leg_plane_normal = Vec3::Zero();
   double desired_heading = 0, desired_sagittal_speed = 0, desired_coronal_speed = 0;
   double requested_step_width = 0, requested_step_duration = 0;

@@ -212,7 +212,7 @@ Vec3 PoseController::swing_target(const WalkControllerState& s, double t, const 
   const double x = catmull_rom(s.swing_coronal.data(), 2, t);
   const double z = catmull_rom(s.swing_sagittal.data(), 2, t);
   Vec3 p = com + rotate(s.heading_frame, Vec3(x, 0.0, z));
-  p.y() = catmull_rom(s.swing_height.data(), 3, t) + panic_height_;
+  p.y() = catmull_rom(s.swing_height.data(), 3, t) + panic_height_ + unplanned_height_;
   // docs/controller.md, Q6: the style deltas are world-axis offsets; the coronal one mirrors with the stance
   const double sigma = s.stance == 0 ? 1.0 : -1.0;
   p += Vec3(sigma * catmull_rom(style_->delta_coronal, t), catmull_rom(style_->delta_height, t), catmull_rom(style_->delta_sagittal, t));
@@ -279,6 +279,7 @@ void PoseController::virtual_force(const WalkControllerState& s, const BodyState
   Vec3 f_char(style_->total_mass * ax, 0.0, style_->total_mass * az);
   f_char.x() = clampd(f_char.x(), -kVfClampX, kVfClampX);
   f_char.z() = clampd(f_char.z(), -kVfClampZ, kVfClampZ);
+  if (slope_force_ != 0.0) f_char.z() += slope_force_;  // the slope adaptation (docs/controller.md#terrain)
   const Vec3 f = rotate(s.heading_frame, f_char);
 
   const int shin = style_->shin[st], thigh = style_->thigh[st];

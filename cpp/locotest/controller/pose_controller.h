@@ -43,6 +43,12 @@ class PoseController {
   void set_offset(int component, double value) { offsets_[size_t(component)] = value; }
   void set_panic_height(double h) { panic_height_ = h; }
   double panic_height() const { return panic_height_; }
+  // on terrain (docs/controller.md#terrain): the unplanned-for height added to the swing-foot target, and the
+  // slope adaptation's sagittal virtual force (N, character frame)
+  void set_unplanned_height(double h) { unplanned_height_ = h; }
+  double unplanned_height() const { return unplanned_height_; }
+  void set_slope_force(double f) { slope_force_ = f; }
+  double slope_force() const { return slope_force_; }
 
   /// The swing leg's plane normal, turned by `angle` about +y.
   static Vec3 leg_plane_normal(double angle);
@@ -134,6 +140,7 @@ class PoseController {
   Quat root_target_ = Quat::Identity();
   double root_strength_ = 1.0;
   double panic_height_ = 0.0;
+  double unplanned_height_ = 0.0, slope_force_ = 0.0;
   Vec3 foot_force_[2];
   bool heel_[2] = {false, false}, toe_[2] = {false, false};
   double weight_ratio_ = -1.0;

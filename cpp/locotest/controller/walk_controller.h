@@ -98,6 +98,13 @@ class WalkController {
   /// Attaches a trace that compute() fills (nullptr detaches). Not owned; resized here.
   void set_trace(WalkControllerTrace* trace);
 
+  /// The world oracle, docs/controller.md#terrain: the terrain the unplanned-for height and the adaptations
+  /// read (nullptr or the empty terrain: flat ground, where neither runs). Not owned; outlives the controller.
+  void set_terrain(const Terrain* terrain) { behaviour_.set_terrain(terrain); }
+  /// The project's terrain adaptations (off by default), docs/controller.md#terrain.
+  void set_terrain_adaptation(const TerrainAdaptation& a) { behaviour_.set_terrain_adaptation(a); }
+  const TerrainAdaptation& terrain_adaptation() const { return behaviour_.terrain_adaptation(); }
+
  private:
   WalkControllerState initial_state() const;  // left stance, phase 0, the style's default requests
 

@@ -62,7 +62,10 @@ void BehaviourController::trace_plan(const WalkControllerState& s, const PoseCon
   for (int i = 0; i < 3; ++i) t.swing_height[i] = s.swing_height[i];
   t.coronal_com_offset = s.coronal_com_offset;
   t.panic_height = pose.panic_height();
-  t.unplanned_height = 0.0;
+  t.unplanned_height = pose.unplanned_height();
+  t.unplanned_probe = terrain_ ? unplanned_probe_ : Vec3::Zero();
+  t.terrain_lean = terrain_lean_;
+  t.slope_force = pose.slope_force();
   t.leg_plane_normal = PoseController::leg_plane_normal(s.leg_plane_angle);
   t.desired_heading = s.desired_heading;
   t.desired_sagittal_speed = s.desired_sagittal_speed;

@@ -41,7 +41,15 @@ def add_arguments(t) -> None:
                    help="also load the example plugin (ode-plugin) and register mujoco-python (from "
                    f"{PYTHON_ENGINE}, run from the repository root)")
     t.add_argument("--quick", action="store_true",
-                   help="the quick report's size: four slopes, the flat ground and the stairs twice, 10 s walks")
+                   help="the quick report's size: four slopes, the flat ground, the stairs twice and the other "
+                   "terrains, 10 s walks")
+    t.add_argument("--adaptations", default=None, metavar="LIST",
+                   help="comma-separated terrain adaptations, a column each (off, swing, full; default all)")
+    t.add_argument("--limits", action="store_true",
+                   help="instead: the largest slope up and down and stair rise the walk crosses in 20 s (or "
+                   "--seconds), per engine and adaptation, by bisection; --markdown writes the 'terrain-limits' "
+                   "section")
+    t.add_argument("--bisections", type=int_in(0, 10), default=2, help="halvings after the first failure (--limits)")
     t.add_argument("--seconds", type=float_in(0, MAX_SECONDS, low_open=True), default=None, help="length of each walk (default 20, quick 10)")
     t.add_argument("--processes", type=int_in(1, 1024), default=None, help="worker processes (default: every core)")
     t.add_argument("--no-cache", dest="no_cache", action="store_true")
@@ -64,6 +72,16 @@ def check(p, a) -> None:
     import locotest
     a.sources = registered_sources() if a.with_registered else {}
     engines = _engines(a)
+    from ..world import TERRAIN_ADAPTATIONS
+    if a.adaptations is not None:
+        names = [x.strip() for x in a.adaptations.split(",") if x.strip()]
+        bad = [x for x in names if x not in TERRAIN_ADAPTATIONS]
+        if bad or not names:
+            p.error(f"argument --adaptations: unknown adaptation(s) {', '.join(bad) or repr(a.adaptations)}; "
+                    f"expected a comma-separated list of {', '.join(TERRAIN_ADAPTATIONS)}")
+        a.adaptation_list = tuple(names)
+    else:
+        a.adaptation_list = None
     unknown = [e for e in engines if e not in locotest.engines()]
     if unknown or not engines:
         hint = "" if a.with_registered else " (ode-plugin and mujoco-python need --with-registered)"
@@ -80,9 +98,27 @@ def run(a) -> None:
     if sources is None:
         sources = registered_sources() if a.with_registered else {}
     engines = _engines(a)
+    adaptations = getattr(a, "adaptation_list", None)
+    flags = (" --with-registered" if a.with_registered else "") + (" --quick" if a.quick else "") + \
+            (f" --seconds {a.seconds:g}" if a.seconds is not None else "") + \
+            (f" --adaptations {','.join(adaptations)}" if adaptations else "")
+    if a.limits:
+        seconds = a.seconds if a.seconds is not None else 20.0
+        with make_sweep(a) as sweep:
+            df = tx.terrain_limits(engines, adaptations=adaptations or tx.ADAPTATIONS, seconds=seconds,
+                                   bisections=a.bisections, sweep=sweep, engine_sources=sources)
+        print(text.limits_markdown(df))
+        if a.markdown:
+            cmd = "locotest terrain --limits" + flags + (f" --bisections {a.bisections}" if a.bisections != 2 else "") \
+                + " --markdown"
+            write_section(text.LIMITS_SECTION, text.limits_section(df, cmd, seconds, a.bisections), a.markdown)
+            print(f"results: {a.markdown} (section '{text.LIMITS_SECTION}')")
+        return
     size = dict(tx.QUICK if a.quick else tx.FULL)
     if a.seconds is not None:
         size["seconds"] = a.seconds
+    if adaptations:
+        size["adaptations"] = adaptations
     with make_sweep(a) as sweep:
         df = tx.terrain_outcomes(engines, sweep=sweep, engine_sources=sources, **size)
     print(text.markdown(df))
@@ -92,8 +128,6 @@ def run(a) -> None:
         from .. import plotting
         plotting.save(tx.terrain_figure(df), a.figure)
     if a.markdown:
-        cmd = "locotest terrain" + (" --with-registered" if a.with_registered else "") + \
-              (" --quick" if a.quick else "") + (f" --seconds {a.seconds:g}" if a.seconds is not None else "") + \
-              " --markdown"
+        cmd = "locotest terrain" + flags + " --markdown"
         write_section("terrain", text.section(df, cmd, size["seconds"]), a.markdown)
         print(f"results: {a.markdown} (section 'terrain')")

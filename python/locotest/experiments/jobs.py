@@ -12,6 +12,10 @@ from .. import SimulationDivergedError, World, analysis
 from .. import engines as available_engines
 from .. import terrain as T
 from ..character_generator import make_character
+from ..world import TERRAIN_ADAPTATIONS
+
+# the terrain pieces a walk job builds (functions of locotest.terrain)
+TERRAIN_KINDS = ("slope", "staircase", "rough", "single_step", "stepping_stones")
 
 # what a walk keeps of its recording: enough for every analysis, small enough to cache
 KEPT = ("time", "cycle", "phase", "stance", "com_root", "com_world", "orientations", "root_position", "heading", "grf",
@@ -32,21 +36,27 @@ def walk_config(engine: str = "ode", character: str | dict = "instant", style: s
                 dt: float = 0.0005, hz: float = 30.0, options: dict | None = None, params: dict | None = None,
                 push: dict | None = None, stop_on_fall: bool = True, terrain: dict | None = None,
                 gain_scale: float | str | None = "auto", gain_rule: str | None = None,
-                engine_source: dict | None = None) -> dict[str, Any]:
+                engine_source: dict | None = None, terrain_adaptation: str = "off") -> dict[str, Any]:
     """A walk job (a plain, picklable dict; its whole content keys the result cache).
 
     ``character`` is a built-in name or a character file, or a dict of :func:`locotest.make_character`'s
-    parameters (the character is built for the walk). ``terrain`` = {kind: 'slope' | 'staircase', params}
-    builds that piece of :mod:`locotest.terrain` under the walk. ``gain_scale`` and ``gain_rule`` go to
-    ``World.add_character`` (None: its default rule). ``engine_source`` says where an engine that is not
+    parameters (the character is built for the walk). ``terrain`` = {kind, params} builds that piece of
+    :mod:`locotest.terrain` under the walk (kind: one of :data:`TERRAIN_KINDS`). ``gain_scale``, ``gain_rule``
+    and ``terrain_adaptation`` go to ``World.add_character`` (None: its default rule; the adaptation is kept
+    in the job only when it is not "off", so the jobs made before it existed keep their cache keys). ``engine_source`` says where an engine that is not
     built in comes from (:func:`check_engine_source`). ``params`` sets controller parameters (speed,
     step_width, step_height, ...) after start-up; ``push`` = {body, force, duration, onset_step} pushes at
     the first simulation step of that step; with ``onset_phase`` (0..1) at the first simulation step of that
     step whose phase reaches it, and with ``window`` (s) the walk ends that long after the push began (or at
     ``seconds``, whichever is first)."""
-    if terrain is not None and terrain.get("kind") not in ("slope", "staircase"):
-        raise ValueError(f"walk_config: terrain kind must be 'slope' or 'staircase', got {terrain.get('kind')!r}")
-    return dict(engine=engine, character=dict(character) if isinstance(character, dict) else character, style=style,
+    if terrain is not None and terrain.get("kind") not in TERRAIN_KINDS:
+        raise ValueError(f"walk_config: terrain kind must be one of {', '.join(TERRAIN_KINDS)}, "
+                         f"got {terrain.get('kind')!r}")
+    if terrain_adaptation not in TERRAIN_ADAPTATIONS:
+        raise ValueError(f"walk_config: unknown terrain_adaptation {terrain_adaptation!r}; expected one of: "
+                         f"{', '.join(TERRAIN_ADAPTATIONS)}")
+    extra = {} if terrain_adaptation == "off" else dict(terrain_adaptation=terrain_adaptation)
+    return dict(**extra, engine=engine, character=dict(character) if isinstance(character, dict) else character, style=style,
                 seconds=float(seconds), dt=float(dt), hz=float(hz), options=dict(options or {}),
                 params=dict(params or {}), push=push, stop_on_fall=bool(stop_on_fall),
                 terrain=None if terrain is None else dict(kind=terrain["kind"], params=dict(terrain["params"])),
@@ -99,7 +109,7 @@ def load_engine_source(name: str, source: dict) -> None:
 
 def terrain_piece(terrain: dict) -> T.TerrainPiece:
     """The :mod:`locotest.terrain` piece of a walk job's ``terrain`` entry."""
-    return (T.slope if terrain["kind"] == "slope" else T.staircase)(**terrain["params"])
+    return getattr(T, terrain["kind"])(**terrain["params"])
 
 
 def _highest_stood(w: World, c: int, arrays: dict) -> float:
@@ -135,7 +145,8 @@ def run_walk(cfg: dict[str, Any]) -> dict[str, Any]:
         load_engine_source(cfg["engine"], cfg["engine_source"])  # in a fresh worker process, say
     terrain = cfg.get("terrain")
     kw = dict(terrain=terrain_piece(terrain)) if terrain else {}
-    add = dict(controller=cfg["style"], gain_scale=cfg.get("gain_scale", "auto"))
+    add = dict(controller=cfg["style"], gain_scale=cfg.get("gain_scale", "auto"),
+               terrain_adaptation=cfg.get("terrain_adaptation", "off"))
     if cfg.get("gain_rule") is not None:
         add["gain_rule"] = cfg["gain_rule"]
     generated = None
