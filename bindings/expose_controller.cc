@@ -78,13 +78,18 @@ void expose_controller(py::module_& m) {
       // the terrain adaptations' numbers (docs/controller.md#terrain); World.add_character(terrain_adaptation=)
       // picks them by name
       .def("_set_terrain_adaptation",
-           [](const ControllerHandle& h, bool swing_from_ground, double lean_per_slope, double slope_force) {
-             if (!std::isfinite(lean_per_slope) || !std::isfinite(slope_force))
-               throw std::invalid_argument("terrain adaptation: lean_per_slope and slope_force must be finite");
+           [](const ControllerHandle& h, bool swing_from_ground, double lean_per_slope, double slope_force,
+              double toe_margin, double slope_base) {
+             if (!std::isfinite(lean_per_slope) || !std::isfinite(slope_force) || !(toe_margin >= 0 && toe_margin <= 1) ||
+                 !(slope_base > 0 && slope_base <= 1))
+               throw std::invalid_argument("terrain adaptation: lean_per_slope and slope_force must be finite, "
+                                           "toe_margin in [0, 1] m, slope_base in (0, 1] m");
              World::Use use(h.world(), "changing a controller");
-             h.get().set_terrain_adaptation(TerrainAdaptation{swing_from_ground, lean_per_slope, slope_force});
+             h.get().set_terrain_adaptation(
+                 TerrainAdaptation{swing_from_ground, toe_margin, lean_per_slope, slope_force, slope_base});
            },
-           py::arg("swing_from_ground"), py::arg("lean_per_slope"), py::arg("slope_force"))
+           py::arg("swing_from_ground"), py::arg("lean_per_slope"), py::arg("slope_force"), py::arg("toe_margin") = 0.1,
+           py::arg("slope_base") = 0.1)
       .def_property_readonly("_terrain_adaptation", [](const ControllerHandle& h) {
         World::Use use(h.world(), "reading a controller");
         const TerrainAdaptation& a = h.get().terrain_adaptation();
@@ -92,6 +97,8 @@ void expose_controller(py::module_& m) {
         d["swing_from_ground"] = a.swing_from_ground;
         d["lean_per_slope"] = a.lean_per_slope;
         d["slope_force"] = a.slope_force;
+        d["toe_margin"] = a.toe_margin;
+        d["slope_base"] = a.slope_base;
         return d;
       });
 }

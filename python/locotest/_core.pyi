@@ -15,7 +15,7 @@ class WalkController:
     """
     The walking controller of one character: style parameters and FSM state.
     """
-    def _set_terrain_adaptation(self, swing_from_ground: bool, lean_per_slope: typing.SupportsFloat | typing.SupportsIndex, slope_force: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def _set_terrain_adaptation(self, swing_from_ground: bool, lean_per_slope: typing.SupportsFloat | typing.SupportsIndex, slope_force: typing.SupportsFloat | typing.SupportsIndex, toe_margin: typing.SupportsFloat | typing.SupportsIndex = 0.1, slope_base: typing.SupportsFloat | typing.SupportsIndex = 0.1) -> None:
         ...
     def set_duck_foot(self, angle: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...

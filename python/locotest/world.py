@@ -22,9 +22,9 @@ DEFAULT_GAIN_RULE = "proportional"
 # World.add_character(terrain_adaptation=...): the controller's terrain adaptations by name
 # (docs/controller.md#terrain), as the numbers of the core's TerrainAdaptation; "off" is the original controller
 TERRAIN_ADAPTATIONS = {
-    "off": dict(swing_from_ground=False, lean_per_slope=0.0, slope_force=0.0),
-    "swing": dict(swing_from_ground=True, lean_per_slope=0.0, slope_force=0.0),
-    "full": dict(swing_from_ground=True, lean_per_slope=0.5, slope_force=1.0),
+    "off": dict(swing_from_ground=False, lean_per_slope=0.0, slope_force=0.0, toe_margin=0.1, slope_base=0.1),
+    "swing": dict(swing_from_ground=True, lean_per_slope=0.0, slope_force=0.0, toe_margin=0.1, slope_base=0.1),
+    "full": dict(swing_from_ground=True, lean_per_slope=0.5, slope_force=1.0, toe_margin=0.1, slope_base=0.1),
 }
 
 # what World.to_mjcf writes with: locotest.export registers its model_to_mjcf when the package is imported (the

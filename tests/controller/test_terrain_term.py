@@ -52,7 +52,7 @@ def test_the_adaptation_is_off_by_default_and_refuses_unknown_names():
     w = locotest.World("ode")
     c = w.add_character("instant", controller="normal")
     assert w.terrain_adaptation(c) == "off"
-    assert w.controller(c)._terrain_adaptation == dict(swing_from_ground=False, lean_per_slope=0.0, slope_force=0.0)
+    assert w.controller(c)._terrain_adaptation == locotest.world.TERRAIN_ADAPTATIONS["off"]
     with pytest.raises(ValueError, match=r"unknown terrain_adaptation 'on'; expected one of: off, swing, full"):
         w.add_character("instant", controller="normal", terrain_adaptation="on", offset=(2, 0, 0))
     with pytest.raises(ValueError, match="needs a controller"):

@@ -43,9 +43,12 @@ constexpr double kTurnLeanSagittal = 0.01, kTurnLeanCoronalDivisor = 10.0;
 constexpr double kFootAnglePhaseOffset = 0.2, kVelocityBlendOffset = 0.3;
 // the unplanned-for height (docs/controller.md#terrain): 1.5 x the terrain height 0.1 s ahead of the swing foot
 constexpr double kUnplannedGain = 1.5, kUnplannedLookAhead = 0.1;
-// the slope adaptations: the ground's slope along the heading over +-0.3 m about the COM, at most 0.5 rad
-// (kGravity: the original world's gravity)
-constexpr double kSlopeHalfBase = 0.3, kMaxSlope = 0.5;
+// the slope adaptations: the ground's slope along the heading at the COM, at most 0.5 rad (kGravity: the
+// original world's gravity)
+constexpr double kMaxSlope = 0.5;
+// swing heights from the ground: the ground the swing foot passes over, sampled from the foot to the toe margin
+// beyond the predicted foothold
+constexpr int kClearanceSamples = 8;
 
 Quat yaw_quat(double a) { return axis_angle(a, Vec3::UnitY()); }
 
@@ -235,16 +238,28 @@ void BehaviourController::terrain_plan(const WalkControllerState& s, PoseControl
     const double phase = clampd(s.phase, 0.0, 1.0);
     const double start = terrain_->height_at(s.swing_start.x(), s.swing_start.z());
     const double land = terrain_->height_at(foothold.x(), foothold.z());
-    h = std::max((1 - phase) * start + phase * land, ahead);
+    const Vec3 from = foot.position, to = foothold + adaptation_.toe_margin * rotate(s.heading_frame, Vec3::UnitZ());
+    double clear = ahead;
+    for (int k = 0; k <= kClearanceSamples; ++k) {
+      const Vec3 p = from + (double(k) / kClearanceSamples) * (to - from);
+      clear = std::max(clear, terrain_->height_at(p.x(), p.z()));
+    }
+    h = std::max((1 - phase) * start + phase * land, clear);
   }
   pose.set_unplanned_height(h);
   terrain_lean_ = 0.0;
   double force = 0.0;
   if (adaptation_.lean_per_slope != 0.0 || adaptation_.slope_force != 0.0) {
+    const double base = adaptation_.slope_base;
     const Vec3 fwd = rotate(s.heading_frame, Vec3::UnitZ());
-    const Vec3 a = s.com + kSlopeHalfBase * fwd, b = s.com - kSlopeHalfBase * fwd;
-    const double rise = terrain_->height_at(a.x(), a.z()) - terrain_->height_at(b.x(), b.z());
-    const double slope = clampd(std::atan2(rise, 2 * kSlopeHalfBase), -kMaxSlope, kMaxSlope);
+    const Vec3 a = s.com + base * fwd, b = s.com - base * fwd;
+    const double here = terrain_->height_at(s.com.x(), s.com.z());
+    const double ahead_slope = std::atan2(terrain_->height_at(a.x(), a.z()) - here, base);
+    const double behind_slope = std::atan2(here - terrain_->height_at(b.x(), b.z()), base);
+    // the gentler of the two, 0 where they disagree: a tread and the edge beyond it are no slope
+    const double gentle = ahead_slope * behind_slope <= 0.0 ? 0.0
+                          : std::abs(ahead_slope) < std::abs(behind_slope) ? ahead_slope : behind_slope;
+    const double slope = clampd(gentle, -kMaxSlope, kMaxSlope);
     terrain_lean_ = adaptation_.lean_per_slope * slope;
     force = adaptation_.slope_force * style_->total_mass * kGravity * std::sin(slope);
   }

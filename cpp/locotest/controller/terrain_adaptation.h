@@ -12,10 +12,16 @@ struct TerrainAdaptation {
   /// and under the predicted foothold (blended over the phase), and never below the terrain 0.1 s ahead of
   /// the swing foot; this replaces the original's 1.5 x term
   bool swing_from_ground = false;
+  /// how far beyond the predicted foothold (m, along the heading) the swing foot must clear the ground: about
+  /// the toes' reach
+  double toe_margin = 0.1;
   /// sagittal torso lean (rad) added per rad of ground slope along the heading under the COM (SIMBICON-style)
   double lean_per_slope = 0.0;
   /// share of m g sin(slope) added to the sagittal virtual force (uphill: forward)
   double slope_force = 0.0;
+  /// the slope is the gentler of the ground's gradients over this far (m) ahead of and behind the COM (0 when
+  /// they disagree in sign), so the level treads of a staircase and an edge between them read as no slope
+  double slope_base = 0.1;
 
   bool any() const { return swing_from_ground || lean_per_slope != 0.0 || slope_force != 0.0; }
 };

@@ -28,7 +28,9 @@ from .runner import Sweep
 SLOPES = (-20.0, -15.0, -10.0, -5.0, -2.0, 0.0, 2.0, 5.0, 10.0, 15.0, 20.0)
 STEP_HEIGHTS = (0.0, 0.1, 0.2)
 SLOPE = dict(distance=1.0, length=10.0)
-STAIRS = dict(steps=4, rise=0.1, run=0.3, distance=3.0)
+# the editor's staircase, 6 m wide as the slopes are, so that a walk's sideways drift (up to about a metre in
+# 20 s) does not take it off the side of the landing
+STAIRS = dict(steps=4, rise=0.1, run=0.3, distance=3.0, width=6.0)
 # staircases of other rises (the editor's otherwise), climbed with the style's swing height
 RISES = (0.05, 0.15, 0.2)
 # the other terrains, by the name the table gives them: (kind of locotest.terrain, its arguments)
@@ -39,9 +41,9 @@ EXTRAS = {
 }
 # the controller's terrain adaptations (World.add_character(terrain_adaptation=...)), a column each
 ADAPTATIONS = ("off", "swing", "full")
-# the quick report's size: four slopes and the flat ground, the staircase twice, the other terrains, every
-# adaptation, 10 s walks
-QUICK = dict(slopes=(-10.0, -5.0, 0.0, 5.0, 10.0), step_heights=(0.0, 0.2), extras=tuple(EXTRAS),
+# the quick report's size: four slopes and the flat ground, the staircase twice and at the other rises, the other
+# terrains, every adaptation, 10 s walks
+QUICK = dict(slopes=(-10.0, -5.0, 0.0, 5.0, 10.0), step_heights=(0.0, 0.2), rises=RISES, extras=tuple(EXTRAS),
              adaptations=ADAPTATIONS, seconds=10.0)
 # a walk that does not fall but makes less than this share of the flat-ground walk's progress has stalled
 STALL = 0.5

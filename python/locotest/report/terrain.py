@@ -64,13 +64,16 @@ def summary(df: pd.DataFrame) -> str:
 
 DESCRIPTION = ("instant, normal walk, style unchanged; dt 0.5 ms. Slopes: flat ground to 1 m ahead, then a 10 m "
                "ramp at the angle (up: onto a plateau; down: from a plateau at 0 m to the ground below), 6 m wide. "
-               "Stairs: the editor's start-up scene, four steps of 0.1 m rise and 0.3 m run from 3 m ahead, climbed "
+               "Stairs: the editor's start-up scene, four steps of 0.1 m rise and 0.3 m run from 3 m ahead (6 m wide), climbed "
                "with the style's swing height and with a higher requested step height (the controller's "
                "`step_height`). A walk stops at a fall: a body other than the feet touching the ground or the "
                "terrain, or the root under 0.35 m above the terrain under it. 'stalls': no fall, but less than half "
                "the progress of the flat walk in the same time. 'where': the root's position along "
                "the slope at the fall or the end; for the stairs, the highest step a loaded foot stood on. "
-               "'progress': the root's displacement along the heading. 'wall': the run's wall time on one core.")
+               "'progress': the root's displacement along the heading. 'wall': the run's wall time on one core. "
+               "Also: more staircases of other rises; 'rough +-2 cm': `terrain.rough(0.02, seed=0)`, 10 m of 0.3 m "
+               "cells from 1 m ahead; 'single step 0.1 m': up onto a 1.5 m block 2 m ahead and down; 'stepping "
+               "stones': eight 0.35 m stones 0.1 m apart over a 0.3 m pit from 2 m ahead.")
 
 
 def section(df: pd.DataFrame, command: str, seconds: float) -> str:
