@@ -242,7 +242,7 @@ class World:
                 kd = 2 sqrt(kp)); the root and toe joints are left as written either way.
             terrain_adaptation: what the controller does about terrain beyond the original's unplanned-for
                 height (docs/controller.md#terrain): ``"off"`` (the original controller), ``"swing"``
-                (swing-foot heights from the ground under the foot's start and foothold) or ``"full"``
+                (swing-foot heights from the ground the foot starts from, passes over and lands on) or ``"full"``
                 (``"swing"``, and torso lean and a virtual-force term on slopes). None of it runs on flat
                 ground; a recording keeps the setting (``Recording.terrain_adaptation``).
 

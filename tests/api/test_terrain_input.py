@@ -244,3 +244,42 @@ def test_every_character_of_a_world_stands_on_the_terrain(shared):
     for k in c:
         feet = w.foot_bodies(k)
         assert np.all(w.body_positions(k)[feet, 1] > 0.5), f"character {k} sank through the block"
+
+
+def test_a_limit_walk_crosses_only_past_the_ramp_or_onto_the_top_step():
+    from locotest.experiments import terrain as tx
+
+    def result(kind, params, fell=False, progress=0.0, stood=0.0):
+        cfg = dict(terrain=dict(kind=kind, params=params), params={})
+        return dict(config=cfg, fell=fell, fall_time=None, diverged=False, error=None, seconds=20.0, gait_steps=30,
+                    root_start=(0.0, 1.0, 0.0), root_end=(0.0, 1.0, progress), terrain_under_root=0.0,
+                    highest_stood=stood, wall_seconds=1.0, physics_steps=40000)
+
+    ramp = dict(tx.SLOPE, angle_deg=5.0)
+    assert tx.crossed(result("slope", ramp, progress=11.5))
+    assert not tx.crossed(result("slope", ramp, progress=10.5))          # still on the ramp
+    assert not tx.crossed(result("slope", ramp, fell=True, progress=12.0))
+    stairs = dict(tx.STAIRS, rise=0.15)
+    assert tx.crossed(result("staircase", stairs, progress=5.0, stood=0.6))
+    assert not tx.crossed(result("staircase", stairs, progress=5.0, stood=0.45))
+    assert tx.limit_config("ode", "slope down", 7.5)["terrain"]["params"]["angle_deg"] == -7.5
+    assert tx.limit_config("ode", "stair rise", 0.2, "swing")["terrain_adaptation"] == "swing"
+    with pytest.raises(ValueError, match="edge must be one of slope up, slope down, stair rise"):
+        tx.limit_config("ode", "cliff", 1.0)
+    with pytest.raises(ValueError, match="unknown terrain adaptation 'on'"):
+        tx.terrain_limits(["ode"], adaptations=("on",))
+    with pytest.raises(ValueError, match="unknown extra terrain 'moon'"):
+        tx.terrain_outcomes(["ode"], extras=("moon",))
+
+
+def test_the_limits_table_has_a_column_per_edge_and_adaptation():
+    import pandas as pd
+    from locotest.report import terrain as text
+
+    df = pd.DataFrame([dict(engine="ode", adaptation=a, edge=e, unit=u, survived=v, first_fail=v + 1, capped=c,
+                            probes=3)
+                       for a, e, u, v, c in [("off", "slope up", "deg", 0.0, False), ("swing", "slope up", "deg", 12.5, False),
+                                             ("swing", "stair rise", "m", 0.3, True)]])
+    md = text.limits_markdown(df)
+    assert md.splitlines()[0] == "| engine | slope up (deg), off | slope up (deg), swing | stair rise (m), swing |"
+    assert "| ode | 0 | 12.5 | 0.3+ |" in md

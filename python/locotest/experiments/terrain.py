@@ -248,9 +248,9 @@ def terrain_figure(df: pd.DataFrame):
 
 # the terrain limits (terrain_limits): grids tried upwards to the first failure, then bisections
 LIMIT_GRIDS = {
-    "slope up": (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 25.0, 30.0),
-    "slope down": (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 25.0, 30.0),
-    "stair rise": (0.025, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2, 0.25, 0.3),
+    "slope up": (2.5, 5.0, 7.5, 10.0, 12.5, 15.0, 20.0, 25.0, 30.0),
+    "slope down": (2.5, 5.0, 7.5, 10.0, 12.5, 15.0, 20.0, 25.0, 30.0),
+    "stair rise": (0.05, 0.1, 0.15, 0.2, 0.25, 0.3),
 }
 LIMIT_UNITS = {"slope up": "deg", "slope down": "deg", "stair rise": "m"}
 
