@@ -87,6 +87,17 @@ def test_one_walk_job_walks_on_terrain_as_a_world_built_on_it():
         ex.walk_config(terrain=dict(kind="ramp", params={}))
 
 
+def test_a_walk_job_keeps_its_terrain_adaptation_only_when_it_is_on():
+    # "off" leaves the job as it was before the setting existed, so that its cached result keeps its key
+    assert "terrain_adaptation" not in ex.walk_config("ode")
+    assert ex.walk_config("ode", terrain_adaptation="off") == ex.walk_config("ode")
+    assert ex.walk_config("ode", terrain_adaptation="full")["terrain_adaptation"] == "full"
+    with pytest.raises(ValueError, match="unknown terrain_adaptation 'on'; expected one of: off, swing, full"):
+        ex.walk_config("ode", terrain_adaptation="on")
+    for kind in ("rough", "single_step", "stepping_stones"):
+        assert ex.walk_config(terrain=dict(kind=kind, params={}))["terrain"]["kind"] == kind
+
+
 def test_a_walk_job_registers_its_engine_from_where_it_comes(tmp_path):
     # a fresh worker process knows only the job: the engine written in Python registers itself from its file
     pytest.importorskip("mujoco")
