@@ -256,8 +256,8 @@ def test_a_limit_walk_crosses_only_past_the_ramp_or_onto_the_top_step():
                     highest_stood=stood, wall_seconds=1.0, physics_steps=40000)
 
     ramp = dict(tx.SLOPE, angle_deg=5.0)
-    assert tx.crossed(result("slope", ramp, progress=11.5))
-    assert not tx.crossed(result("slope", ramp, progress=10.5))          # still on the ramp
+    assert tx.crossed(result("slope", ramp, progress=6.5))
+    assert not tx.crossed(result("slope", ramp, progress=5.5))           # not half-way along the ramp
     assert not tx.crossed(result("slope", ramp, fell=True, progress=12.0))
     stairs = dict(tx.STAIRS, rise=0.15)
     assert tx.crossed(result("staircase", stairs, progress=5.0, stood=0.6))

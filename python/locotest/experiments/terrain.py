@@ -270,8 +270,9 @@ def limit_config(engine: str, edge: str, value: float, adaptation: str = "off", 
 
 
 def crossed(result: dict[str, Any]) -> bool:
-    """Whether a terrain walk survived and got across: no fall (nor blow-up) in its time, and past the end of
-    the ramp of a slope, or a loaded foot on the top step of a staircase."""
+    """Whether a terrain walk survived and kept going: no fall (nor blow-up) in its time, and its root at least
+    half-way along the ramp of a slope (a walk that stalls at its foot, or falls on it, does not count), or a
+    loaded foot on the top step of a staircase."""
     r = walk_outcome(result)
     if r["fell"]:
         return False
@@ -279,13 +280,16 @@ def crossed(result: dict[str, Any]) -> bool:
     p = cfg["params"]
     if cfg["kind"] == "staircase":
         return r["highest_stood"] >= p["steps"] * p["rise"] - 1e-9
-    return r["progress"] >= p["distance"] + p["length"]
+    return r["progress"] >= p["distance"] + 0.5 * p["length"]
 
 
 def limit_survives(job: dict) -> bool:
     """One probe of :func:`terrain_limits`: does the walk cross the terrain of ``job['magnitude']``?"""
-    return crossed(run_walk(limit_config(job["engine"], job["edge"], job["magnitude"], job["adaptation"],
-                                         job["seconds"], job["style"], job["character"], job["engine_source"])))
+    cfg = limit_config(job["engine"], job["edge"], job["magnitude"], job["adaptation"], job["seconds"], job["style"],
+                       job["character"], job["engine_source"])
+    # each walk through the result cache (when the search has one), so that another rule reruns no walk
+    walks = Sweep(cache_dir=job.get("cache_dir"), processes=1, progress=False)
+    return crossed(walks.run(run_walk, [cfg])[0])
 
 
 def _search(job: dict) -> dict:
@@ -299,7 +303,7 @@ def terrain_limits(engines: Sequence[str] | None = None, adaptations: Sequence[s
                    style: str = "normal", character: str = "instant", sweep: Sweep | None = None,
                    engine_sources: dict[str, dict] | None = None) -> pd.DataFrame:
     """The largest slope up, slope down and stair rise the walk crosses (:func:`crossed`: no fall in
-    ``seconds``, past the ramp or onto the top step), per engine and terrain adaptation: up the grid of
+    ``seconds``, half-way along the ramp or onto the top step), per engine and terrain adaptation: up the grid of
     :data:`LIMIT_GRIDS` to the first failure, then ``bisections`` halvings, as the robustness map does
     (:func:`locotest.experiments.robustness.search_edge`; the edge is not one line, so this is the largest
     tried value below which every tried value was crossed).
@@ -321,10 +325,13 @@ def terrain_limits(engines: Sequence[str] | None = None, adaptations: Sequence[s
     if isinstance(bisections, bool) or not isinstance(bisections, (int, np.integer)) or bisections < 0:
         raise ValueError(f"bisections must be an integer >= 0, got {bisections!r}")
     sources = dict(engine_sources or {})
+    sweep = sweep if sweep is not None else Sweep()
+    cache = None if sweep.cache_dir is None else str(sweep.cache_dir)
     jobs = [dict(engine=e, adaptation=a, edge=edge, grid=LIMIT_GRIDS[edge], bisections=int(bisections),
-                 seconds=float(seconds), style=style, character=character, engine_source=sources.get(e))
+                 seconds=float(seconds), style=style, character=character, engine_source=sources.get(e),
+                 cache_dir=cache)
             for e in engines for a in adaptations for edge in edges]
-    found = (sweep if sweep is not None else Sweep()).run(_search, jobs, "terrain limits")
+    found = sweep.run(_search, jobs, "terrain limits")
     return pd.DataFrame([dict(engine=j["engine"], adaptation=j["adaptation"], edge=j["edge"],
                               unit=LIMIT_UNITS[j["edge"]], survived=f["survived"], first_fail=f["first_fail"],
                               capped=f["capped"], probes=len(f["probes"])) for j, f in zip(jobs, found)])

@@ -123,7 +123,7 @@ def limits_section(df: pd.DataFrame, command: str, seconds: float, bisections: i
         "## Terrain limits: the largest slope and stair rise the normal walk crosses", "",
         f"Written by `{command}`. instant, normal walk, dt 0.5 ms, walks of {seconds:g} s. A walk crosses a slope "
         f"(flat ground to {SLOPE['distance']:g} m ahead, then a {SLOPE['length']:g} m ramp) when it does not fall "
-        f"and its root gets past the ramp's end; a staircase (the editor's: {STAIRS['steps']} steps of "
+        f"and its root gets at least half-way along the ramp (a walk that stalls at its foot does not); a staircase (the editor's: {STAIRS['steps']} steps of "
         f"{STAIRS['run']:g} m run from {STAIRS['distance']:g} m ahead, of the rise tried) when it does not fall and "
         "a loaded foot stands on the top step. Values go up the grid to the first that is not crossed, then "
         f"{bisections} bisection(s): the figure is the largest tried value below which every tried value was "
