@@ -213,6 +213,7 @@ void World::set_controller(int c, const ControllerSpec& spec) {
   }
   auto next = std::make_unique<WalkController>(std::move(style));
   next->set_pd_mode(spawns_[size_t(c)].pd, dt_);
+  next->set_terrain(&terrain_);  // the world oracle (docs/controller.md#terrain); none on flat ground
   next->reset(d.state.data());
   controller = std::move(next);
   ++chars_[c].controller_serial;

@@ -90,6 +90,7 @@ class Recording:
         self.start_time = world.time
         # the ground it walked on and the gravity it fell under, as the world simulated them
         self.terrain = world.terrain
+        self.terrain_adaptation = world.terrain_adaptation(character)
         self.gravity = _gravity(world.options)
         # how its controller's PD was integrated (docs/controller.md#pd-modes)
         self.pd = world.pd_mode(character)
@@ -109,6 +110,7 @@ class Recording:
         rec._pushes = [dict(p) for p in meta["pushes"]]
         # optional: a file written before they were kept has neither (None: not known; drawn as flat ground)
         rec.terrain = None if meta.get("terrain") is None else _terrain.Terrain.from_dict(meta["terrain"])
+        rec.terrain_adaptation = meta.get("terrain_adaptation")  # None: a file written before it was kept
         g = meta.get("gravity")  # checked by the reader: 3 finite numbers
         rec.gravity = None if g is None else [float(x) for x in g]
         rec.pd = meta.get("pd")  # None: a file written before the PD mode was kept
@@ -143,14 +145,16 @@ class Recording:
 
     def metadata(self) -> dict[str, Any]:
         """What the frames do not say: engine, dt, rate, names, the character model, the pushes, the terrain
-        (``Terrain.to_dict``), the gravity vector (m/s^2, y up) and the controller's PD mode (``pd``) (JSON-able;
-        terrain, gravity and pd are None for a file that did not keep them)."""
+        (``Terrain.to_dict``), the gravity vector (m/s^2, y up), the controller's terrain adaptation
+        (``World.add_character(terrain_adaptation=...)``) and its PD mode (``pd``) (JSON-able; terrain, gravity,
+        terrain adaptation and pd are None for a file that did not keep them)."""
         pushes = [{k: v for k, v in p.items() if k != "character"} for p in self.pushes]
         return dict(character=self.character, hz=float(self.hz), engine=self.engine, dt=float(self.dt),
                     body_names=list(self.body_names), joint_names=list(self.joint_names), height=float(self.height),
                     character_name=self.character_name, model=self.model, start_time=float(self.start_time),
                     pushes=pushes, terrain=None if self.terrain is None else self.terrain.to_dict(),
-                    gravity=None if self.gravity is None else [float(g) for g in self.gravity], pd=self.pd)
+                    gravity=None if self.gravity is None else [float(g) for g in self.gravity],
+                    terrain_adaptation=self.terrain_adaptation, pd=self.pd)
 
     def save(self, path) -> "Path":
         """Writes the frames and the metadata to an NPZ file (docs/visualisation.md#recording-files).
