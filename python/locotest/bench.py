@@ -186,7 +186,8 @@ def python_engine_class(engine: str):
         return DrakeEngine, OPTIONS
     if engine == "mujoco-python":
         import importlib.util
-        from .cli.terrain import PYTHON_ENGINE
+        # the repository's example (cli.terrain names the same file for its runs)
+        PYTHON_ENGINE = Path("examples") / "python_engine" / "mujoco_python.py"
         mod = sys.modules.get("locotest_mujoco_python")
         if mod is None:
             if not PYTHON_ENGINE.is_file():

@@ -440,10 +440,9 @@ def read_recording_file(path: Path) -> tuple[dict[str, np.ndarray], dict[str, An
         if not isinstance(adaptation, str) or not adaptation.isidentifier() or len(adaptation) > 40:
             r.fail("meta.terrain_adaptation", f"expected a name such as 'off', got {str(adaptation)[:60]}")
         checked["terrain_adaptation"] = adaptation
-    pd = meta.get("pd")
+    pd = meta.get("pd")  # World.add_character's pd mode
     if pd is not None:
-        from .world import PD_MODES
-        if pd not in PD_MODES:
-            r.fail("meta.pd", f"expected one of {', '.join(PD_MODES)}, got {str(pd)[:60]!r}")
+        if not isinstance(pd, str) or not pd.isidentifier() or len(pd) > 40:
+            r.fail("meta.pd", f"expected a name such as 'explicit', got {str(pd)[:60]}")
         checked["pd"] = pd
     return arrays, checked

@@ -115,10 +115,20 @@ LIBRARY_ALLOCATES = {
                     "2000 steps of a walking bipv3 with the default sweep and prune, from AABBManager::"
                     "processBPCreatedPair and processBPDeletedPair; with box pruning, SAPIEN's choice, 1 more every step)"),
     "physx-articulation": (0.05, "the same broad phase as physx (measured: 31 calls in 2000 steps)"),
+}
+
+
+# engines written in Python, whose own code allocates as Python does (so the attributing test below, which
+# tells a C++ library's allocations from ours, does not apply to them): the most calls per step, and why
+PYTHON_ENGINES_ALLOCATE = {
     "drake": (2500, "an engine written in Python: pydrake returns new objects and arrays for every pose, velocity and "
                     "contact result it is asked for, and the engine's numpy adds temporaries (measured: 1,696 calls per "
                     "step of a walking bipv3, 1,828 on the staircase); the C++ controller around it allocates nothing"),
 }
+
+
+def _allowed(engine):
+    return LIBRARY_ALLOCATES.get(engine) or PYTHON_ENGINES_ALLOCATE.get(engine)
 
 
 def test_stable_pd_allocates_nothing(counts):
@@ -128,8 +138,8 @@ def test_stable_pd_allocates_nothing(counts):
 def test_stepping_allocates_nothing(counts):
     for key in (k for k in counts if "/" in k):
         engine, threads = key.split("/")
-        if engine in LIBRARY_ALLOCATES:
-            most = LIBRARY_ALLOCATES[engine][0] * int(threads)
+        if _allowed(engine):
+            most = _allowed(engine)[0] * int(threads)
             assert counts[key][0] <= most * 2000 and counts[key][1] <= most * 6000, f"{key}: {counts[key]}"
         else:
             assert counts[key] == [0, 0], f"{key}: allocations in 2000 and 6000 steps"
@@ -152,8 +162,8 @@ def test_stepping_on_terrain_allocates_nothing(counts):
         engine = key.split()[1]
         if engine in TERRAIN_ALLOCATES:
             assert counts[key] <= TERRAIN_ALLOCATES[engine][0], f"{key}: {counts[key]}"
-        elif engine in LIBRARY_ALLOCATES:
-            assert counts[key] <= LIBRARY_ALLOCATES[engine][0] * 4000, f"{key}: {counts[key]}"
+        elif _allowed(engine):
+            assert counts[key] <= _allowed(engine)[0] * 4000, f"{key}: {counts[key]}"
         else:
             assert counts[key] == 0, f"{key}: {counts[key]} allocations in 4000 steps"
 
