@@ -7,7 +7,12 @@ import pytest
 import locotest
 from locotest.experiments import terrain as tx
 
-ENGINES = locotest.engines()
+# drake is not measured on terrain yet: building the seeded rough ground's boxes crashes pydrake (a segmentation
+# fault in DrakeEngine._build's RegisterCollisionGeometry calls, seen in make test-all); it is skipped visibly
+# until that is understood
+DRAKE_SKIP = pytest.mark.skip(reason="drake: pydrake crashes building the rough ground's boxes (not yet understood); "
+                                     "drake is not measured on terrain")
+ENGINES = [pytest.param(e, marks=DRAKE_SKIP) if e == "drake" else e for e in locotest.engines()]
 SECONDS = 20.0
 ADAPTATION = "full"
 
