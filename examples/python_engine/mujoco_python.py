@@ -34,6 +34,10 @@ from typing import Any, Sequence
 import mujoco
 import numpy as np
 
+# the Cardan angles and coordinate ranges the drake engine uses too (the numpy twin of core/soft_stops)
+from locotest.soft_stops import coordinate_limits as _coordinate_limits
+from locotest.soft_stops import xyz_angles as _xyz_angles
+
 __all__ = ["MujocoPythonEngine", "register_mujoco_python", "OPTIONS"]
 
 # The options it declares (a few of the C++ adapter's, same defaults and ranges); docs/engines.md, ## mujoco,
@@ -113,15 +117,6 @@ def _cardan_basis(e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
     return np.stack([e1, e2, np.cross(e1, e2)], axis=-1)
 
 
-def _xyz_angles(r: np.ndarray) -> np.ndarray:
-    """Intrinsic X-Y-Z angles of rotation matrices r (..., 3, 3) already expressed in their Cardan basis."""
-    out = np.empty(r.shape[:-1])
-    out[..., 0] = np.arctan2(-r[..., 1, 2], r[..., 2, 2])
-    out[..., 1] = np.arcsin(np.clip(r[..., 0, 2], -1.0, 1.0))
-    out[..., 2] = np.arctan2(-r[..., 0, 1], r[..., 0, 0])
-    return out
-
-
 def _quat_from_z(n: np.ndarray) -> np.ndarray:
     """The shortest rotation (w, x, y, z) taking +z onto the unit vector n."""
     z = np.array([0.0, 0.0, 1.0])
@@ -152,23 +147,6 @@ def _chain_layout(joint: dict, quirks: dict) -> tuple[list[np.ndarray], list[int
             return [_vec(joint["axis_b"]), _vec(joint["axis_a"])], [1, 0]
         return [_vec(joint["axis_a"]), _vec(joint["axis_b"])], [0, 1]
     raise ValueError(f"no hinge chain for a {joint['type']} joint")
-
-
-def _coordinate_limits(joint: dict) -> np.ndarray:
-    """(3, 2) ranges of the joint's coordinates, as _joint_coordinates reads them."""
-    lim = np.zeros((3, 2))
-    if joint["type"] == "hinge":
-        lim[0] = joint["limit"]
-    elif joint["type"] == "universal":
-        lim[0] = joint["limit_a"]
-        lim[1] = joint["limit_b"]
-    else:
-        # ODE's Euler motor reads (-phi0, +phi1, -phi2): its stops (ball_stops) bound those
-        s = joint["ball_stops"]
-        lim[0] = (-s[0][1], -s[0][0])
-        lim[1] = (s[1][0], s[1][1])
-        lim[2] = (-s[2][1], -s[2][0])
-    return lim
 
 
 def _joint_coordinates(joint: dict, quirks: dict, q_parent: np.ndarray, q_child: np.ndarray) -> np.ndarray:
